@@ -1,0 +1,80 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+// The interface complex: triangulated surfaces between regions, at grid resolution (fine) and
+// at target size (sized). Plain arrays with documented shapes.
+
+#include <array>
+#include <string>
+#include <cstdint>
+#include <vector>
+
+#include "core/grid.h"
+#include "interfaces/segmentation.h"
+
+namespace seistet::interfaces {
+
+/// Side labels besides region ids (>= 0) and kAir (-1): the six faces of the node box.
+inline constexpr std::int32_t kBoxXMin = -2, kBoxXMax = -3, kBoxYMin = -4, kBoxYMax = -5,
+                              kBoxZMin = -6, kBoxZMax = -7;
+inline bool is_outside(std::int32_t label) { return label < 0; }
+
+/// The two sides of a surface triangle. `below` < `above`; the triangle normal (right-hand rule)
+/// points from `below` into `above`, i.e. outward for region `below`, inward for `above`.
+struct SidePair {
+  std::int32_t below = 0, above = 0;
+  bool operator==(const SidePair& o) const { return below == o.below && above == o.above; }
+  bool operator<(const SidePair& o) const {
+    return below != o.below ? below < o.below : above < o.above;
+  }
+};
+
+/// Triangle complex in local coordinates (metres from the first grid node).
+struct SurfaceComplex {
+  std::vector<double> points;            ///< 3 per vertex
+  std::vector<std::uint32_t> triangles;  ///< 3 vertex indices per triangle
+  std::vector<SidePair> sides;           ///< one per triangle
+
+  std::size_t vertex_count() const { return points.size() / 3; }
+  std::size_t triangle_count() const { return sides.size(); }
+};
+
+struct SurfaceNetsOptions {
+  /// Relaxation sweeps of the dual vertices (each kept inside its grid cell).
+  int smoothing_iterations = 8;
+};
+
+/// Multi-label surface nets (Frisken 2022) on the labels padded by the box-face labels: one
+/// vertex per grid cell with several labels, one quad (two triangles) per pair of neighbouring
+/// nodes with different labels, except between two outside labels. Vertices start at the mean of
+/// the label crossings on the cell's edges (midway between nodes; on the node for a box face),
+/// are relaxed within their cell (surface vertices over all neighbours, feature-curve vertices
+/// along their curve, corners fixed) and stay on the box faces. Every region's triangles form a
+/// closed surface when the labels are manifold (make_manifold).
+SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int32_t>& label,
+                                    const SurfaceNetsOptions& options);
+
+/// Edges (vertex pairs, smaller first) where triangles of more than one SidePair meet, sorted.
+std::vector<std::array<std::uint32_t, 2>> feature_edges(const SurfaceComplex& complex);
+
+/// Checks that the triangles of every region form a closed, consistently oriented surface:
+/// each edge of region r's outward-oriented triangles is used exactly once in each direction.
+/// Returns an empty string when valid, else a description of the first problem.
+std::string check_region_shells(const SurfaceComplex& complex, std::int32_t region_count);
+
+}  // namespace seistet::interfaces
+
+namespace seistet::interfaces {
+
+/// A pair of triangles of a complex that intersect other than in their shared vertices / edge.
+struct TriangleIntersection {
+  std::uint32_t first = 0, second = 0;
+  std::array<double, 3> at{0, 0, 0};  ///< centroid of `first`, local coordinates
+};
+
+/// Intersecting triangle pairs (exact predicates; boxes by CGAL::box_intersection_d), at most
+/// `max_pairs`, sorted. Triangles sharing a vertex intersect when an edge of one opposite the
+/// shared vertex meets the other; triangles sharing an edge when they fold onto each other.
+std::vector<TriangleIntersection> find_self_intersections(const SurfaceComplex& complex,
+                                                          std::size_t max_pairs = 100);
+
+}  // namespace seistet::interfaces

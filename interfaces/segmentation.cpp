@@ -1,0 +1,731 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "interfaces/segmentation.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <queue>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/errors.h"
+
+namespace seistet::interfaces {
+namespace {
+
+using Index = std::int64_t;
+
+/// Label of the padding layer around the grid in make_manifold; never a region id, never air.
+constexpr std::int32_t kOutside = std::numeric_limits<std::int32_t>::min();
+
+/// Sweeps of manifold cleaning before giving up. Cleaning provably ends (see ManifoldCleaner);
+/// real models need a handful of sweeps.
+constexpr int kMaxManifoldSweeps = 100;
+/// Relabels by the majority rules a node may undergo; past that only raising fixes touch it.
+constexpr std::uint8_t kMajorityRelabelsPerNode = 2;
+
+void check_grid(const Grid& grid) {
+  if (grid.nx < 1 || grid.ny < 1 || grid.nz < 1) {
+    std::ostringstream msg;
+    msg << "velocity grid has no nodes (" << grid.nx << " x " << grid.ny << " x " << grid.nz << ")";
+    throw InputError(msg.str());
+  }
+  if (grid.velocity.size() != grid.node_count()) {
+    std::ostringstream msg;
+    msg << "velocity grid holds " << grid.velocity.size() << " values for " << grid.node_count()
+        << " nodes";
+    throw InputError(msg.str());
+  }
+}
+
+void check_labels(const Grid& grid, const std::vector<std::int32_t>& label) {
+  if (label.size() != grid.node_count()) {
+    throw std::invalid_argument("label array size does not match the grid node count");
+  }
+}
+
+/// Per-axis lengths of the node cells clipped to the node box: the first and last node own
+/// half a spacing, a single node (flat axis) none.
+std::vector<double> axis_cell_lengths(Index n, double spacing) {
+  std::vector<double> length(static_cast<std::size_t>(n), spacing);
+  if (n == 1) {
+    length[0] = 0;
+  } else {
+    length.front() = length.back() = spacing / 2;
+  }
+  return length;
+}
+
+/// Calls visit(node index, node volume) for every node in index order.
+template <typename Visit>
+void for_each_node_volume(const Grid& grid, Visit&& visit) {
+  const std::vector<double> lx = axis_cell_lengths(grid.nx, grid.dx);
+  const std::vector<double> ly = axis_cell_lengths(grid.ny, grid.dy);
+  const std::vector<double> lz = axis_cell_lengths(grid.nz, grid.dz);
+  std::size_t i = 0;
+  for (Index iy = 0; iy < grid.ny; ++iy) {
+    for (Index ix = 0; ix < grid.nx; ++ix) {
+      const double area = ly[iy] * lx[ix];
+      for (Index iz = 0; iz < grid.nz; ++iz, ++i) visit(i, area * lz[iz]);
+    }
+  }
+}
+
+/// Labels index per-label tables: they must be kAir or a region id below the node count.
+void check_label_range(const std::vector<std::int32_t>& label) {
+  for (const std::int32_t l : label) {
+    if (l != kAir && (l < 0 || static_cast<std::size_t>(l) >= label.size())) {
+      throw std::invalid_argument("label " + std::to_string(l) +
+                                  " is neither kAir nor a region id below the node count");
+    }
+  }
+}
+
+// ---- Connected components ----------------------------------------------------------------
+
+std::int32_t find_root(std::vector<std::int32_t>& parent, std::int32_t i) {
+  while (parent[i] != i) {
+    parent[i] = parent[parent[i]];  // path halving
+    i = parent[i];
+  }
+  return i;
+}
+
+/// Links the larger root under the smaller one, so every root is its component's smallest
+/// node index and the components come out in canonical order.
+void unite(std::vector<std::int32_t>& parent, std::int32_t a, std::int32_t b) {
+  a = find_root(parent, a);
+  b = find_root(parent, b);
+  if (a < b) {
+    parent[b] = a;
+  } else if (b < a) {
+    parent[a] = b;
+  }
+}
+
+/// Fills `label` with canonical component ids (kAir for air) and returns the component count.
+/// The union-find forest lives in `label` itself to keep the memory at one int per node.
+std::int32_t label_components(const Grid& grid, double jump, std::vector<std::int32_t>& label) {
+  const std::size_t n = grid.node_count();
+  label.resize(n);
+  for (std::size_t i = 0; i < n; ++i) label[i] = static_cast<std::int32_t>(i);
+
+  const float* v = grid.velocity.data();
+  const auto joins = [&](std::size_t a, std::size_t b) {
+    if (Grid::is_air(v[b])) return false;
+    const double va = v[a], vb = v[b];
+    return std::abs(va - vb) / std::min(va, vb) <= jump;
+  };
+  const Index stride_x = grid.nz, stride_y = grid.nz * grid.nx;
+  std::size_t i = 0;
+  for (Index iy = 0; iy < grid.ny; ++iy) {
+    for (Index ix = 0; ix < grid.nx; ++ix) {
+      for (Index iz = 0; iz < grid.nz; ++iz, ++i) {
+        if (Grid::is_air(v[i])) continue;
+        const auto node = static_cast<std::int32_t>(i);
+        if (iz > 0 && joins(i, i - 1)) unite(label, node, node - 1);
+        if (ix > 0 && joins(i, i - stride_x)) unite(label, node, node - stride_x);
+        if (iy > 0 && joins(i, i - stride_y)) unite(label, node, node - stride_y);
+      }
+    }
+  }
+
+  // Every parent precedes its child, so in index order the parent already holds its id.
+  std::int32_t count = 0;
+  for (std::size_t j = 0; j < n; ++j) {
+    if (Grid::is_air(v[j])) {
+      label[j] = kAir;
+    } else if (label[j] == static_cast<std::int32_t>(j)) {
+      label[j] = count++;
+    } else {
+      label[j] = label[label[j]];
+    }
+  }
+  return count;
+}
+
+// ---- Small-region merging ----------------------------------------------------------------
+
+struct SharedFaces {
+  std::int32_t region;
+  std::int64_t faces;
+};
+
+/// Grid faces shared by region pairs of which at least one is small, per region.
+std::vector<std::vector<SharedFaces>> shared_faces(const Grid& grid,
+                                                   const std::vector<std::int32_t>& label,
+                                                   const std::vector<char>& small) {
+  std::vector<std::uint64_t> pairs;
+  const auto add = [&](std::int32_t a, std::int32_t b) {
+    if (a == b || a < 0 || b < 0 || !(small[a] || small[b])) return;
+    if (a > b) std::swap(a, b);
+    pairs.push_back(static_cast<std::uint64_t>(a) << 32 | static_cast<std::uint32_t>(b));
+  };
+  const Index stride_x = grid.nz, stride_y = grid.nz * grid.nx;
+  std::size_t i = 0;
+  for (Index iy = 0; iy < grid.ny; ++iy) {
+    for (Index ix = 0; ix < grid.nx; ++ix) {
+      for (Index iz = 0; iz < grid.nz; ++iz, ++i) {
+        const std::int32_t a = label[i];
+        if (iz > 0) add(a, label[i - 1]);
+        if (ix > 0) add(a, label[i - stride_x]);
+        if (iy > 0) add(a, label[i - stride_y]);
+      }
+    }
+  }
+  std::sort(pairs.begin(), pairs.end());
+
+  std::vector<std::vector<SharedFaces>> adjacency(small.size());
+  for (std::size_t begin = 0; begin < pairs.size();) {
+    std::size_t end = begin;
+    while (end < pairs.size() && pairs[end] == pairs[begin]) ++end;
+    const auto a = static_cast<std::int32_t>(pairs[begin] >> 32);
+    const auto b = static_cast<std::int32_t>(pairs[begin] & 0xffffffffu);
+    const auto faces = static_cast<std::int64_t>(end - begin);
+    adjacency[a].push_back({b, faces});
+    adjacency[b].push_back({a, faces});
+    begin = end;
+  }
+  return adjacency;
+}
+
+/// Merges regions below `min_volume` into the neighbour they share most grid faces with
+/// (ties: lowest id), smallest (then lowest id) first, until none is left that has a
+/// neighbour. Region ids stay canonical: a merged region takes the lower of the two ids, which
+/// is the one holding its smallest node index.
+void merge_small_regions(const Grid& grid, std::int32_t region_count, double min_volume,
+                         std::vector<std::int32_t>& label) {
+  std::vector<double> volume(static_cast<std::size_t>(region_count), 0.0);
+  for_each_node_volume(grid, [&](std::size_t i, double node_volume) {
+    if (label[i] != kAir) volume[label[i]] += node_volume;
+  });
+  std::vector<char> small(volume.size());
+  using Entry = std::pair<double, std::int32_t>;
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue;
+  for (std::int32_t r = 0; r < region_count; ++r) {
+    small[r] = volume[r] < min_volume;
+    if (small[r]) queue.push({volume[r], r});
+  }
+  if (queue.empty()) return;
+
+  std::vector<std::vector<SharedFaces>> adjacency = shared_faces(grid, label, small);
+  std::vector<std::int32_t> merged_into(volume.size());
+  for (std::int32_t r = 0; r < region_count; ++r) merged_into[r] = r;
+
+  while (!queue.empty()) {
+    const auto [queued_volume, r] = queue.top();
+    queue.pop();
+    if (merged_into[r] != r || queued_volume != volume[r]) continue;  // stale entry
+
+    // Neighbour lists name regions as they were when recorded: resolve, drop r, add up.
+    std::vector<SharedFaces>& neighbours = adjacency[r];
+    for (SharedFaces& n : neighbours) n.region = find_root(merged_into, n.region);
+    std::sort(neighbours.begin(), neighbours.end(),
+              [](const SharedFaces& a, const SharedFaces& b) { return a.region < b.region; });
+    std::size_t kept = 0;
+    for (const SharedFaces& n : neighbours) {
+      if (n.region == r) continue;
+      if (kept > 0 && neighbours[kept - 1].region == n.region) {
+        neighbours[kept - 1].faces += n.faces;
+      } else {
+        neighbours[kept++] = n;
+      }
+    }
+    neighbours.resize(kept);
+    if (neighbours.empty()) continue;  // only air around: keep it
+
+    const SharedFaces* host = &neighbours.front();
+    for (const SharedFaces& n : neighbours) {
+      if (n.faces > host->faces) host = &n;
+    }
+    const std::int32_t keep = std::min(r, host->region);
+    const std::int32_t gone = std::max(r, host->region);
+    merged_into[gone] = keep;
+    volume[keep] += volume[gone];
+    std::vector<SharedFaces>& into = adjacency[keep];
+    std::vector<SharedFaces>& from = adjacency[gone];
+    into.insert(into.end(), from.begin(), from.end());
+    std::vector<SharedFaces>().swap(from);
+    if (volume[keep] < min_volume) queue.push({volume[keep], keep});
+  }
+
+  for (std::int32_t& l : label) {
+    if (l != kAir) l = find_root(merged_into, l);
+  }
+}
+
+// ---- Manifold cleaning -------------------------------------------------------------------
+
+// Cell corner k sits at offset (k >> 1 & 1, k >> 2 & 1, k & 1) in (x, y, z), so the corner
+// order is the grid index order. Two corners are 6-neighbours when their numbers differ in one
+// bit; sets of corners are 8-bit masks.
+
+/// Corners reached from `corners` by one step along any axis.
+std::uint8_t corner_neighbours(unsigned corners) {
+  const unsigned along_z = (corners & 0x55u) << 1 | (corners & 0xaau) >> 1;
+  const unsigned along_x = (corners & 0x33u) << 2 | (corners & 0xccu) >> 2;
+  const unsigned along_y = (corners & 0x0fu) << 4 | (corners & 0xf0u) >> 4;
+  return static_cast<std::uint8_t>(along_z | along_x | along_y);
+}
+
+/// The 6-connected component of `within` that holds the corners `seed`.
+std::uint8_t grow_component(std::uint8_t seed, std::uint8_t within) {
+  std::uint8_t component = seed;
+  for (;;) {
+    const auto grown =
+        static_cast<std::uint8_t>((component | corner_neighbours(component)) & within);
+    if (grown == component) return component;
+    component = grown;
+  }
+}
+
+std::uint8_t lowest_corner(std::uint8_t corners) {
+  return static_cast<std::uint8_t>(corners & -corners);
+}
+
+/// The 6-connected components of `corners`, in the order of their lowest corner.
+int corner_components(std::uint8_t corners, std::array<std::uint8_t, 8>& component) {
+  int count = 0;
+  while (corners != 0) {
+    component[count] = grow_component(lowest_corner(corners), corners);
+    corners = static_cast<std::uint8_t>(corners & ~component[count]);
+    ++count;
+  }
+  return count;
+}
+
+/// For every corner set: is it empty or 6-connected within the cell.
+std::array<bool, 256> connected_corner_sets() {
+  std::array<bool, 256> connected{};
+  for (unsigned corners = 0; corners < 256; ++corners) {
+    const auto set = static_cast<std::uint8_t>(corners);
+    connected[corners] = set == 0 || grow_component(lowest_corner(set), set) == set;
+  }
+  return connected;
+}
+
+/// Index of the largest component (the first of the largest: the one with the lowest corner).
+int largest_component(const std::array<std::uint8_t, 8>& component, int count) {
+  int largest = 0;
+  for (int c = 1; c < count; ++c) {
+    if (__builtin_popcount(component[c]) > __builtin_popcount(component[largest])) largest = c;
+  }
+  return largest;
+}
+
+/// Relabels nodes until every 2x2x2 cell of the padded grid is manifold (see make_manifold).
+///
+/// Only the cell condition is checked: a face with a label L on one diagonal only makes L or
+/// its complement disconnected in both cells sharing the face (L's two corners can only join
+/// through the opposite face's corresponding corners, which then separate the two non-L
+/// corners), so fixing cells fixes faces too.
+///
+/// The majority rules (join_label, join_others) fix a cell locally but can undo each other
+/// across neighbouring cells, toggling a node forever. So each node may be relabelled by them
+/// only kMajorityRelabelsPerNode times; a violation whose majority fix would exceed that is
+/// fixed by raising instead: the fewest corners are given one label of higher priority, where
+/// the priority is a fixed order of the labels (larger initial node count first). Every fix
+/// either spends budget or raises the priority of the nodes it changes, so cleaning ends.
+class ManifoldCleaner {
+ public:
+  ManifoldCleaner(const Grid& grid, std::vector<std::int32_t>& label)
+      : nx_(grid.nx),
+        ny_(grid.ny),
+        nz_(grid.nz),
+        stride_x_(grid.nz),
+        stride_y_(grid.nz * grid.nx),
+        label_(label),
+        connected_(connected_corner_sets()),
+        majority_relabels_(label.size(), 0) {
+    std::int32_t max_label = kAir;
+    for (const std::int32_t l : label) max_label = std::max(max_label, l);
+    node_count_of_label_.assign(static_cast<std::size_t>(max_label) + 2, 0);
+    for (const std::int32_t l : label) ++node_count_of_label_[l + 1];
+  }
+
+  std::size_t run() {
+    sweep_all_cells();
+    for (int sweep = 1; !changes_.empty(); ++sweep) {
+      if (sweep == kMaxManifoldSweeps) {
+        std::ostringstream msg;
+        msg << "manifold cleaning of the region labels did not converge in " << kMaxManifoldSweeps
+            << " sweeps (" << changes_.size() << " nodes still changing)";
+        throw MeshingError(msg.str());
+      }
+      const std::vector<Index> cells = cells_touching_changes();
+      history_.insert(history_.end(), changes_.begin(), changes_.end());
+      changes_.clear();
+      for (const Index cell : cells) {
+        const Index cz = cell % (nz_ + 1) - 1;
+        const Index cx = cell / (nz_ + 1) % (nx_ + 1) - 1;
+        const Index cy = cell / ((nz_ + 1) * (nx_ + 1)) - 1;
+        clean_cell(cx, cy, cz);
+      }
+    }
+    return relabelled_node_count();
+  }
+
+ private:
+  struct Change {
+    Index node;
+    std::int32_t before;
+  };
+
+  /// Labels and node indices of a cell's corners; padding corners have node -1.
+  struct Cell {
+    std::array<std::int32_t, 8> label;
+    std::array<Index, 8> node;
+  };
+
+  /// The first label (ascending) whose corners or whose other corners are split in a cell.
+  struct Violation {
+    enum Kind { kNone, kLabelSplit, kOthersSplit } kind = kNone;
+    std::int32_t label = 0;
+    std::uint8_t own = 0;  // the label's corners
+  };
+
+  void sweep_all_cells() {
+    for (Index cy = -1; cy < ny_; ++cy) {
+      for (Index cx = -1; cx < nx_; ++cx) {
+        const bool interior_column = cy >= 0 && cy < ny_ - 1 && cx >= 0 && cx < nx_ - 1;
+        for (Index cz = -1; cz < nz_; ++cz) {
+          if (interior_column && cz >= 0 && cz < nz_ - 1 &&
+              is_uniform(cz + stride_x_ * cx + stride_y_ * cy)) {
+            continue;
+          }
+          clean_cell(cx, cy, cz);
+        }
+      }
+    }
+  }
+
+  /// All corners of the interior cell with lowest corner `base` carry one label.
+  bool is_uniform(Index base) const {
+    const std::int32_t* p = label_.data() + base;
+    const std::int32_t l = p[0];
+    const Index sx = stride_x_, sy = stride_y_;
+    return p[1] == l && p[sx] == l && p[sx + 1] == l && p[sy] == l && p[sy + 1] == l &&
+           p[sy + sx] == l && p[sy + sx + 1] == l;
+  }
+
+  Cell gather(Index cx, Index cy, Index cz) const {
+    Cell cell;
+    for (int k = 0; k < 8; ++k) {
+      const Index x = cx + (k >> 1 & 1), y = cy + (k >> 2 & 1), z = cz + (k & 1);
+      if (x < 0 || y < 0 || z < 0 || x >= nx_ || y >= ny_ || z >= nz_) {
+        cell.node[k] = -1;
+        cell.label[k] = kOutside;
+      } else {
+        cell.node[k] = z + stride_x_ * x + stride_y_ * y;
+        cell.label[k] = label_[cell.node[k]];
+      }
+    }
+    return cell;
+  }
+
+  void clean_cell(Index cx, Index cy, Index cz) {
+    while (fix_first_violation(gather(cx, cy, cz))) {
+    }
+  }
+
+  Violation first_violation(const std::array<std::int32_t, 8>& label) const {
+    std::array<std::int32_t, 8> present = label;
+    std::sort(present.begin(), present.end());
+    const auto end = std::unique(present.begin(), present.end());
+    for (auto l = present.begin(); l != end; ++l) {
+      if (*l == kOutside) continue;
+      std::uint8_t own = 0;
+      for (int k = 0; k < 8; ++k) {
+        if (label[k] == *l) own |= static_cast<std::uint8_t>(1u << k);
+      }
+      if (!connected_[own]) return {Violation::kLabelSplit, *l, own};
+      if (!connected_[static_cast<std::uint8_t>(~own)]) return {Violation::kOthersSplit, *l, own};
+    }
+    return {};
+  }
+
+  /// Fixes the first violation of the cell and returns true, or returns false when the cell is
+  /// manifold.
+  bool fix_first_violation(const Cell& cell) {
+    const Violation violation = first_violation(cell.label);
+    if (violation.kind == Violation::kNone) return false;
+    std::array<std::int32_t, 8> fixed = cell.label;
+    if (violation.kind == Violation::kLabelSplit) {
+      join_label(cell, violation.own, violation.label, fixed);
+    } else {
+      join_others(cell, violation.own, violation.label, fixed);
+    }
+    const bool majority_fix = within_budget(cell, fixed);
+    if (!majority_fix) fixed = raising_fix(cell);
+    for (int k = 0; k < 8; ++k) {
+      if (fixed[k] == cell.label[k]) continue;
+      changes_.push_back({cell.node[k], cell.label[k]});
+      label_[cell.node[k]] = fixed[k];
+      if (majority_fix) ++majority_relabels_[cell.node[k]];
+    }
+    return true;
+  }
+
+  /// `label` is split within the cell: keeps its largest piece (ties: the one with the lowest
+  /// node index) and gives each other piece the label most frequent among its 6-neighbours.
+  void join_label(const Cell& cell, std::uint8_t own, std::int32_t label,
+                  std::array<std::int32_t, 8>& fixed) const {
+    std::array<std::uint8_t, 8> component;
+    const int count = corner_components(own, component);
+    const int keep = largest_component(component, count);
+    for (int c = 0; c < count; ++c) {
+      if (c == keep) continue;
+      const std::int32_t target = majority_neighbour_label(cell, component[c], label);
+      for (int k = 0; k < 8; ++k) {
+        if (component[c] >> k & 1) fixed[k] = target;
+      }
+    }
+  }
+
+  /// The corners other than `label` are split within the cell: keeps the piece touching the
+  /// padding, else the largest (ties: the one with the lowest node index), and gives the other
+  /// pieces `label`. Padding corners are always one piece (the padding is a box shell).
+  void join_others(const Cell& cell, std::uint8_t own, std::int32_t label,
+                   std::array<std::int32_t, 8>& fixed) const {
+    std::array<std::uint8_t, 8> component;
+    const int count = corner_components(static_cast<std::uint8_t>(~own), component);
+    int keep = largest_component(component, count);
+    for (int c = 0; c < count; ++c) {
+      for (int k = 0; k < 8; ++k) {
+        if ((component[c] >> k & 1) && cell.label[k] == kOutside) keep = c;
+      }
+    }
+    for (int c = 0; c < count; ++c) {
+      if (c == keep) continue;
+      for (int k = 0; k < 8; ++k) {
+        if (component[c] >> k & 1) fixed[k] = label;
+      }
+    }
+  }
+
+  /// Most frequent label other than `label` among the grid 6-neighbours of the corners
+  /// (ties: the smallest label). A piece split off within the cell always has a neighbour in
+  /// the cell that is inside the grid and not `label`, so there is a candidate.
+  std::int32_t majority_neighbour_label(const Cell& cell, std::uint8_t corners,
+                                        std::int32_t label) const {
+    std::array<std::pair<std::int32_t, int>, 48> tally;
+    int distinct = 0;
+    const auto count = [&](std::int32_t l) {
+      if (l == label) return;
+      for (int t = 0; t < distinct; ++t) {
+        if (tally[t].first == l) {
+          ++tally[t].second;
+          return;
+        }
+      }
+      tally[distinct++] = {l, 1};
+    };
+    for (int k = 0; k < 8; ++k) {
+      if (!(corners >> k & 1)) continue;
+      const Index node = cell.node[k];
+      const Index z = node % nz_, x = node / nz_ % nx_, y = node / stride_y_;
+      if (z > 0) count(label_[node - 1]);
+      if (z < nz_ - 1) count(label_[node + 1]);
+      if (x > 0) count(label_[node - stride_x_]);
+      if (x < nx_ - 1) count(label_[node + stride_x_]);
+      if (y > 0) count(label_[node - stride_y_]);
+      if (y < ny_ - 1) count(label_[node + stride_y_]);
+    }
+    std::pair<std::int32_t, int> best = tally[0];
+    for (int t = 1; t < distinct; ++t) {
+      if (tally[t].second > best.second ||
+          (tally[t].second == best.second && tally[t].first < best.first)) {
+        best = tally[t];
+      }
+    }
+    return best.first;
+  }
+
+  bool within_budget(const Cell& cell, const std::array<std::int32_t, 8>& fixed) const {
+    for (int k = 0; k < 8; ++k) {
+      if (fixed[k] != cell.label[k] &&
+          majority_relabels_[cell.node[k]] >= kMajorityRelabelsPerNode) {
+        return false;
+      }
+    }
+    return true;
+  }
+
+  bool outranks(std::int32_t a, std::int32_t b) const {
+    const std::int64_t count_a = node_count_of_label_[a + 1], count_b = node_count_of_label_[b + 1];
+    return count_a != count_b ? count_a > count_b : a > b;
+  }
+
+  /// The cell with the fewest corners raised to one label of higher priority that makes it
+  /// manifold (ties: the higher target, then the lower corners). Raising every corner to the
+  /// highest label present always works, so there is one.
+  std::array<std::int32_t, 8> raising_fix(const Cell& cell) const {
+    // The labels present, highest priority first (insertion sort of at most 8).
+    std::array<std::int32_t, 8> targets;
+    int target_count = 0;
+    for (const std::int32_t l : cell.label) {
+      if (l == kOutside) continue;
+      if (std::find(targets.begin(), targets.begin() + target_count, l) !=
+          targets.begin() + target_count) {
+        continue;
+      }
+      int at = target_count++;
+      for (; at > 0 && outranks(l, targets[at - 1]); --at) targets[at] = targets[at - 1];
+      targets[at] = l;
+    }
+    for (int size = 1; size <= 8; ++size) {
+      for (int t = 0; t < target_count; ++t) {
+        unsigned raisable = 0;
+        for (int k = 0; k < 8; ++k) {
+          if (cell.label[k] != kOutside && outranks(targets[t], cell.label[k])) raisable |= 1u << k;
+        }
+        for (unsigned corners = 1; corners < 256; ++corners) {
+          if ((corners & ~raisable) != 0 || __builtin_popcount(corners) != size) continue;
+          std::array<std::int32_t, 8> raised = cell.label;
+          for (int k = 0; k < 8; ++k) {
+            if (corners >> k & 1) raised[k] = targets[t];
+          }
+          if (first_violation(raised).kind == Violation::kNone) return raised;
+        }
+      }
+    }
+    throw std::logic_error("no raising fix for a non-manifold cell");  // unreachable, see above
+  }
+
+  /// Cells (as indices into the padded cell grid, in sweep order) having a changed node as a
+  /// corner.
+  std::vector<Index> cells_touching_changes() const {
+    std::vector<Index> cells;
+    cells.reserve(changes_.size() * 8);
+    for (const Change& change : changes_) {
+      const Index z = change.node % nz_, x = change.node / nz_ % nx_, y = change.node / stride_y_;
+      // Cell (cx, cy, cz) is stored at (cz + 1) + (nz + 1) * ((cx + 1) + (nx + 1) * (cy + 1)).
+      for (Index cy = y; cy <= y + 1; ++cy) {
+        for (Index cx = x; cx <= x + 1; ++cx) {
+          for (Index cz = z; cz <= z + 1; ++cz) {
+            cells.push_back(cz + (nz_ + 1) * (cx + (nx_ + 1) * cy));
+          }
+        }
+      }
+    }
+    std::sort(cells.begin(), cells.end());
+    cells.erase(std::unique(cells.begin(), cells.end()), cells.end());
+    return cells;
+  }
+
+  /// Nodes whose final label differs from the one they had before cleaning.
+  std::size_t relabelled_node_count() {
+    history_.insert(history_.end(), changes_.begin(), changes_.end());
+    std::stable_sort(history_.begin(), history_.end(),
+                     [](const Change& a, const Change& b) { return a.node < b.node; });
+    std::size_t count = 0;
+    for (std::size_t i = 0; i < history_.size(); ++i) {
+      const bool first_change = i == 0 || history_[i - 1].node != history_[i].node;
+      if (first_change && label_[history_[i].node] != history_[i].before) ++count;
+    }
+    return count;
+  }
+
+  const Index nx_, ny_, nz_, stride_x_, stride_y_;
+  std::vector<std::int32_t>& label_;
+  const std::array<bool, 256> connected_;
+  std::vector<std::uint8_t> majority_relabels_;    // per node
+  std::vector<std::int64_t> node_count_of_label_;  // at the start, indexed by label + 1
+  std::vector<Change> changes_;                    // during the current sweep, in order
+  std::vector<Change> history_;                    // earlier sweeps
+};
+
+}  // namespace
+
+Segmentation segment(const Grid& grid, const SegmentationOptions& options) {
+  check_grid(grid);
+  if (!(options.jump >= 0)) {
+    std::ostringstream msg;
+    msg << "--jump must be >= 0 (got " << options.jump << ")";
+    throw InputError(msg.str());
+  }
+  if (!(options.min_region_volume >= 0) || std::isinf(options.min_region_volume)) {
+    std::ostringstream msg;
+    msg << "--min-region-volume must be finite and >= 0 (got " << options.min_region_volume << ")";
+    throw InputError(msg.str());
+  }
+  if (grid.node_count() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max())) {
+    std::ostringstream msg;
+    msg << "velocity grid has " << grid.node_count()
+        << " nodes; segmentation handles at most 2^31 - 1";
+    throw InputError(msg.str());
+  }
+
+  Segmentation result;
+  const std::int32_t region_count = label_components(grid, options.jump, result.label);
+  if (region_count == 0) {
+    throw InputError("velocity grid holds no velocity node (every value is <= 0 or NaN)");
+  }
+  if (options.min_region_volume > 0) {
+    merge_small_regions(grid, region_count, options.min_region_volume, result.label);
+  }
+  make_manifold(grid, result.label);
+  result.regions = recompute_regions(grid, result.label);
+  return result;
+}
+
+std::size_t make_manifold(const Grid& grid, std::vector<std::int32_t>& label) {
+  check_labels(grid, label);
+  check_label_range(label);
+  return ManifoldCleaner(grid, label).run();
+}
+
+std::vector<Region> recompute_regions(const Grid& grid, std::vector<std::int32_t>& label) {
+  check_grid(grid);
+  check_labels(grid, label);
+  check_label_range(label);
+  const std::int32_t max_label = *std::max_element(label.begin(), label.end());
+
+  // Canonical ids: in order of first appearance in node index order.
+  constexpr std::int32_t kUnseen = -2;
+  std::vector<std::int32_t> canonical(static_cast<std::size_t>(max_label + 1), kUnseen);
+  std::int32_t region_count = 0;
+  for (std::int32_t& l : label) {
+    if (l == kAir) continue;
+    if (canonical[l] == kUnseen) canonical[l] = region_count++;
+    l = canonical[l];
+  }
+
+  std::vector<Region> regions(static_cast<std::size_t>(region_count));
+  std::vector<std::int64_t> velocity_nodes(regions.size(), 0);
+  for (std::int32_t r = 0; r < region_count; ++r) {
+    regions[r].id = r;
+    regions[r].v_min = std::numeric_limits<float>::infinity();
+    regions[r].v_max = -std::numeric_limits<float>::infinity();
+  }
+  for_each_node_volume(grid, [&](std::size_t i, double node_volume) {
+    if (label[i] == kAir) return;
+    Region& region = regions[label[i]];
+    ++region.node_count;
+    region.volume += node_volume;
+    // Air relabelled into a region (manifold cleaning) has no velocity to contribute.
+    const float v = grid.velocity[i];
+    if (Grid::is_air(v)) return;
+    ++velocity_nodes[label[i]];
+    region.v_min = std::min(region.v_min, v);
+    region.v_max = std::max(region.v_max, v);
+    region.v_mean += v;
+  });
+  for (std::int32_t r = 0; r < region_count; ++r) {
+    Region& region = regions[r];
+    if (velocity_nodes[r] == 0) {
+      region.v_min = region.v_max = 0;
+    } else {
+      region.v_mean /= static_cast<double>(velocity_nodes[r]);
+    }
+  }
+  return regions;
+}
+
+}  // namespace seistet::interfaces

@@ -1,0 +1,59 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+// Splits a velocity grid into regions bounded by velocity discontinuities.
+
+#include <cstdint>
+#include <vector>
+
+#include "core/grid.h"
+
+namespace seistet::interfaces {
+
+/// Label of air nodes (velocity <= 0 or NaN): outside the domain.
+inline constexpr std::int32_t kAir = -1;
+
+struct SegmentationOptions {
+  /// Two 6-neighbour nodes belong to one region when |va - vb| / min(va, vb) <= jump.
+  double jump = 0.1;
+  /// Regions whose volume (m^3) is below this are merged into the neighbour they share most
+  /// grid faces with. 0 keeps every region.
+  double min_region_volume = 0;
+};
+
+struct Region {
+  std::int32_t id = 0;
+  std::int64_t node_count = 0;
+  /// Volume of the region's node cells clipped to the node box (m^3): the volume a surface
+  /// through the midpoints between nodes would enclose.
+  double volume = 0;
+  /// Velocity range and mean over the region's nodes that carry a velocity (manifold cleaning
+  /// may give a region a few air nodes); 0 when there are none.
+  float v_min = 0, v_max = 0;
+  double v_mean = 0;
+};
+
+struct Segmentation {
+  /// One label per grid node in Grid::index order: a region id, or kAir.
+  std::vector<std::int32_t> label;
+  /// regions[i].id == i. Ids are canonical: ordered by the smallest node index they hold.
+  std::vector<Region> regions;
+};
+
+/// Connected components of jump-free 6-neighbour links (union-find), small regions merged,
+/// labels made manifold (make_manifold), ids renumbered canonically, statistics computed.
+/// Throws InputError when the grid holds no velocity node.
+Segmentation segment(const Grid& grid, const SegmentationOptions& options);
+
+/// Relabels the fewest nodes it can so that, in every 2x2x2 cell of the grid padded by one layer
+/// of outside nodes, each region's corners and the other corners are each 6-connected within the
+/// cell, and no 2x2 face holds a region on one diagonal only. Then the boundary of every region's
+/// voxel set is a closed 2-manifold, which the interface complex relies on. Outside nodes (padding)
+/// are never relabelled; air may be. Returns the number of relabelled nodes. Deterministic.
+/// Region statistics are not updated: call recompute_regions afterwards. Labels must be kAir or
+/// below the node count (else std::invalid_argument), as for recompute_regions.
+std::size_t make_manifold(const Grid& grid, std::vector<std::int32_t>& label);
+
+/// Renumbers labels canonically (dropping empty regions) and recomputes the region table.
+std::vector<Region> recompute_regions(const Grid& grid, std::vector<std::int32_t>& label);
+
+}  // namespace seistet::interfaces

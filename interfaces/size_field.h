@@ -1,0 +1,45 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+// Target edge length h(x) on the grid: velocity-proportional, clamped, graded.
+
+#include <cstddef>
+#include <limits>
+#include <vector>
+
+#include "core/grid.h"
+
+namespace seistet::interfaces {
+
+struct SizeOptions {
+  double fmax = 5.0;  ///< highest frequency to propagate, Hz
+  double epw = 4.0;   ///< elements per (minimum) wavelength
+  double hmin = 0.0;  ///< lower clamp of h, m
+  double hmax = std::numeric_limits<double>::infinity();  ///< upper clamp of h, m
+  double grading = 0.3;  ///< bound on |grad h|
+};
+
+/// h at node = clamp(v / (fmax * epw), hmin, hmax), then lowered until h(x) <= h(y) + g |x - y|
+/// between nodes (26-neighbour chamfer sweeps, Persson 2006). Air nodes take the graded value of
+/// their neighbours. The slower side of an interface governs to within g * spacing, since the
+/// faster node next to it is graded down to h_slow + g * spacing.
+class SizeField {
+ public:
+  SizeField(const Grid& grid, const SizeOptions& options);
+
+  /// Trilinear h at n points (local coordinates, 3 doubles each), clamped to the node box.
+  /// Pure and thread-safe.
+  void size_at(const double* points, std::size_t n, double* h_out) const;
+  double size_at(double x, double y, double z) const;
+
+  const std::vector<float>& node_sizes() const { return node_h_; }
+  double min_size() const { return min_h_; }
+  double max_size() const { return max_h_; }
+
+ private:
+  std::int64_t nx_, ny_, nz_;
+  double dx_, dy_, dz_;
+  std::vector<float> node_h_;  // Grid::index order
+  double min_h_ = 0, max_h_ = 0;
+};
+
+}  // namespace seistet::interfaces

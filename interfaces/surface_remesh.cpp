@@ -1,0 +1,625 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "interfaces/surface_remesh.h"
+
+#include <CGAL/AABB_traits.h>
+#include <CGAL/AABB_tree.h>
+#include <CGAL/AABB_triangle_primitive.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Surface_mesh.h>
+#include <CGAL/boost/graph/Euler_operations.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <map>
+#include <mutex>
+#include <numeric>
+#include <set>
+#include <thread>
+
+#include "core/errors.h"
+
+namespace seistet::interfaces {
+namespace {
+
+using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
+using Point = Kernel::Point_3;
+using Vector = Kernel::Vector_3;
+using Triangle = Kernel::Triangle_3;
+using Mesh = CGAL::Surface_mesh<Point>;
+using VertexIndex = Mesh::Vertex_index;
+using HalfedgeIndex = Mesh::Halfedge_index;
+using EdgeIndex = Mesh::Edge_index;
+using FaceIndex = Mesh::Face_index;
+using TriangleList = std::vector<Triangle>;
+using Primitive = CGAL::AABB_triangle_primitive<Kernel, TriangleList::const_iterator>;
+using AabbTree = CGAL::AABB_tree<CGAL::AABB_traits<Kernel, Primitive>>;
+
+constexpr std::uint32_t kNoFineVertex = 0xffffffffu;
+/// Collapses and moves that would leave a triangle with a smaller angle are refused.
+constexpr double kMinCollapseAngleDeg = 12.0;
+
+/// Everything a patch needs that is shared by all patches (read-only).
+struct SharedInput {
+  const SurfaceComplex& fine;
+  const CurveNetwork& network;
+  const SizeField& size;
+  const RemeshOptions& options;
+  const std::vector<std::array<std::uint32_t, 2>>& feature_edge_list;  // sorted
+  /// For a curve vertex that is not kept: the kept vertex before it on its curve.
+  std::vector<std::uint32_t> anchor;
+  const std::vector<std::uint8_t>& keep;
+  /// (fine vertex, curve index) for every curve vertex, sorted: corners are on several curves.
+  const std::vector<std::pair<std::uint32_t, std::uint32_t>>& vertex_curves;
+  std::array<double, 3> box_extent;  ///< the domain box is [0, extent]
+};
+
+/// Smallest angle of triangle (a, b, c), degrees.
+double min_angle_deg(const Point& a, const Point& b, const Point& c) {
+  auto angle = [](const Point& p, const Point& q, const Point& r) {
+    const Vector u = q - p, v = r - p;
+    const double d = std::sqrt(u.squared_length() * v.squared_length());
+    return d > 0 ? std::acos(std::clamp((u * v) / d, -1.0, 1.0)) : 0.0;
+  };
+  return std::min({angle(a, b, c), angle(b, c, a), angle(c, a, b)}) * 180.0 / M_PI;
+}
+
+/// The remeshed triangles of one patch. Vertex references: a fine curve vertex (value < 2^31
+/// flagged by `is_fine`) or an index into `points`.
+struct PatchResult {
+  std::vector<double> points;
+  std::vector<std::pair<bool, std::uint32_t>> corners;  // 3 per triangle
+  std::vector<std::uint32_t> failed_curve_vertices;
+};
+
+double target_at(const SizeField& size, const Point& p) {
+  const double xyz[3] = {p.x(), p.y(), p.z()};
+  double h;
+  size.size_at(xyz, 1, &h);
+  return h;
+}
+
+Vector unit(const Vector& v) {
+  const double l = std::sqrt(v.squared_length());
+  return l > 0 ? v / l : v;
+}
+
+class PatchRemesher {
+ public:
+  PatchRemesher(const SharedInput& in, const std::vector<std::uint32_t>& patch_triangles)
+      : in_(in),
+        fine_id_(mesh_.add_property_map<VertexIndex, std::uint32_t>("v:fine", kNoFineVertex).first),
+        fixed_(mesh_.add_property_map<VertexIndex, bool>("v:fixed", false).first) {
+    build(patch_triangles);
+    cos_max_turn_ = std::cos(in.options.max_normal_turn_deg * M_PI / 180.0);
+  }
+
+  PatchResult run() {
+    PatchResult result;
+    coarsen_curves(result.failed_curve_vertices);
+    if (!result.failed_curve_vertices.empty()) return result;
+    for (int it = 0; it < in_.options.iterations; ++it) {
+      split_long_edges();
+      collapse_short_edges();
+      flip_edges(FlipGoal::kValence);
+      for (int s = 0; s < in_.options.relaxation_steps; ++s) relax();
+    }
+    for (int s = 0; s < in_.options.relaxation_steps; ++s) {
+      flip_edges(FlipGoal::kAngles);
+      relax();
+    }
+    flip_edges(FlipGoal::kAngles);
+    export_result(result);
+    return result;
+  }
+
+ private:
+  // --- construction -----------------------------------------------------------------------
+  void build(const std::vector<std::uint32_t>& tris) {
+    const auto& fine = in_.fine;
+    // Fine vertices where the patch is non-manifold (several triangle fans) get one mesh vertex
+    // per fan; these are always curve corners, so the copies map back to one sized vertex.
+    std::map<std::uint32_t, std::vector<std::uint32_t>> incident;  // fine vertex -> local tris
+    for (std::uint32_t t = 0; t < tris.size(); ++t) {
+      for (int k = 0; k < 3; ++k) incident[fine.triangles[3 * tris[t] + k]].push_back(t);
+    }
+    std::vector<std::array<VertexIndex, 3>> corner_vertex(tris.size());
+    for (auto& [v, list] : incident) {
+      // Union-find over the triangles at v: joined when they share a second vertex.
+      std::vector<std::uint32_t> parent(list.size());
+      std::iota(parent.begin(), parent.end(), 0u);
+      auto find = [&](std::uint32_t x) {
+        while (parent[x] != x) x = parent[x] = parent[parent[x]];
+        return x;
+      };
+      for (std::size_t i = 0; i < list.size(); ++i) {
+        for (std::size_t j = i + 1; j < list.size(); ++j) {
+          int shared = 0;
+          for (int a = 0; a < 3; ++a) {
+            for (int b = 0; b < 3; ++b) {
+              shared += fine.triangles[3 * tris[list[i]] + a] == fine.triangles[3 * tris[list[j]] + b];
+            }
+          }
+          if (shared >= 2) parent[find(i)] = find(j);
+        }
+      }
+      std::map<std::uint32_t, VertexIndex> fan_vertex;
+      const Point p(fine.points[3 * v], fine.points[3 * v + 1], fine.points[3 * v + 2]);
+      for (std::size_t i = 0; i < list.size(); ++i) {
+        auto [it, inserted] = fan_vertex.emplace(find(i), VertexIndex());
+        if (inserted) {
+          it->second = mesh_.add_vertex(p);
+          if (in_.network.on_curve[v]) {
+            fine_id_[it->second] = v;
+            fixed_[it->second] = true;
+          }
+        }
+        const std::uint32_t t = tris[list[i]];
+        for (int k = 0; k < 3; ++k) {
+          if (fine.triangles[3 * t + k] == v) corner_vertex[list[i]][k] = it->second;
+        }
+      }
+    }
+    for (std::size_t t = 0; t < tris.size(); ++t) {
+      const auto& c = corner_vertex[t];
+      if (mesh_.add_face(c[0], c[1], c[2]) == Mesh::null_face()) {
+        throw MeshingError("surface remeshing: patch between " + std::to_string(fine.sides[tris[t]].below) +
+                           " and " + std::to_string(fine.sides[tris[t]].above) +
+                           " is not a manifold surface");
+      }
+    }
+    // The fine patch, for projecting moved vertices back onto it.
+    surface_.reserve(tris.size());
+    for (std::uint32_t t : tris) {
+      Point q[3];
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t v = fine.triangles[3 * t + k];
+        q[k] = Point(fine.points[3 * v], fine.points[3 * v + 1], fine.points[3 * v + 2]);
+      }
+      surface_.emplace_back(q[0], q[1], q[2]);
+    }
+    tree_.insert(surface_.begin(), surface_.end());
+    tree_.accelerate_distance_queries();
+  }
+
+  // --- predicates -------------------------------------------------------------------------
+  bool is_constrained(EdgeIndex e) const {
+    if (mesh_.is_border(e)) return true;
+    const std::uint32_t a = fine_id_[mesh_.vertex(e, 0)], b = fine_id_[mesh_.vertex(e, 1)];
+    if (a == kNoFineVertex || b == kNoFineVertex) return false;
+    const std::array<std::uint32_t, 2> key{std::min(a, b), std::max(a, b)};
+    return std::binary_search(in_.feature_edge_list.begin(), in_.feature_edge_list.end(), key);
+  }
+
+  /// An interior edge between two fixed vertices on one curve or one box face would run along a
+  /// neighbouring patch and cut through it: operations must not create one.
+  bool is_bad_chord(VertexIndex a, VertexIndex b) const {
+    if (!fixed_[a] || !fixed_[b]) return false;
+    const Point &pa = mesh_.point(a), &pb = mesh_.point(b);
+    for (int k = 0; k < 3; ++k) {
+      if ((pa[k] == 0 && pb[k] == 0) ||
+          (pa[k] == in_.box_extent[k] && pb[k] == in_.box_extent[k])) {
+        return true;
+      }
+    }
+    using Entry = std::pair<std::uint32_t, std::uint32_t>;
+    const auto ra = std::equal_range(in_.vertex_curves.begin(), in_.vertex_curves.end(),
+                                     Entry{fine_id_[a], 0}, [](const Entry& x, const Entry& y) {
+                                       return x.first < y.first;
+                                     });
+    const auto rb = std::equal_range(in_.vertex_curves.begin(), in_.vertex_curves.end(),
+                                     Entry{fine_id_[b], 0}, [](const Entry& x, const Entry& y) {
+                                       return x.first < y.first;
+                                     });
+    for (auto i = ra.first; i != ra.second; ++i) {
+      for (auto j = rb.first; j != rb.second; ++j) {
+        if (i->second == j->second) return true;
+      }
+    }
+    return false;
+  }
+
+  double length(EdgeIndex e) const {
+    return std::sqrt(CGAL::squared_distance(mesh_.point(mesh_.vertex(e, 0)),
+                                            mesh_.point(mesh_.vertex(e, 1))));
+  }
+
+  double target(EdgeIndex e) const {
+    return target_at(in_.size, CGAL::midpoint(mesh_.point(mesh_.vertex(e, 0)),
+                                              mesh_.point(mesh_.vertex(e, 1))));
+  }
+
+  Vector face_normal(FaceIndex f, VertexIndex moved, const Point& at) const {
+    Point p[3];
+    int k = 0;
+    for (VertexIndex v : mesh_.vertices_around_face(mesh_.halfedge(f))) {
+      p[k++] = v == moved ? at : mesh_.point(v);
+    }
+    return CGAL::cross_product(p[1] - p[0], p[2] - p[0]);
+  }
+
+  /// True when moving `v` to `to` (faces in `skip` ignored, they disappear) keeps every incident
+  /// face non-degenerate and turns no normal by more than the allowed angle; with `guard_angles`
+  /// also when it leaves no face with an angle below kMinCollapseAngleDeg that was not there.
+  bool move_keeps_orientation(VertexIndex v, const Point& to, bool guard_angles,
+                              FaceIndex skip0 = Mesh::null_face(),
+                              FaceIndex skip1 = Mesh::null_face()) const {
+    for (FaceIndex f : mesh_.faces_around_target(mesh_.halfedge(v))) {
+      if (f == Mesh::null_face() || f == skip0 || f == skip1) continue;
+      const Vector before = face_normal(f, v, mesh_.point(v));
+      const Vector after = face_normal(f, v, to);
+      const double lb = std::sqrt(before.squared_length()), la = std::sqrt(after.squared_length());
+      if (!(la > 1e-12 * (lb + 1.0))) return false;
+      if (before * after < cos_max_turn_ * la * lb) return false;
+      if (guard_angles) {
+        const double angle_after = face_min_angle(f, v, to);
+        if (angle_after < kMinCollapseAngleDeg && angle_after < face_min_angle(f, v, mesh_.point(v))) {
+          return false;
+        }
+      }
+    }
+    return true;
+  }
+
+  double face_min_angle(FaceIndex f, VertexIndex moved, const Point& at) const {
+    Point p[3];
+    int k = 0;
+    for (VertexIndex v : mesh_.vertices_around_face(mesh_.halfedge(f))) {
+      p[k++] = v == moved ? at : mesh_.point(v);
+    }
+    return min_angle_deg(p[0], p[1], p[2]);
+  }
+
+  /// Collapses edge (from -> to): `from` disappears, `to` keeps its position and properties.
+  bool try_collapse(HalfedgeIndex h, bool check_length) {
+    const VertexIndex from = mesh_.source(h), to = mesh_.target(h);
+    const EdgeIndex e = mesh_.edge(h);
+    if (!CGAL::Euler::does_satisfy_link_condition(e, mesh_)) return false;
+    if (!mesh_.is_border(e) && mesh_.is_border(from) && mesh_.is_border(to)) return false;
+    const Point target_point = mesh_.point(to);
+    for (HalfedgeIndex out : CGAL::halfedges_around_source(from, mesh_)) {
+      const VertexIndex w = mesh_.target(out);
+      if (w == to || is_constrained(mesh_.edge(out))) continue;  // constrained: becomes a curve edge
+      if (!CGAL::halfedge(to, w, mesh_).second && is_bad_chord(to, w)) return false;
+    }
+    if (check_length) {
+      // No sliver may appear: every triangle that `from` leaves behind keeps a decent angle.
+      for (HalfedgeIndex hh : CGAL::halfedges_around_target(from, mesh_)) {
+        const FaceIndex f = mesh_.face(hh);
+        if (f == Mesh::null_face() || f == mesh_.face(h) || f == mesh_.face(mesh_.opposite(h))) {
+          continue;
+        }
+        const Point& p1 = mesh_.point(mesh_.source(hh));
+        const Point& p2 = mesh_.point(mesh_.target(mesh_.next(hh)));
+        if (min_angle_deg(target_point, p2, p1) < kMinCollapseAngleDeg) return false;
+      }
+      for (VertexIndex w : mesh_.vertices_around_target(mesh_.halfedge(from))) {
+        if (w == to) continue;
+        const Point& pw = mesh_.point(w);
+        const double h = target_at(in_.size, CGAL::midpoint(pw, target_point));
+        if (std::sqrt(CGAL::squared_distance(pw, target_point)) > in_.options.split_above * h) {
+          return false;
+        }
+      }
+    }
+    if (!move_keeps_orientation(from, target_point, false, mesh_.face(h),
+                                mesh_.face(mesh_.opposite(h)))) {
+      return false;
+    }
+    const std::uint32_t fine = fine_id_[to];
+    const bool fixed = fixed_[to];
+    const VertexIndex kept = CGAL::Euler::collapse_edge(e, mesh_);
+    mesh_.point(kept) = target_point;
+    fine_id_[kept] = fine;
+    fixed_[kept] = fixed;
+    return true;
+  }
+
+  // --- curve coarsening -------------------------------------------------------------------
+  void coarsen_curves(std::vector<std::uint32_t>& failed) {
+    // Fine vertex -> its mesh vertex (unique for vertices that are not kept corners).
+    std::map<std::uint32_t, VertexIndex> by_fine;
+    for (VertexIndex v : mesh_.vertices()) {
+      if (fine_id_[v] != kNoFineVertex) by_fine[fine_id_[v]] = v;
+    }
+    for (const auto& chain : in_.network.curves) {
+      for (std::size_t i = 1; i + 1 < chain.size(); ++i) {
+        const std::uint32_t u = chain[i];
+        if (in_.keep[u]) continue;
+        auto it = by_fine.find(u);
+        if (it == by_fine.end()) continue;  // curve not on this patch
+        const VertexIndex vu = it->second;
+        const std::uint32_t anchor = in_.anchor[u];
+        HalfedgeIndex toward = Mesh::null_halfedge();
+        for (HalfedgeIndex h : CGAL::halfedges_around_source(vu, mesh_)) {
+          if (fine_id_[mesh_.target(h)] == anchor) toward = h;
+        }
+        if (toward == Mesh::null_halfedge() || !try_collapse(toward, false)) {
+          failed.push_back(u);
+          continue;
+        }
+        by_fine.erase(it);
+      }
+    }
+  }
+
+  // --- isotropic remeshing with springs ---------------------------------------------------
+  void split_long_edges() {
+    for (std::size_t i = 0; i < mesh_.num_edges(); ++i) {
+      const EdgeIndex e(static_cast<Mesh::size_type>(i));
+      if (mesh_.is_removed(e) || is_constrained(e)) continue;
+      if (length(e) <= in_.options.split_above * target(e)) continue;
+      const HalfedgeIndex h = mesh_.halfedge(e);
+      const Point mid = CGAL::midpoint(mesh_.point(mesh_.source(h)), mesh_.point(mesh_.target(h)));
+      const HalfedgeIndex hnew = CGAL::Euler::split_edge(h, mesh_);
+      mesh_.point(mesh_.target(hnew)) = mid;
+      CGAL::Euler::split_face(hnew, mesh_.next(mesh_.next(hnew)), mesh_);
+      const HalfedgeIndex other = mesh_.opposite(h);
+      CGAL::Euler::split_face(other, mesh_.next(mesh_.next(other)), mesh_);
+    }
+  }
+
+  void collapse_short_edges() {
+    for (std::size_t i = 0; i < mesh_.num_edges(); ++i) {
+      const EdgeIndex e(static_cast<Mesh::size_type>(i));
+      if (mesh_.is_removed(e) || is_constrained(e)) continue;
+      if (length(e) >= in_.options.collapse_below * target(e)) continue;
+      const HalfedgeIndex h = mesh_.halfedge(e);
+      const VertexIndex a = mesh_.source(h), b = mesh_.target(h);
+      if (fixed_[a] && fixed_[b]) continue;
+      // Remove a movable vertex; keep a fixed or border one in place.
+      if (!fixed_[a] && !(mesh_.is_border(a) && !mesh_.is_border(b))) {
+        if (try_collapse(h, true)) continue;
+      }
+      if (!fixed_[b] && !(mesh_.is_border(b) && !mesh_.is_border(a))) {
+        try_collapse(mesh_.opposite(h), true);
+      }
+    }
+  }
+
+  int valence_target(VertexIndex v) const { return mesh_.is_border(v) ? 4 : 6; }
+
+  enum class FlipGoal { kValence, kAngles };
+
+  /// Flips interior edges toward regular valence (6 inside, 4 on the boundary) or, for kAngles,
+  /// wherever the smallest angle of the two triangles grows (max-min angle, Delaunay-like).
+  void flip_edges(FlipGoal goal) {
+    for (std::size_t i = 0; i < mesh_.num_edges(); ++i) {
+      const EdgeIndex e(static_cast<Mesh::size_type>(i));
+      if (mesh_.is_removed(e) || is_constrained(e)) continue;
+      const HalfedgeIndex h = mesh_.halfedge(e), o = mesh_.opposite(h);
+      const VertexIndex a = mesh_.target(h), b = mesh_.target(o);
+      const VertexIndex c = mesh_.target(mesh_.next(h)), d = mesh_.target(mesh_.next(o));
+      if (c == d || CGAL::halfedge(c, d, mesh_).second || is_bad_chord(c, d)) continue;
+      const Point &pa = mesh_.point(a), &pb = mesh_.point(b), &pc = mesh_.point(c),
+                  &pd = mesh_.point(d);
+      const double angle_before = std::min(min_angle_deg(pb, pa, pc), min_angle_deg(pa, pb, pd));
+      const double angle_after = std::min(min_angle_deg(pa, pc, pd), min_angle_deg(pc, pb, pd));
+      if (goal == FlipGoal::kValence) {
+        auto deviation = [&](VertexIndex v, int delta) {
+          return std::abs(static_cast<int>(mesh_.degree(v)) + delta - valence_target(v));
+        };
+        const int before = deviation(a, 0) + deviation(b, 0) + deviation(c, 0) + deviation(d, 0);
+        const int after = deviation(a, -1) + deviation(b, -1) + deviation(c, 1) + deviation(d, 1);
+        if (after >= before) continue;
+        if (angle_after < std::min(angle_before, 20.0)) continue;  // no valence for a sliver
+      } else if (!(angle_after > angle_before + 1e-6)) {
+        continue;
+      }
+      // The new triangles (a, c, d) and (c, b, d) must keep the old pair's orientation, unfolded.
+      const Vector n_old = CGAL::cross_product(pa - pb, pc - pb) +
+                           CGAL::cross_product(pb - pa, pd - pa);
+      const Vector n1 = CGAL::cross_product(pc - pa, pd - pa);
+      const Vector n2 = CGAL::cross_product(pb - pc, pd - pc);
+      const double l1 = std::sqrt(n1.squared_length()), l2 = std::sqrt(n2.squared_length());
+      const double lo = std::sqrt(n_old.squared_length());
+      if (!(l1 > 0 && l2 > 0 && lo > 0)) continue;
+      if (n1 * n_old < cos_max_turn_ * l1 * lo || n2 * n_old < cos_max_turn_ * l2 * lo) continue;
+      if (n1 * n2 < cos_max_turn_ * l1 * l2) continue;
+      CGAL::Euler::flip_edge(h, mesh_);
+    }
+  }
+
+  Vector vertex_normal(VertexIndex v) const {
+    Vector n(0, 0, 0);
+    for (FaceIndex f : mesh_.faces_around_target(mesh_.halfedge(v))) {
+      if (f != Mesh::null_face()) n = n + face_normal(f, v, mesh_.point(v));
+    }
+    return unit(n);
+  }
+
+  /// The truss: every edge a spring with rest length h; a movable vertex moves along the
+  /// tangential part of its net force, then back onto the fine surface. Jacobi-style update.
+  void relax() {
+    std::vector<std::pair<VertexIndex, Point>> moves;
+    for (VertexIndex v : mesh_.vertices()) {
+      if (fixed_[v] || mesh_.is_border(v)) continue;
+      const Point& p = mesh_.point(v);
+      Vector force(0, 0, 0);
+      for (VertexIndex w : mesh_.vertices_around_target(mesh_.halfedge(v))) {
+        const Vector e = mesh_.point(w) - p;
+        const double len = std::sqrt(e.squared_length());
+        if (len <= 0) continue;
+        const double rest = target_at(in_.size, CGAL::midpoint(p, mesh_.point(w)));
+        force = force + e * ((len - rest) / len);
+      }
+      const Vector n = vertex_normal(v);
+      force = force - n * (force * n);
+      const Point moved = p + force * in_.options.spring_step;
+      moves.emplace_back(v, tree_.closest_point(moved));
+    }
+    for (const auto& [v, to] : moves) {
+      if (move_keeps_orientation(v, to, true)) mesh_.point(v) = to;
+    }
+  }
+
+  // --- output -----------------------------------------------------------------------------
+  void export_result(PatchResult& out) const {
+    std::map<VertexIndex, std::uint32_t> local;
+    for (VertexIndex v : mesh_.vertices()) {
+      if (fine_id_[v] != kNoFineVertex) continue;
+      local[v] = static_cast<std::uint32_t>(out.points.size() / 3);
+      const Point& p = mesh_.point(v);
+      out.points.insert(out.points.end(), {p.x(), p.y(), p.z()});
+    }
+    for (FaceIndex f : mesh_.faces()) {
+      for (VertexIndex v : mesh_.vertices_around_face(mesh_.halfedge(f))) {
+        if (fine_id_[v] != kNoFineVertex) {
+          out.corners.emplace_back(true, fine_id_[v]);
+        } else {
+          out.corners.emplace_back(false, local.at(v));
+        }
+      }
+    }
+  }
+
+  const SharedInput& in_;
+  Mesh mesh_;
+  Mesh::Property_map<VertexIndex, std::uint32_t> fine_id_;
+  Mesh::Property_map<VertexIndex, bool> fixed_;
+  TriangleList surface_;
+  AabbTree tree_;
+  double cos_max_turn_ = 0.5;
+};
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
+}
+
+}  // namespace
+
+SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& network,
+                              const SizeField& size, const RemeshOptions& options,
+                              RemeshStats* stats) {
+  // Patches: triangle lists per SidePair, in SidePair order.
+  std::map<SidePair, std::vector<std::uint32_t>> patch_map;
+  for (std::uint32_t t = 0; t < fine.triangle_count(); ++t) patch_map[fine.sides[t]].push_back(t);
+  std::vector<std::pair<SidePair, std::vector<std::uint32_t>>> patches(patch_map.begin(),
+                                                                        patch_map.end());
+  patch_map.clear();
+
+  std::vector<std::uint8_t> keep = resample_curves(fine, network, size, {});
+  std::vector<PatchResult> results(patches.size());
+  const auto feature_edge_list = feature_edges(fine);
+  int round = 0;
+  for (;; ++round) {
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> vertex_curves;
+  for (std::uint32_t c = 0; c < network.curves.size(); ++c) {
+    for (std::uint32_t v : network.curves[c]) vertex_curves.emplace_back(v, c);
+  }
+  std::sort(vertex_curves.begin(), vertex_curves.end());
+  vertex_curves.erase(std::unique(vertex_curves.begin(), vertex_curves.end()), vertex_curves.end());
+  std::array<double, 3> box_extent{0, 0, 0};
+  for (std::size_t i = 0; i < fine.points.size(); ++i) {
+    box_extent[i % 3] = std::max(box_extent[i % 3], fine.points[i]);
+  }
+  SharedInput in{fine, network, size, options, feature_edge_list, {}, keep, vertex_curves,
+                 box_extent};
+    in.anchor.assign(fine.vertex_count(), kNoFineVertex);
+    for (const auto& chain : network.curves) {
+      std::uint32_t last_kept = chain.front();
+      for (std::size_t i = 1; i < chain.size(); ++i) {
+        if (keep[chain[i]]) {
+          last_kept = chain[i];
+        } else {
+          in.anchor[chain[i]] = last_kept;
+        }
+      }
+    }
+    // Patches are independent: a shared counter hands them to the worker threads.
+    std::atomic<std::size_t> next{0};
+    std::mutex error_mutex;
+    std::string error;
+    auto worker = [&]() {
+      for (std::size_t p; (p = next.fetch_add(1)) < patches.size();) {
+        try {
+          results[p] = PatchRemesher(in, patches[p].second).run();
+        } catch (const std::exception& ex) {
+          std::lock_guard<std::mutex> lock(error_mutex);
+          if (error.empty()) error = ex.what();
+        }
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int t = 1; t < std::max(1, options.threads); ++t) pool.emplace_back(worker);
+    worker();
+    for (auto& th : pool) th.join();
+    if (!error.empty()) throw MeshingError(error);
+
+    bool any_failed = false;
+    for (const auto& r : results) {
+      for (std::uint32_t u : r.failed_curve_vertices) {
+        keep[u] = 1;
+        any_failed = true;
+      }
+    }
+    if (!any_failed) break;
+    if (round >= 20) throw MeshingError("surface remeshing: curve coarsening did not converge");
+  }
+
+  // Canonical numbering: kept curve vertices by fine index, then each patch's own vertices.
+  SurfaceComplex out;
+  std::vector<std::uint32_t> sized_id(fine.vertex_count(), kNoFineVertex);
+  std::size_t kept_count = 0;
+  for (std::uint32_t v = 0; v < fine.vertex_count(); ++v) {
+    if (!keep[v] || !network.on_curve[v]) continue;
+    sized_id[v] = static_cast<std::uint32_t>(out.vertex_count());
+    out.points.insert(out.points.end(), fine.points.begin() + 3 * v, fine.points.begin() + 3 * v + 3);
+    ++kept_count;
+  }
+  for (std::size_t p = 0; p < patches.size(); ++p) {
+    const auto base = static_cast<std::uint32_t>(out.vertex_count());
+    const PatchResult& r = results[p];
+    out.points.insert(out.points.end(), r.points.begin(), r.points.end());
+    for (std::size_t c = 0; c < r.corners.size(); ++c) {
+      const auto [is_fine, id] = r.corners[c];
+      out.triangles.push_back(is_fine ? sized_id[id] : base + id);
+      if (c % 3 == 2) out.sides.push_back(patches[p].first);
+    }
+  }
+
+  if (stats) {
+    stats->patches = patches.size();
+    stats->curves = network.curves.size();
+    stats->curve_vertices_kept = kept_count;
+    stats->curve_rounds = round + 1;
+    double min_angle = 180, sum = 0;
+    std::vector<double> ratios;
+    for (std::size_t t = 0; t < out.triangle_count(); ++t) {
+      const double* p[3];
+      for (int k = 0; k < 3; ++k) p[k] = &out.points[3 * out.triangles[3 * t + k]];
+      const double a = min_angle_deg(Point(p[0][0], p[0][1], p[0][2]), Point(p[1][0], p[1][1], p[1][2]),
+                                     Point(p[2][0], p[2][1], p[2][2]));
+      if (a < min_angle) {
+        min_angle = a;
+        for (int j = 0; j < 3; ++j) stats->worst_triangle_at[j] = (p[0][j] + p[1][j] + p[2][j]) / 3;
+        stats->worst_triangle_sides = out.sides[t];
+        if (getenv("SEISTET_DEBUG")) for (int k = 0; k < 3; ++k) fprintf(stderr, "DEBUG v%u fixed=%d (%g %g %g)\n", out.triangles[3*t+k], out.triangles[3*t+k] < kept_count, p[k][0], p[k][1], p[k][2]);
+      }
+      stats->triangles_below_20_deg += a < 20;
+      sum += a;
+      for (int k = 0; k < 3; ++k) {
+        const double* q = p[(k + 1) % 3];
+        double mid[3], len2 = 0;
+        for (int j = 0; j < 3; ++j) {
+          mid[j] = 0.5 * (p[k][j] + q[j]);
+          len2 += (q[j] - p[k][j]) * (q[j] - p[k][j]);
+        }
+        double h;
+        size.size_at(mid, 1, &h);
+        ratios.push_back(std::sqrt(len2) / h);
+      }
+    }
+    stats->min_angle_deg = out.triangle_count() ? min_angle : 0;
+    stats->mean_min_angle_deg = out.triangle_count() ? sum / out.triangle_count() : 0;
+    stats->edge_ratio_p05 = percentile(ratios, 0.05);
+    stats->edge_ratio_p50 = percentile(ratios, 0.50);
+    stats->edge_ratio_p95 = percentile(ratios, 0.95);
+  }
+  return out;
+}
+
+}  // namespace seistet::interfaces

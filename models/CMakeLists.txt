@@ -1,0 +1,4 @@
+add_library(seistet_models builtin_models.cpp)
+target_include_directories(seistet_models PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(seistet_models PUBLIC seistet_core)
+seistet_warnings(seistet_models)

@@ -1,0 +1,3 @@
+add_executable(seistet main.cpp)
+target_link_libraries(seistet PRIVATE seistet_pipeline seistet_mpi CLI11::CLI11 fmt::fmt)
+seistet_warnings(seistet)

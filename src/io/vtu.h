@@ -1,0 +1,19 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+// VTK XML unstructured grid writer.
+
+#include <string>
+
+#include "core/tet_mesh.h"
+
+namespace seistet::io {
+
+/// Writes the mesh as VTK XML UnstructuredGrid 1.0, binary appended (raw, UInt64 header), model
+/// coordinates (origin added) as Float64, connectivity and offsets Int64, cell data Int32
+/// "region", Float32 "velocity" and Float32 "target_size" (each only when non-empty). Written
+/// under `path + ".tmp-<pid>"` and renamed on success. Throws InputError naming the path on I/O
+/// failure (nothing is left behind), std::invalid_argument for an inconsistent mesh (per-tet array
+/// sizes, vertex indices).
+void write_vtu(const TetMesh& mesh, const std::string& path);
+
+}  // namespace seistet::io

@@ -1,0 +1,3 @@
+add_library(seistet_quality quality.cpp)
+target_link_libraries(seistet_quality PUBLIC seistet_core PRIVATE nlohmann_json::nlohmann_json)
+seistet_warnings(seistet_quality)

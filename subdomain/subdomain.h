@@ -1,0 +1,59 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+// Subdomains: each region's closed boundary, and its tetrahedralization as an independent task.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "interfaces/interface_complex.h"
+#include "interfaces/size_field.h"
+
+namespace seistet::subdomain {
+
+/// Input of one independent volume-meshing task.
+struct SubdomainInput {
+  std::int32_t region = 0;
+  std::vector<std::uint64_t> vertex_ids;  ///< global ids of the boundary vertices, ascending
+  std::vector<double> points;             ///< 3 per boundary vertex, in vertex_ids order
+  std::vector<std::uint32_t> triangles;   ///< 3 per face, indices into points, outward normals
+  std::vector<double> holes;              ///< 3 per cavity (inner shell): a point inside it
+  double enclosed_volume = 0;             ///< volume inside the shells (outer minus cavities)
+};
+
+/// Assembles each region's outward-oriented boundary from the patches of the sized complex
+/// (triangles with the region `below` as they are, `above` reversed). Shells with negative
+/// enclosed volume are cavities (inclusions of other regions) and get a hole point.
+/// Throws MeshingError if a region has no boundary.
+std::vector<SubdomainInput> assemble_subdomains(const interfaces::SurfaceComplex& sized,
+                                                std::int32_t region_count);
+
+struct VolumeOptions {
+  /// TetGen -q radius-edge bound and minimum dihedral angle (degrees) for refinement.
+  double max_radius_edge = 1.4;
+  double min_dihedral_deg = 12;
+  /// A tet is refined while its volume exceeds this times that of a regular tet with edge h at
+  /// its centroid. Calibrated so that the mean edge length meets h (median ratio ~ 1).
+  double volume_factor = 1.5;
+  /// TetGen mesh optimisation level (-O), 0..10.
+  int optimisation_level = 3;
+};
+
+/// Tets of one subdomain. Vertex numbering: 0 .. B-1 are the input boundary vertices in input
+/// order, B .. B+I-1 the interior vertices in `interior_points` order.
+struct SubdomainMesh {
+  std::int32_t region = 0;
+  std::size_t boundary_vertex_count = 0;
+  std::vector<double> interior_points;  ///< 3 per interior vertex
+  std::vector<std::uint32_t> tets;      ///< 4 per tet, local numbering as above
+  double seconds = 0;
+};
+
+/// Tetrahedralizes the closed boundary with TetGen (-p -Y: boundary kept exactly, -q quality,
+/// optimisation), refining by the size field sampled at each tet's centroid. Thread-safe for
+/// different inputs. Throws MeshingError naming the region when TetGen fails or changes the
+/// boundary.
+SubdomainMesh mesh_subdomain(const SubdomainInput& input, const interfaces::SizeField& size,
+                             const VolumeOptions& options);
+
+}  // namespace seistet::subdomain

@@ -1,0 +1,135 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include <tetgen.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "core/errors.h"
+#include "subdomain/subdomain.h"
+
+namespace seistet::subdomain {
+namespace {
+
+/// TetGen's sizing callback takes no user pointer, so the sizing of the call in progress on this
+/// thread is reached through this thread-local pointer (set and cleared by SizingScope).
+struct Sizing {
+  const interfaces::SizeField* size;
+  double volume_factor;
+};
+thread_local const Sizing* active_sizing = nullptr;
+
+class SizingScope {
+ public:
+  explicit SizingScope(const Sizing* s) { active_sizing = s; }
+  ~SizingScope() { active_sizing = nullptr; }
+  SizingScope(const SizingScope&) = delete;
+  SizingScope& operator=(const SizingScope&) = delete;
+};
+
+/// Volume of the regular tet with edge h.
+double regular_volume(double h) { return h * h * h / (6.0 * std::sqrt(2.0)); }
+
+bool tet_too_big(REAL* a, REAL* b, REAL* c, REAL* d, REAL* /*edge_lengths*/, REAL /*volume*/) {
+  const double centroid[3] = {(a[0] + b[0] + c[0] + d[0]) / 4, (a[1] + b[1] + c[1] + d[1]) / 4,
+                              (a[2] + b[2] + c[2] + d[2]) / 4};
+  double h;
+  active_sizing->size->size_at(centroid, 1, &h);
+  double u[3], v[3], w[3];
+  for (int k = 0; k < 3; ++k) {
+    u[k] = b[k] - a[k];
+    v[k] = c[k] - a[k];
+    w[k] = d[k] - a[k];
+  }
+  const double volume = std::abs(u[0] * (v[1] * w[2] - v[2] * w[1]) -
+                                 u[1] * (v[0] * w[2] - v[2] * w[0]) +
+                                 u[2] * (v[0] * w[1] - v[1] * w[0])) / 6.0;
+  return volume > active_sizing->volume_factor * regular_volume(h);
+}
+
+std::string describe_tetgen_error(int code) {
+  switch (code) {
+    case 1: return "out of memory";
+    case 2: return "internal error";
+    case 3: return "the boundary surface intersects itself";
+    case 4: return "a very small input feature size";
+    case 5: return "two very close input facets";
+    case 10: return "invalid input";
+    default: return "error code " + std::to_string(code);
+  }
+}
+
+}  // namespace
+
+SubdomainMesh mesh_subdomain(const SubdomainInput& input, const interfaces::SizeField& size,
+                             const VolumeOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  const std::string name = "subdomain of region " + std::to_string(input.region);
+  const std::size_t nb = input.points.size() / 3;
+
+  tetgenio in, out;
+  in.firstnumber = 0;
+  in.numberofpoints = static_cast<int>(nb);
+  in.pointlist = new REAL[input.points.size()];
+  std::copy(input.points.begin(), input.points.end(), in.pointlist);
+  const std::size_t nf = input.triangles.size() / 3;
+  in.numberoffacets = static_cast<int>(nf);
+  in.facetlist = new tetgenio::facet[nf];
+  for (std::size_t f = 0; f < nf; ++f) {
+    tetgenio::facet& facet = in.facetlist[f];
+    tetgenio::init(&facet);
+    facet.numberofpolygons = 1;
+    facet.polygonlist = new tetgenio::polygon[1];
+    tetgenio::init(&facet.polygonlist[0]);
+    facet.polygonlist[0].numberofvertices = 3;
+    facet.polygonlist[0].vertexlist = new int[3];
+    for (int k = 0; k < 3; ++k) {
+      facet.polygonlist[0].vertexlist[k] = static_cast<int>(input.triangles[3 * f + k]);
+    }
+  }
+  in.numberofholes = static_cast<int>(input.holes.size() / 3);
+  if (in.numberofholes > 0) {
+    in.holelist = new REAL[input.holes.size()];
+    std::copy(input.holes.begin(), input.holes.end(), in.holelist);
+  }
+  const Sizing sizing{&size, options.volume_factor};
+  in.tetunsuitable = tet_too_big;
+
+  // p: PLC; Y: no Steiner points on the boundary; q: quality; O: optimisation; Q: quiet.
+  char switches[128];
+  std::snprintf(switches, sizeof switches, "pYq%g/%gO%dQ", options.max_radius_edge,
+                options.min_dihedral_deg, options.optimisation_level);
+  try {
+    const SizingScope scope(&sizing);
+    tetrahedralize(switches, &in, &out);
+  } catch (int code) {
+    throw MeshingError("TetGen failed on the " + name + " (" + std::to_string(nb) + " boundary vertices, " +
+                       std::to_string(nf) + " faces): " + describe_tetgen_error(code));
+  }
+
+  // -Y keeps the input points first, in input order; anything else would break the welding.
+  if (out.numberofpoints < in.numberofpoints) {
+    throw MeshingError("TetGen dropped boundary vertices of the " + name);
+  }
+  for (std::size_t i = 0; i < input.points.size(); ++i) {
+    if (out.pointlist[i] != input.points[i]) {
+      throw MeshingError("TetGen moved or reordered boundary vertex " + std::to_string(i / 3) +
+                         " of the " + name);
+    }
+  }
+  if (out.numberofcorners != 4) throw MeshingError("TetGen returned non-linear tets");
+
+  SubdomainMesh mesh;
+  mesh.region = input.region;
+  mesh.boundary_vertex_count = nb;
+  mesh.interior_points.assign(out.pointlist + 3 * nb, out.pointlist + 3 * out.numberofpoints);
+  mesh.tets.resize(4 * static_cast<std::size_t>(out.numberoftetrahedra));
+  for (std::size_t i = 0; i < mesh.tets.size(); ++i) {
+    mesh.tets[i] = static_cast<std::uint32_t>(out.tetrahedronlist[i]);
+  }
+  mesh.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return mesh;
+}
+
+}  // namespace seistet::subdomain

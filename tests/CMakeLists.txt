@@ -1,0 +1,27 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# seistet_test(NAME LIBS...): tests/NAME.cpp as one GoogleTest executable linked to LIBS.
+function(seistet_test name)
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    SEISTET_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data"
+    SEISTET_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+endfunction()
+
+# Tests that run the command-line program.
+function(seistet_cli_test name)
+  seistet_test(${name} ${ARGN})
+  add_dependencies(${name} seistet)
+  target_compile_definitions(${name} PRIVATE SEISTET_BINARY="$<TARGET_FILE:seistet>")
+endfunction()
+
+file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/tmp)
+seistet_test(test_quality seistet_quality nlohmann_json::nlohmann_json)
+seistet_test(test_vtu seistet_io)
+seistet_test(test_rsf seistet_io seistet_models)
+seistet_test(test_models seistet_models)
+seistet_test(test_segmentation seistet_interfaces)
+seistet_test(test_size_field seistet_interfaces)

@@ -1,0 +1,244 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <regex>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "core/errors.h"
+#include "io/vtu.h"
+
+namespace seistet::io {
+namespace {
+
+namespace fs = std::filesystem;
+
+using Attributes = std::map<std::string, std::string>;
+
+Attributes parse_attributes(const std::string& element) {
+  Attributes attributes;
+  static const std::regex kAttribute(R"re((\w+)="([^"]*)")re");
+  for (auto it = std::sregex_iterator(element.begin(), element.end(), kAttribute);
+       it != std::sregex_iterator(); ++it)
+    attributes[(*it)[1]] = (*it)[2];
+  return attributes;
+}
+
+// Minimal reader for what write_vtu produces: the XML text up to <AppendedData>, the DataArray
+// elements by name, and the raw appended bytes after the '_' marker.
+struct VtuFile {
+  std::string text;
+  std::string header;
+  Attributes vtk_file;
+  std::map<std::string, Attributes> arrays;
+  std::size_t appended_start = 0;
+
+  explicit VtuFile(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::ostringstream contents;
+    contents << in.rdbuf();
+    text = contents.str();
+    const std::size_t appended = text.find("<AppendedData");
+    if (appended == std::string::npos) throw std::runtime_error("no <AppendedData> in " + path);
+    header = text.substr(0, appended);
+    const std::size_t vtk_file_start = header.find("<VTKFile");
+    vtk_file = parse_attributes(header.substr(vtk_file_start, header.find('>', vtk_file_start)));
+    static const std::regex kDataArray(R"re(<DataArray [^>]*>)re");
+    for (auto it = std::sregex_iterator(header.begin(), header.end(), kDataArray);
+         it != std::sregex_iterator(); ++it) {
+      Attributes attributes = parse_attributes(it->str());
+      arrays[attributes.at("Name")] = attributes;
+    }
+    const std::size_t tag_end = text.find('>', appended);
+    if (parse_attributes(text.substr(appended, tag_end - appended)).at("encoding") != "raw")
+      throw std::runtime_error("appended data not raw");
+    appended_start = text.find('_', tag_end) + 1;
+  }
+
+  // End of a block in the file: its offset, the UInt64 byte count and the data.
+  std::size_t block_end(const std::string& name) const {
+    return appended_start + std::stoull(arrays.at(name).at("offset")) + sizeof(std::uint64_t) +
+           block_bytes(name);
+  }
+
+  std::uint64_t block_bytes(const std::string& name) const {
+    std::uint64_t bytes;
+    std::memcpy(&bytes, text.data() + appended_start + std::stoull(arrays.at(name).at("offset")),
+                sizeof bytes);
+    return bytes;
+  }
+
+  template <typename T>
+  std::vector<T> values(const std::string& name) const {
+    const std::uint64_t bytes = block_bytes(name);
+    if (bytes % sizeof(T) != 0 || block_end(name) > text.size())
+      throw std::runtime_error("bad block " + name);
+    std::vector<T> result(bytes / sizeof(T));
+    std::memcpy(result.data(), text.data() + block_end(name) - bytes, bytes);
+    return result;
+  }
+};
+
+// Two tets sharing face (1, 2, 3), with an origin far from zero as in real models.
+TetMesh two_tets() {
+  TetMesh mesh;
+  mesh.origin = {500000.5, 4000000.25, -1500};
+  mesh.coords = {0, 0, 0, 10, 0, 0, 0, 10, 0, 0, 0, 10, 10, 10, 10};
+  mesh.tets = {0, 1, 2, 3, 1, 4, 2, 3};
+  mesh.region = {3, -7};
+  mesh.velocity = {1500.5f, 4321.25f};
+  mesh.target_size = {12.5f, 25};
+  return mesh;
+}
+
+std::vector<std::string> files_in(const fs::path& directory) {
+  std::vector<std::string> names;
+  for (const auto& entry : fs::directory_iterator(directory))
+    names.push_back(entry.path().filename().string());
+  return names;
+}
+
+class WriteVtu : public ::testing::Test {
+ protected:
+  // A directory of its own, so that temp files of other tests cannot be mistaken for ours.
+  void SetUp() override {
+    directory_ = fs::path(SEISTET_TEST_TMP) /
+                 ("test_vtu-" + std::to_string(::getpid()) + "-" +
+                  ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(directory_);
+    fs::create_directories(directory_);
+  }
+  void TearDown() override { fs::remove_all(directory_); }
+
+  fs::path directory_;
+};
+
+TEST_F(WriteVtu, TwoTetsReadBack) {
+  const TetMesh mesh = two_tets();
+  const std::string path = (directory_ / "two.vtu").string();
+  write_vtu(mesh, path);
+  EXPECT_EQ(files_in(directory_), std::vector<std::string>{"two.vtu"});
+
+  const VtuFile file(path);
+  EXPECT_EQ(file.vtk_file.at("type"), "UnstructuredGrid");
+  EXPECT_EQ(file.vtk_file.at("version"), "1.0");
+  EXPECT_EQ(file.vtk_file.at("header_type"), "UInt64");
+  EXPECT_EQ(file.vtk_file.at("byte_order"), "LittleEndian");
+  EXPECT_NE(file.header.find(R"(<Piece NumberOfPoints="5" NumberOfCells="2">)"), std::string::npos);
+
+  const std::map<std::string, std::string> expected_types = {
+      {"Points", "Float64"},     {"connectivity", "Int64"}, {"offsets", "Int64"},
+      {"types", "UInt8"},        {"region", "Int32"},       {"velocity", "Float32"},
+      {"target_size", "Float32"}};
+  ASSERT_EQ(file.arrays.size(), expected_types.size());
+  for (const auto& [name, type] : expected_types) {
+    EXPECT_EQ(file.arrays.at(name).at("type"), type) << name;
+    EXPECT_EQ(file.arrays.at(name).at("format"), "appended") << name;
+  }
+  EXPECT_EQ(file.arrays.at("Points").at("NumberOfComponents"), "3");
+
+  const std::vector<double> points = file.values<double>("Points");
+  ASSERT_EQ(points.size(), mesh.coords.size());
+  for (std::size_t i = 0; i < points.size(); ++i)
+    EXPECT_EQ(points[i], mesh.coords[i] + mesh.origin[i % 3]) << i;
+  EXPECT_EQ(file.values<std::int64_t>("connectivity"),
+            (std::vector<std::int64_t>{0, 1, 2, 3, 1, 4, 2, 3}));
+  EXPECT_EQ(file.values<std::int64_t>("offsets"), (std::vector<std::int64_t>{4, 8}));
+  EXPECT_EQ(file.values<std::uint8_t>("types"), (std::vector<std::uint8_t>{10, 10}));
+  EXPECT_EQ(file.values<std::int32_t>("region"), mesh.region);
+  EXPECT_EQ(file.values<float>("velocity"), mesh.velocity);
+  EXPECT_EQ(file.values<float>("target_size"), mesh.target_size);
+
+  // The XML closes right after the last block.
+  EXPECT_EQ(file.text.substr(file.block_end("target_size")), "\n  </AppendedData>\n</VTKFile>\n");
+}
+
+TEST_F(WriteVtu, OptionalCellDataIsLeftOut) {
+  TetMesh mesh = two_tets();
+  mesh.target_size.clear();
+  mesh.velocity.clear();
+  const std::string path = (directory_ / "no_target.vtu").string();
+  write_vtu(mesh, path);
+  const VtuFile file(path);
+  EXPECT_EQ(file.arrays.count("target_size"), 0u);
+  EXPECT_EQ(file.arrays.count("velocity"), 0u);
+  EXPECT_EQ(file.values<std::int32_t>("region"), mesh.region);
+}
+
+TEST_F(WriteVtu, ReplacesAnExistingFile) {
+  const std::string path = (directory_ / "again.vtu").string();
+  std::ofstream(path) << "old contents";
+  TetMesh mesh = two_tets();
+  write_vtu(mesh, path);
+  EXPECT_EQ(VtuFile(path).values<std::int32_t>("region"), mesh.region);
+  EXPECT_EQ(files_in(directory_), std::vector<std::string>{"again.vtu"});
+}
+
+TEST_F(WriteVtu, UnwritablePathThrowsInputErrorNamingIt) {
+  const std::string path = "/nonexistent/dir/x.vtu";
+  try {
+    write_vtu(two_tets(), path);
+    FAIL() << "no exception";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find(path), std::string::npos) << error.what();
+  }
+  EXPECT_FALSE(fs::exists("/nonexistent/dir"));
+}
+
+TEST_F(WriteVtu, FailedRenameLeavesNothing) {
+  // Renaming a file onto a non-empty directory fails after all data have been written.
+  const fs::path target = directory_ / "occupied.vtu";
+  fs::create_directories(target / "inside");
+  EXPECT_THROW(write_vtu(two_tets(), target.string()), InputError);
+  EXPECT_EQ(files_in(directory_), std::vector<std::string>{"occupied.vtu"});
+  EXPECT_TRUE(fs::is_directory(target));
+}
+
+TEST_F(WriteVtu, InconsistentMeshIsRejectedWithoutLeftovers) {
+  TetMesh mesh = two_tets();
+  mesh.tets[6] = 5;  // only 5 vertices
+  EXPECT_THROW(write_vtu(mesh, (directory_ / "bad.vtu").string()), std::invalid_argument);
+  mesh = two_tets();
+  mesh.velocity.pop_back();
+  EXPECT_THROW(write_vtu(mesh, (directory_ / "bad.vtu").string()), std::invalid_argument);
+  EXPECT_TRUE(files_in(directory_).empty());
+}
+
+// The first interpreter that has meshio: the one on PATH, else Debian's (python3-meshio).
+std::string python_with_meshio() {
+  for (const char* python : {"python3", "/usr/bin/python3"})
+    if (std::system((std::string(python) + " -c 'import meshio' >/dev/null 2>&1").c_str()) == 0)
+      return python;
+  return "";
+}
+
+TEST_F(WriteVtu, ReadableByMeshio) {
+  const std::string python = python_with_meshio();
+  if (python.empty()) GTEST_SKIP() << "meshio is not installed";
+  const std::string path = (directory_ / "meshio.vtu").string();
+  write_vtu(two_tets(), path);
+  const std::string script =
+      "import sys, meshio, numpy as np\n"
+      "m = meshio.read(sys.argv[1])\n"
+      "assert m.points.shape == (5, 3), m.points.shape\n"
+      "assert np.allclose(m.points[4], [500010.5, 4000010.25, -1490])\n"
+      "assert m.cells[0].type == 'tetra' and m.cells[0].data.tolist() == "
+      "[[0, 1, 2, 3], [1, 4, 2, 3]]\n"
+      "assert m.cell_data['region'][0].tolist() == [3, -7]\n"
+      "assert np.allclose(m.cell_data['velocity'][0], [1500.5, 4321.25])\n";
+  const std::string script_path = (directory_ / "check.py").string();
+  std::ofstream(script_path) << script;
+  EXPECT_EQ(std::system((python + " " + script_path + " " + path).c_str()), 0);
+}
+
+}  // namespace
+}  // namespace seistet::io
