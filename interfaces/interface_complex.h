@@ -39,7 +39,8 @@ struct SurfaceComplex {
 };
 
 struct SurfaceNetsOptions {
-  /// Relaxation sweeps of the dual vertices (each kept inside its grid cell).
+  /// Taubin smoothing rounds (a shrinking and an inflating step each) of the dual vertices,
+  /// each kept inside its grid cell.
   int smoothing_iterations = 8;
 };
 
@@ -47,7 +48,7 @@ struct SurfaceNetsOptions {
 /// vertex per grid cell with several labels, one quad (two triangles) per pair of neighbouring
 /// nodes with different labels, except between two outside labels. Vertices start at the mean of
 /// the label crossings on the cell's edges (midway between nodes; on the node for a box face),
-/// are relaxed within their cell (surface vertices over all neighbours, feature-curve vertices
+/// are smoothed within their cell (surface vertices over all neighbours, feature-curve vertices
 /// along their curve, corners fixed) and stay on the box faces. Every region's triangles form a
 /// closed surface when the labels are manifold (make_manifold).
 SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int32_t>& label,

@@ -181,8 +181,11 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
     std::sort(list.begin(), list.end());
     list.erase(std::unique(list.begin(), list.end()), list.end());
   }
+  // Taubin's lambda/mu steps: smooth the staircase without shrinking curved interfaces.
+  constexpr double kLambda = 0.6, kMu = -0.63;
   std::vector<double> next(out.points.size());
-  for (int it = 0; it < options.smoothing_iterations; ++it) {
+  for (int it = 0; it < 2 * options.smoothing_iterations; ++it) {
+    const double factor = it % 2 == 0 ? kLambda : kMu;
     for (std::size_t v = 0; v < nv; ++v) {
       const std::vector<std::uint32_t>* nbrs = nullptr;
       if (feature_nbrs[v].empty()) {
@@ -195,7 +198,7 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
         if (nbrs && !nbrs->empty()) {
           double s = 0;
           for (std::uint32_t w : *nbrs) s += out.points[3 * w + k];
-          target = s / nbrs->size();
+          target += factor * (s / nbrs->size() - target);
         }
         const double lo = std::max(0.0, vertex_cell[v][k] * spacing[k]);
         const double hi = std::min(extent[k], (vertex_cell[v][k] + 1) * spacing[k]);

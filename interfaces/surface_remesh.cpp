@@ -14,6 +14,7 @@
 #include <map>
 #include <mutex>
 #include <numeric>
+#include <optional>
 #include <set>
 #include <thread>
 
@@ -46,8 +47,6 @@ struct SharedInput {
   const SizeField& size;
   const RemeshOptions& options;
   const std::vector<std::array<std::uint32_t, 2>>& feature_edge_list;  // sorted
-  /// For a curve vertex that is not kept: the kept vertex before it on its curve.
-  std::vector<std::uint32_t> anchor;
   const std::vector<std::uint8_t>& keep;
   /// (fine vertex, curve index) for every curve vertex, sorted: corners are on several curves.
   const std::vector<std::pair<std::uint32_t, std::uint32_t>>& vertex_curves;
@@ -86,8 +85,10 @@ Vector unit(const Vector& v) {
 
 class PatchRemesher {
  public:
-  PatchRemesher(const SharedInput& in, const std::vector<std::uint32_t>& patch_triangles)
+  PatchRemesher(const SharedInput& in, SidePair sides,
+                const std::vector<std::uint32_t>& patch_triangles)
       : in_(in),
+        own_plane_(box_plane_of(sides)),
         fine_id_(mesh_.add_property_map<VertexIndex, std::uint32_t>("v:fine", kNoFineVertex).first),
         fixed_(mesh_.add_property_map<VertexIndex, bool>("v:fixed", false).first) {
     build(patch_triangles);
@@ -96,13 +97,22 @@ class PatchRemesher {
 
   PatchResult run() {
     PatchResult result;
-    coarsen_curves(result.failed_curve_vertices);
-    if (!result.failed_curve_vertices.empty()) return result;
+    // Coarsen the interior against the fine curves first: a curve vertex then moves onto its
+    // kept neighbour past few, distant interior vertices, so no triangle folds on the way.
+    const int before_curves = std::min(2, in_.options.iterations);
     for (int it = 0; it < in_.options.iterations; ++it) {
+      if (it == before_curves) {
+        coarsen_curves(result.failed_curve_vertices);
+        if (!result.failed_curve_vertices.empty()) return result;
+      }
       split_long_edges();
       collapse_short_edges();
       flip_edges(FlipGoal::kValence);
       for (int s = 0; s < in_.options.relaxation_steps; ++s) relax();
+    }
+    if (before_curves == in_.options.iterations) {
+      coarsen_curves(result.failed_curve_vertices);
+      if (!result.failed_curve_vertices.empty()) return result;
     }
     for (int s = 0; s < in_.options.relaxation_steps; ++s) {
       flip_edges(FlipGoal::kAngles);
@@ -180,6 +190,42 @@ class PatchRemesher {
     }
     tree_.insert(surface_.begin(), surface_.end());
     tree_.accelerate_distance_queries();
+    // Edges used by one patch triangle only are the patch boundary (its curves).
+    std::map<std::pair<std::uint32_t, std::uint32_t>, int> edge_use;
+    for (std::uint32_t t : tris) {
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t a = fine.triangles[3 * t + k], b = fine.triangles[3 * t + (k + 1) % 3];
+        ++edge_use[std::minmax(a, b)];
+      }
+    }
+    boundary_edges_.assign(tris.size(), 0);
+    for (std::size_t i = 0; i < tris.size(); ++i) {
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t a = fine.triangles[3 * tris[i] + k];
+        const std::uint32_t b = fine.triangles[3 * tris[i] + (k + 1) % 3];
+        if (edge_use[std::minmax(a, b)] == 1) boundary_edges_[i] |= 1 << k;
+      }
+    }
+  }
+
+  /// Closest point of the fine patch to `p`, or nothing when that point lies on the patch
+  /// boundary: a vertex there would sit on a curve between its sized vertices and touch the
+  /// neighbouring patch.
+  std::optional<Point> project_inside(const Point& p) const {
+    const auto [q, primitive] = tree_.closest_point_and_primitive(p);
+    const std::size_t t = static_cast<std::size_t>(primitive - surface_.begin());
+    if (boundary_edges_[t] == 0) return q;
+    const Triangle& tri = surface_[t];
+    const Vector n = CGAL::cross_product(tri[1] - tri[0], tri[2] - tri[0]);
+    const double area2 = n * n;
+    if (!(area2 > 0)) return std::nullopt;
+    for (int k = 0; k < 3; ++k) {
+      if (!(boundary_edges_[t] & (1 << k))) continue;
+      // Barycentric weight of the vertex opposite edge (k, k+1).
+      const Vector sub = CGAL::cross_product(tri[(k + 1) % 3] - tri[k], q - tri[k]);
+      if ((sub * n) / area2 < 1e-6) return std::nullopt;
+    }
+    return q;
   }
 
   // --- predicates -------------------------------------------------------------------------
@@ -191,14 +237,28 @@ class PatchRemesher {
     return std::binary_search(in_.feature_edge_list.begin(), in_.feature_edge_list.end(), key);
   }
 
-  /// An interior edge between two fixed vertices on one curve or one box face would run along a
-  /// neighbouring patch and cut through it: operations must not create one.
+  /// The box plane (axis * 2 + side) a box-face patch lies in, or -1.
+  static int box_plane_of(SidePair sides) {
+    switch (sides.below) {
+      case kBoxXMin: return 0;
+      case kBoxXMax: return 1;
+      case kBoxYMin: return 2;
+      case kBoxYMax: return 3;
+      case kBoxZMin: return 4;
+      case kBoxZMax: return 5;
+      default: return -1;
+    }
+  }
+
+  /// An interior edge between two fixed vertices on one curve, or on a box face other than the
+  /// patch's own, would run along a neighbouring patch and cut through it: operations must not
+  /// create one.
   bool is_bad_chord(VertexIndex a, VertexIndex b) const {
     if (!fixed_[a] || !fixed_[b]) return false;
     const Point &pa = mesh_.point(a), &pb = mesh_.point(b);
     for (int k = 0; k < 3; ++k) {
-      if ((pa[k] == 0 && pb[k] == 0) ||
-          (pa[k] == in_.box_extent[k] && pb[k] == in_.box_extent[k])) {
+      if (own_plane_ != 2 * k && pa[k] == 0 && pb[k] == 0) return true;
+      if (own_plane_ != 2 * k + 1 && pa[k] == in_.box_extent[k] && pb[k] == in_.box_extent[k]) {
         return true;
       }
     }
@@ -283,27 +343,26 @@ class PatchRemesher {
       if (!CGAL::halfedge(to, w, mesh_).second && is_bad_chord(to, w)) return false;
     }
     if (check_length) {
-      // No sliver may appear: every triangle that `from` leaves behind keeps a decent angle.
+      // No sliver may appear: the triangles `from` leaves behind keep a decent smallest angle,
+      // or at least the smallest angle there was around `from` before.
+      double angle_before = 180, angle_after = 180;
       for (HalfedgeIndex hh : CGAL::halfedges_around_target(from, mesh_)) {
         const FaceIndex f = mesh_.face(hh);
-        if (f == Mesh::null_face() || f == mesh_.face(h) || f == mesh_.face(mesh_.opposite(h))) {
-          continue;
-        }
+        if (f == Mesh::null_face()) continue;
         const Point& p1 = mesh_.point(mesh_.source(hh));
         const Point& p2 = mesh_.point(mesh_.target(mesh_.next(hh)));
-        if (min_angle_deg(target_point, p2, p1) < kMinCollapseAngleDeg) return false;
+        angle_before = std::min(angle_before, min_angle_deg(mesh_.point(from), p2, p1));
+        if (f == mesh_.face(h) || f == mesh_.face(mesh_.opposite(h))) continue;
+        angle_after = std::min(angle_after, min_angle_deg(target_point, p2, p1));
       }
-      for (VertexIndex w : mesh_.vertices_around_target(mesh_.halfedge(from))) {
-        if (w == to) continue;
-        const Point& pw = mesh_.point(w);
-        const double h = target_at(in_.size, CGAL::midpoint(pw, target_point));
-        if (std::sqrt(CGAL::squared_distance(pw, target_point)) > in_.options.split_above * h) {
-          return false;
-        }
-      }
+      if (angle_after < std::min(angle_before, kMinCollapseAngleDeg)) return false;
     }
     if (!move_keeps_orientation(from, target_point, false, mesh_.face(h),
                                 mesh_.face(mesh_.opposite(h)))) {
+      if (!check_length && getenv("SEISTET_DEBUG")) { fprintf(stderr, "REASON orient\n");
+        for (FaceIndex f : mesh_.faces_around_target(mesh_.halfedge(from))) { if (f == Mesh::null_face() || f == mesh_.face(h) || f == mesh_.face(mesh_.opposite(h))) continue;
+          const Vector before = face_normal(f, from, mesh_.point(from)); const Vector after = face_normal(f, from, target_point);
+          fprintf(stderr, "  face before |n|=%g after |n|=%g cos=%g\n", std::sqrt(before.squared_length()), std::sqrt(after.squared_length()), before*after/std::sqrt(before.squared_length()*after.squared_length())); } }
       return false;
     }
     const std::uint32_t fine = fine_id_[to];
@@ -316,29 +375,49 @@ class PatchRemesher {
   }
 
   // --- curve coarsening -------------------------------------------------------------------
+  /// Removes every curve vertex that is not kept, so that each stretch of a curve between kept
+  /// vertices becomes one edge, identical in every patch along the curve. Within a stretch the
+  /// order and direction of the collapses are free (they only shape this patch's interior), so
+  /// each vertex goes into whichever curve neighbour takes it without folding a triangle, over
+  /// as many passes as make progress. A stretch that still holds vertices reports its first one.
   void coarsen_curves(std::vector<std::uint32_t>& failed) {
-    // Fine vertex -> its mesh vertex (unique for vertices that are not kept corners).
-    std::map<std::uint32_t, VertexIndex> by_fine;
+    std::map<std::uint32_t, VertexIndex> by_fine;  // unique for curve vertices that are not kept
     for (VertexIndex v : mesh_.vertices()) {
       if (fine_id_[v] != kNoFineVertex) by_fine[fine_id_[v]] = v;
     }
+    auto halfedge_to = [&](VertexIndex from, std::uint32_t fine_target) {
+      for (HalfedgeIndex h : CGAL::halfedges_around_source(from, mesh_)) {
+        if (fine_id_[mesh_.target(h)] == fine_target) return h;
+      }
+      return Mesh::null_halfedge();
+    };
     for (const auto& chain : in_.network.curves) {
-      for (std::size_t i = 1; i + 1 < chain.size(); ++i) {
-        const std::uint32_t u = chain[i];
-        if (in_.keep[u]) continue;
-        auto it = by_fine.find(u);
-        if (it == by_fine.end()) continue;  // curve not on this patch
-        const VertexIndex vu = it->second;
-        const std::uint32_t anchor = in_.anchor[u];
-        HalfedgeIndex toward = Mesh::null_halfedge();
-        for (HalfedgeIndex h : CGAL::halfedges_around_source(vu, mesh_)) {
-          if (fine_id_[mesh_.target(h)] == anchor) toward = h;
+      if (!by_fine.count(chain[1]) && !in_.keep[chain[1]]) continue;  // curve not on this patch
+      std::size_t start = 0;
+      for (std::size_t end = 1; end < chain.size(); ++end) {
+        if (!in_.keep[chain[end]]) continue;
+        // The stretch chain[start] .. chain[end]: `alive` holds it, kept ends included.
+        std::vector<std::uint32_t> alive(chain.begin() + start, chain.begin() + end + 1);
+        bool progress = true;
+        while (alive.size() > 2 && progress) {
+          progress = false;
+          for (std::size_t i = 1; i + 1 < alive.size();) {
+            auto it = by_fine.find(alive[i]);
+            if (it == by_fine.end()) break;  // not on this patch
+            const HalfedgeIndex left = halfedge_to(it->second, alive[i - 1]);
+            const HalfedgeIndex right = halfedge_to(it->second, alive[i + 1]);
+            if ((left != Mesh::null_halfedge() && try_collapse(left, false)) ||
+                (right != Mesh::null_halfedge() && try_collapse(right, false))) {
+              by_fine.erase(it);
+              alive.erase(alive.begin() + static_cast<std::ptrdiff_t>(i));
+              progress = true;
+            } else {
+              ++i;
+            }
+          }
         }
-        if (toward == Mesh::null_halfedge() || !try_collapse(toward, false)) {
-          failed.push_back(u);
-          continue;
-        }
-        by_fine.erase(it);
+        if (alive.size() > 2 && by_fine.count(alive[1])) failed.push_back(alive[1]);
+        start = end;
       }
     }
   }
@@ -446,7 +525,7 @@ class PatchRemesher {
       const Vector n = vertex_normal(v);
       force = force - n * (force * n);
       const Point moved = p + force * in_.options.spring_step;
-      moves.emplace_back(v, tree_.closest_point(moved));
+      if (const auto projected = project_inside(moved)) moves.emplace_back(v, *projected);
     }
     for (const auto& [v, to] : moves) {
       if (move_keeps_orientation(v, to, true)) mesh_.point(v) = to;
@@ -474,10 +553,12 @@ class PatchRemesher {
   }
 
   const SharedInput& in_;
+  const int own_plane_;
   Mesh mesh_;
   Mesh::Property_map<VertexIndex, std::uint32_t> fine_id_;
   Mesh::Property_map<VertexIndex, bool> fixed_;
   TriangleList surface_;
+  std::vector<std::uint8_t> boundary_edges_;  // per surface_ triangle: bit k = edge (k, k+1)
   AabbTree tree_;
   double cos_max_turn_ = 0.5;
 };
@@ -502,11 +583,10 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
   patch_map.clear();
 
   std::vector<std::uint8_t> keep = resample_curves(fine, network, size, {});
+  if (getenv("SEISTET_DEBUG")) { size_t c=0; for (size_t v=0; v<keep.size(); ++v) c += keep[v] && network.on_curve[v]; fprintf(stderr, "INITIAL KEPT %zu\n", c); }
   std::vector<PatchResult> results(patches.size());
   const auto feature_edge_list = feature_edges(fine);
-  int round = 0;
-  for (;; ++round) {
-    std::vector<std::pair<std::uint32_t, std::uint32_t>> vertex_curves;
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> vertex_curves;
   for (std::uint32_t c = 0; c < network.curves.size(); ++c) {
     for (std::uint32_t v : network.curves[c]) vertex_curves.emplace_back(v, c);
   }
@@ -516,19 +596,10 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
   for (std::size_t i = 0; i < fine.points.size(); ++i) {
     box_extent[i % 3] = std::max(box_extent[i % 3], fine.points[i]);
   }
-  SharedInput in{fine, network, size, options, feature_edge_list, {}, keep, vertex_curves,
-                 box_extent};
-    in.anchor.assign(fine.vertex_count(), kNoFineVertex);
-    for (const auto& chain : network.curves) {
-      std::uint32_t last_kept = chain.front();
-      for (std::size_t i = 1; i < chain.size(); ++i) {
-        if (keep[chain[i]]) {
-          last_kept = chain[i];
-        } else {
-          in.anchor[chain[i]] = last_kept;
-        }
-      }
-    }
+  int round = 0;
+  for (;; ++round) {
+    const SharedInput in{fine, network, size, options, feature_edge_list, keep, vertex_curves,
+                         box_extent};
     // Patches are independent: a shared counter hands them to the worker threads.
     std::atomic<std::size_t> next{0};
     std::mutex error_mutex;
@@ -536,7 +607,7 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     auto worker = [&]() {
       for (std::size_t p; (p = next.fetch_add(1)) < patches.size();) {
         try {
-          results[p] = PatchRemesher(in, patches[p].second).run();
+          results[p] = PatchRemesher(in, patches[p].first, patches[p].second).run();
         } catch (const std::exception& ex) {
           std::lock_guard<std::mutex> lock(error_mutex);
           if (error.empty()) error = ex.what();
@@ -600,6 +671,7 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
         if (getenv("SEISTET_DEBUG")) for (int k = 0; k < 3; ++k) fprintf(stderr, "DEBUG v%u fixed=%d (%g %g %g)\n", out.triangles[3*t+k], out.triangles[3*t+k] < kept_count, p[k][0], p[k][1], p[k][2]);
       }
       stats->triangles_below_20_deg += a < 20;
+      if (a < 20 && getenv("SEISTET_DEBUG")) fprintf(stderr, "BAD %d|%d %.1f at %.0f %.0f %.0f\n", out.sides[t].below, out.sides[t].above, a, p[0][0], p[0][1], p[0][2]);
       sum += a;
       for (int k = 0; k < 3; ++k) {
         const double* q = p[(k + 1) % 3];

@@ -145,7 +145,9 @@ TEST(SizeField, SlowInclusionIsGradedInThreeDimensions) {
         const float ungraded = std::min(velocity(ix, iy, iz) / 10.0f, 400.0f);
         const float node = h[grid.index(ix, iy, iz)];
         EXPECT_LE(node, ungraded);
-        if (velocity(ix, iy, iz) == 1500.0f) EXPECT_EQ(node, 150.0f);
+        if (velocity(ix, iy, iz) == 1500.0f) {
+          EXPECT_EQ(node, 150.0f);  // the slow side is never lowered
+        }
       }
     }
   }
