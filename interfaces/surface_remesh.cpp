@@ -53,14 +53,16 @@ struct SharedInput {
   std::array<double, 3> box_extent;  ///< the domain box is [0, extent]
 };
 
-/// Smallest angle of triangle (a, b, c), degrees.
+/// Smallest angle of triangle (a, b, c), degrees: the one opposite the shortest edge.
 double min_angle_deg(const Point& a, const Point& b, const Point& c) {
-  auto angle = [](const Point& p, const Point& q, const Point& r) {
-    const Vector u = q - p, v = r - p;
-    const double d = std::sqrt(u.squared_length() * v.squared_length());
-    return d > 0 ? std::acos(std::clamp((u * v) / d, -1.0, 1.0)) : 0.0;
-  };
-  return std::min({angle(a, b, c), angle(b, c, a), angle(c, a, b)}) * 180.0 / M_PI;
+  const double ab = CGAL::squared_distance(a, b), bc = CGAL::squared_distance(b, c),
+               ca = CGAL::squared_distance(c, a);
+  double opposite = ab, s1 = bc, s2 = ca;
+  if (bc < opposite) opposite = bc, s1 = ab, s2 = ca;
+  if (ca < opposite) opposite = ca, s1 = ab, s2 = bc;
+  const double denom = 2 * std::sqrt(s1 * s2);
+  if (!(denom > 0)) return 0;
+  return std::acos(std::clamp((s1 + s2 - opposite) / denom, -1.0, 1.0)) * (180.0 / M_PI);
 }
 
 /// The remeshed triangles of one patch. Vertex references: a fine curve vertex (value < 2^31
@@ -129,14 +131,25 @@ class PatchRemesher {
     const auto& fine = in_.fine;
     // Fine vertices where the patch is non-manifold (several triangle fans) get one mesh vertex
     // per fan; these are always curve corners, so the copies map back to one sized vertex.
-    std::map<std::uint32_t, std::vector<std::uint32_t>> incident;  // fine vertex -> local tris
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> incident;  // (fine vertex, local tri)
+    incident.reserve(3 * tris.size());
     for (std::uint32_t t = 0; t < tris.size(); ++t) {
-      for (int k = 0; k < 3; ++k) incident[fine.triangles[3 * tris[t] + k]].push_back(t);
+      for (int k = 0; k < 3; ++k) incident.emplace_back(fine.triangles[3 * tris[t] + k], t);
     }
+    std::sort(incident.begin(), incident.end());
     std::vector<std::array<VertexIndex, 3>> corner_vertex(tris.size());
-    for (auto& [v, list] : incident) {
+    std::vector<std::uint32_t> list, parent;
+    std::vector<std::pair<std::uint32_t, VertexIndex>> fan_vertex;
+    for (std::size_t first = 0; first < incident.size();) {
+      const std::uint32_t v = incident[first].first;
+      list.clear();
+      std::size_t last = first;
+      for (; last < incident.size() && incident[last].first == v; ++last) {
+        list.push_back(incident[last].second);
+      }
+      first = last;
       // Union-find over the triangles at v: joined when they share a second vertex.
-      std::vector<std::uint32_t> parent(list.size());
+      parent.resize(list.size());
       std::iota(parent.begin(), parent.end(), 0u);
       auto find = [&](std::uint32_t x) {
         while (parent[x] != x) x = parent[x] = parent[parent[x]];
@@ -150,19 +163,23 @@ class PatchRemesher {
               shared += fine.triangles[3 * tris[list[i]] + a] == fine.triangles[3 * tris[list[j]] + b];
             }
           }
-          if (shared >= 2) parent[find(i)] = find(j);
+          if (shared >= 2) parent[find(static_cast<std::uint32_t>(i))] = find(static_cast<std::uint32_t>(j));
         }
       }
-      std::map<std::uint32_t, VertexIndex> fan_vertex;
+      fan_vertex.clear();
       const Point p(fine.points[3 * v], fine.points[3 * v + 1], fine.points[3 * v + 2]);
       for (std::size_t i = 0; i < list.size(); ++i) {
-        auto [it, inserted] = fan_vertex.emplace(find(i), VertexIndex());
-        if (inserted) {
-          it->second = mesh_.add_vertex(p);
+        const std::uint32_t root = find(static_cast<std::uint32_t>(i));
+        auto it = std::find_if(fan_vertex.begin(), fan_vertex.end(),
+                               [&](const auto& f) { return f.first == root; });
+        if (it == fan_vertex.end()) {
+          const VertexIndex mv = mesh_.add_vertex(p);
           if (in_.network.on_curve[v]) {
-            fine_id_[it->second] = v;
-            fixed_[it->second] = true;
+            fine_id_[mv] = v;
+            fixed_[mv] = true;
           }
+          fan_vertex.emplace_back(root, mv);
+          it = fan_vertex.end() - 1;
         }
         const std::uint32_t t = tris[list[i]];
         for (int k = 0; k < 3; ++k) {
@@ -191,19 +208,21 @@ class PatchRemesher {
     tree_.insert(surface_.begin(), surface_.end());
     tree_.accelerate_distance_queries();
     // Edges used by one patch triangle only are the patch boundary (its curves).
-    std::map<std::pair<std::uint32_t, std::uint32_t>, int> edge_use;
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> edges;
+    edges.reserve(3 * tris.size());
+    auto edge_of = [&](std::uint32_t t, int k) {
+      const std::uint32_t a = fine.triangles[3 * t + k], b = fine.triangles[3 * t + (k + 1) % 3];
+      return std::make_pair(std::min(a, b), std::max(a, b));
+    };
     for (std::uint32_t t : tris) {
-      for (int k = 0; k < 3; ++k) {
-        const std::uint32_t a = fine.triangles[3 * t + k], b = fine.triangles[3 * t + (k + 1) % 3];
-        ++edge_use[std::minmax(a, b)];
-      }
+      for (int k = 0; k < 3; ++k) edges.push_back(edge_of(t, k));
     }
+    std::sort(edges.begin(), edges.end());
     boundary_edges_.assign(tris.size(), 0);
     for (std::size_t i = 0; i < tris.size(); ++i) {
       for (int k = 0; k < 3; ++k) {
-        const std::uint32_t a = fine.triangles[3 * tris[i] + k];
-        const std::uint32_t b = fine.triangles[3 * tris[i] + (k + 1) % 3];
-        if (edge_use[std::minmax(a, b)] == 1) boundary_edges_[i] |= 1 << k;
+        const auto range = std::equal_range(edges.begin(), edges.end(), edge_of(tris[i], k));
+        if (range.second - range.first == 1) boundary_edges_[i] |= 1 << k;
       }
     }
   }
@@ -359,10 +378,6 @@ class PatchRemesher {
     }
     if (!move_keeps_orientation(from, target_point, false, mesh_.face(h),
                                 mesh_.face(mesh_.opposite(h)))) {
-      if (!check_length && getenv("SEISTET_DEBUG")) { fprintf(stderr, "REASON orient\n");
-        for (FaceIndex f : mesh_.faces_around_target(mesh_.halfedge(from))) { if (f == Mesh::null_face() || f == mesh_.face(h) || f == mesh_.face(mesh_.opposite(h))) continue;
-          const Vector before = face_normal(f, from, mesh_.point(from)); const Vector after = face_normal(f, from, target_point);
-          fprintf(stderr, "  face before |n|=%g after |n|=%g cos=%g\n", std::sqrt(before.squared_length()), std::sqrt(after.squared_length()), before*after/std::sqrt(before.squared_length()*after.squared_length())); } }
       return false;
     }
     const std::uint32_t fine = fine_id_[to];
@@ -583,7 +598,6 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
   patch_map.clear();
 
   std::vector<std::uint8_t> keep = resample_curves(fine, network, size, {});
-  if (getenv("SEISTET_DEBUG")) { size_t c=0; for (size_t v=0; v<keep.size(); ++v) c += keep[v] && network.on_curve[v]; fprintf(stderr, "INITIAL KEPT %zu\n", c); }
   std::vector<PatchResult> results(patches.size());
   const auto feature_edge_list = feature_edges(fine);
   std::vector<std::pair<std::uint32_t, std::uint32_t>> vertex_curves;
@@ -596,16 +610,39 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
   for (std::size_t i = 0; i < fine.points.size(); ++i) {
     box_extent[i % 3] = std::max(box_extent[i % 3], fine.points[i]);
   }
+  // The curve vertices of each patch, to tell which patches a newly kept vertex affects.
+  std::vector<std::vector<std::uint32_t>> patch_curve_vertices(patches.size());
+  for (std::size_t p = 0; p < patches.size(); ++p) {
+    auto& list = patch_curve_vertices[p];
+    for (std::uint32_t t : patches[p].second) {
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t v = fine.triangles[3 * t + k];
+        if (network.on_curve[v]) list.push_back(v);
+      }
+    }
+    std::sort(list.begin(), list.end());
+    list.erase(std::unique(list.begin(), list.end()), list.end());
+  }
+  std::vector<char> dirty(patches.size(), 1);
   int round = 0;
   for (;; ++round) {
     const SharedInput in{fine, network, size, options, feature_edge_list, keep, vertex_curves,
                          box_extent};
-    // Patches are independent: a shared counter hands them to the worker threads.
+    // Patches are independent: a shared counter hands the pending ones, largest first, to the
+    // worker threads. Results land by patch index, so they do not depend on the schedule.
+    std::vector<std::size_t> pending;
+    for (std::size_t p = 0; p < patches.size(); ++p) {
+      if (dirty[p]) pending.push_back(p);
+    }
+    std::stable_sort(pending.begin(), pending.end(), [&](std::size_t a, std::size_t b) {
+      return patches[a].second.size() > patches[b].second.size();
+    });
     std::atomic<std::size_t> next{0};
     std::mutex error_mutex;
     std::string error;
     auto worker = [&]() {
-      for (std::size_t p; (p = next.fetch_add(1)) < patches.size();) {
+      for (std::size_t k; (k = next.fetch_add(1)) < pending.size();) {
+        const std::size_t p = pending[k];
         try {
           results[p] = PatchRemesher(in, patches[p].first, patches[p].second).run();
         } catch (const std::exception& ex) {
@@ -620,15 +657,21 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     for (auto& th : pool) th.join();
     if (!error.empty()) throw MeshingError(error);
 
-    bool any_failed = false;
-    for (const auto& r : results) {
-      for (std::uint32_t u : r.failed_curve_vertices) {
-        keep[u] = 1;
-        any_failed = true;
-      }
+    // Newly kept curve vertices; only the patches that hold one are redone.
+    std::vector<std::uint32_t> newly_kept;
+    for (std::size_t p : pending) {
+      for (std::uint32_t u : results[p].failed_curve_vertices) newly_kept.push_back(u);
     }
-    if (!any_failed) break;
+    if (newly_kept.empty()) break;
     if (round >= 20) throw MeshingError("surface remeshing: curve coarsening did not converge");
+    for (std::uint32_t u : newly_kept) keep[u] = 1;
+    std::sort(newly_kept.begin(), newly_kept.end());
+    for (std::size_t p = 0; p < patches.size(); ++p) {
+      dirty[p] = std::any_of(patch_curve_vertices[p].begin(), patch_curve_vertices[p].end(),
+                             [&](std::uint32_t v) {
+                               return std::binary_search(newly_kept.begin(), newly_kept.end(), v);
+                             });
+    }
   }
 
   // Canonical numbering: kept curve vertices by fine index, then each patch's own vertices.
@@ -668,10 +711,8 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
         min_angle = a;
         for (int j = 0; j < 3; ++j) stats->worst_triangle_at[j] = (p[0][j] + p[1][j] + p[2][j]) / 3;
         stats->worst_triangle_sides = out.sides[t];
-        if (getenv("SEISTET_DEBUG")) for (int k = 0; k < 3; ++k) fprintf(stderr, "DEBUG v%u fixed=%d (%g %g %g)\n", out.triangles[3*t+k], out.triangles[3*t+k] < kept_count, p[k][0], p[k][1], p[k][2]);
       }
       stats->triangles_below_20_deg += a < 20;
-      if (a < 20 && getenv("SEISTET_DEBUG")) fprintf(stderr, "BAD %d|%d %.1f at %.0f %.0f %.0f\n", out.sides[t].below, out.sides[t].above, a, p[0][0], p[0][1], p[0][2]);
       sum += a;
       for (int k = 0; k < 3; ++k) {
         const double* q = p[(k + 1) % 3];

@@ -152,12 +152,6 @@ MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& lo
   const interfaces::SurfaceComplex sized =
       interfaces::remesh_complex(fine, curves, size, remesh_options, &result.surface);
   result.sized_triangles = sized.triangle_count();
-  if (const char* dump = getenv("SEISTET_DUMP_SURFACES")) {
-    FILE* f = fopen(dump, "w");
-    for (std::size_t v = 0; v < sized.vertex_count(); ++v) fprintf(f, "v %.6f %.6f %.6f\n", sized.points[3*v], sized.points[3*v+1], sized.points[3*v+2]);
-    for (std::size_t t = 0; t < sized.triangle_count(); ++t) fprintf(f, "f %u %u %u %d %d\n", sized.triangles[3*t]+1, sized.triangles[3*t+1]+1, sized.triangles[3*t+2]+1, sized.sides[t].below, sized.sides[t].above);
-    fclose(f);
-  }
   if (options.check) {
     const std::string problem = interfaces::check_region_shells(sized, region_count);
     if (!problem.empty()) throw MeshingError("sized surfaces: " + problem);
@@ -167,7 +161,6 @@ MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& lo
   if (!intersections.empty()) {
     const auto& x = intersections.front();
     const auto a = sized.sides[x.first], b = sized.sides[x.second];
-    if (getenv("SEISTET_DEBUG")) for (auto t : {x.first, x.second}) for (int k = 0; k < 3; ++k) { auto v = sized.triangles[3*t+k]; fprintf(stderr, "DEBUG tri %u v%u (%.3f %.3f %.3f)\n", t, v, sized.points[3*v], sized.points[3*v+1], sized.points[3*v+2]); }
     throw MeshingError(fmt::format(
         "sized surfaces intersect: the {}|{} and {}|{} interfaces near ({:.1f}, {:.1f}, {:.1f})",
         a.below, a.above, b.below, b.above, x.at[0] + grid.ox, x.at[1] + grid.oy,
