@@ -67,6 +67,9 @@ TetMesh merge_subdomains(const std::vector<double>& boundary_points,
       }
       const auto o = CGAL::orientation(point(out.coords, g[0]), point(out.coords, g[1]),
                                        point(out.coords, g[2]), point(out.coords, g[3]));
+      if (o == CGAL::COPLANAR) {
+        throw MeshingError("merge: a flat tet in the subdomain of region " + std::to_string(m.region));
+      }
       if (o == CGAL::NEGATIVE) std::swap(g[2], g[3]);
       out.tets.insert(out.tets.end(), g.begin(), g.end());
       out.region.push_back(m.region);

@@ -15,7 +15,8 @@ namespace seistet::merge {
 /// inputs[s].vertex_ids[i] (coordinates from `boundary_points`, 3 per global boundary vertex);
 /// interior vertices follow all boundary vertices, numbered by an exclusive scan over the
 /// subdomains in the given (canonical) order. Tets are made positively oriented (exact
-/// orientation predicate). `region` is set; velocity and target_size are left empty.
+/// orientation predicate; a flat tet throws MeshingError). `region` is set; velocity and
+/// target_size are left empty.
 TetMesh merge_subdomains(const std::vector<double>& boundary_points,
                          const std::vector<subdomain::SubdomainInput>& inputs,
                          const std::vector<subdomain::SubdomainMesh>& meshes);

@@ -35,8 +35,10 @@ struct VolumeOptions {
   /// A tet is refined while its volume exceeds this times that of a regular tet with edge h at
   /// its centroid. Calibrated so that the mean edge length meets h (median ratio ~ 1).
   double volume_factor = 1.5;
-  /// TetGen mesh optimisation level (-O), 0..10.
-  int optimisation_level = 3;
+  /// TetGen mesh optimisation level (-O), 0..10, and the largest dihedral angle (degrees) it
+  /// leaves alone (-o/): slivers and needles have a large one, so this removes most of them.
+  int optimisation_level = 7;
+  double max_dihedral_deg = 140;
 };
 
 /// Tets of one subdomain. Vertex numbering: 0 .. B-1 are the input boundary vertices in input

@@ -96,10 +96,12 @@ SubdomainMesh mesh_subdomain(const SubdomainInput& input, const interfaces::Size
   const Sizing sizing{&size, options.volume_factor};
   in.tetunsuitable = tet_too_big;
 
-  // p: PLC; Y: no Steiner points on the boundary; q: quality; O: optimisation; Q: quiet.
+  // p: PLC; Y: no Steiner points on the boundary; q: quality; O: optimisation level with all
+  // operations (flips, smoothing, vertex insertion/deletion); o/: largest dihedral angle the
+  // optimisation tolerates; Q: quiet.
   char switches[128];
-  std::snprintf(switches, sizeof switches, "pYq%g/%gO%dQ", options.max_radius_edge,
-                options.min_dihedral_deg, options.optimisation_level);
+  std::snprintf(switches, sizeof switches, "pYq%g/%gO%d/7o/%gQ", options.max_radius_edge,
+                options.min_dihedral_deg, options.optimisation_level, options.max_dihedral_deg);
   try {
     const SizingScope scope(&sizing);
     tetrahedralize(switches, &in, &out);

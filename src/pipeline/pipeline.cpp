@@ -199,22 +199,31 @@ MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& lo
   const std::size_t nt = result.mesh.tet_count();
   result.mesh.velocity.resize(nt);
   result.mesh.target_size.resize(nt);
-  for (std::size_t t = 0; t < nt; ++t) {
-    double c[3] = {0, 0, 0};
-    for (int k = 0; k < 4; ++k) {
-      for (int j = 0; j < 3; ++j) c[j] += 0.25 * result.mesh.coords[3 * result.mesh.tets[4 * t + k] + j];
+  constexpr std::size_t kChunk = 1 << 16;
+  std::vector<std::size_t> chunks((nt + kChunk - 1) / kChunk);
+  std::iota(chunks.begin(), chunks.end(), 0);
+  run_parallel(chunks, options.threads, [&](std::size_t chunk) {
+    for (std::size_t t = chunk * kChunk; t < std::min(nt, (chunk + 1) * kChunk); ++t) {
+      double c[3] = {0, 0, 0};
+      for (int k = 0; k < 4; ++k) {
+        for (int j = 0; j < 3; ++j) {
+          c[j] += 0.25 * result.mesh.coords[3 * result.mesh.tets[4 * t + k] + j];
+        }
+      }
+      result.mesh.velocity[t] = static_cast<float>(velocity.at(result.mesh.region[t], c));
+      double h;
+      size.size_at(c, 1, &h);
+      result.mesh.target_size[t] = static_cast<float>(h);
     }
-    result.mesh.velocity[t] = static_cast<float>(velocity.at(result.mesh.region[t], c));
-    double h;
-    size.size_at(c, 1, &h);
-    result.mesh.target_size[t] = static_cast<float>(h);
+  });
+  if (options.check) {
+    result.conformity = merge::check_conformity(result.mesh);
+    if (!result.conformity.ok()) {
+      throw MeshingError("merged mesh is not conforming: " + result.conformity.describe());
+    }
   }
-  result.conformity = merge::check_conformity(result.mesh);
-  if (!result.conformity.ok()) {
-    throw MeshingError("merged mesh is not conforming: " + result.conformity.describe());
-  }
-  log.end(fmt::format("{} vertices, volume {:.6g} m^3", result.mesh.vertex_count(),
-                      result.conformity.volume));
+  log.end(fmt::format("{} vertices{}", result.mesh.vertex_count(),
+                      options.check ? ", conformity checked" : ""));
 
   log.begin("quality");
   result.quality = quality::assess(result.mesh);
@@ -276,13 +285,15 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
                    {"edge_over_target_p05", r.surface.edge_ratio_p05},
                    {"edge_over_target_p50", r.surface.edge_ratio_p50},
                    {"edge_over_target_p95", r.surface.edge_ratio_p95}};
-  j["conformity"] = {{"ok", r.conformity.ok()},
+  if (o.check) {
+    j["conformity"] = {{"ok", r.conformity.ok()},
                      {"non_positive_tets", r.conformity.non_positive_tets},
                      {"overshared_faces", r.conformity.overshared_faces},
                      {"hull_faces", r.conformity.hull_faces},
                      {"open_hull_edges", r.conformity.open_hull_edges},
                      {"duplicate_vertices", r.conformity.duplicate_vertices},
                      {"volume_m3", r.conformity.volume}};
+  }
   if (r.straddling_tets >= 0) {
     j["interfaces_followed"] = {{"straddling_tets", r.straddling_tets},
                                 {"misplaced_grid_nodes", r.misplaced_nodes}};

@@ -44,7 +44,7 @@ struct RegionSummary {
 struct MeshResult {
   TetMesh mesh;
   quality::QualityReport quality;
-  merge::ConformityReport conformity;
+  merge::ConformityReport conformity;  ///< filled only with MeshOptions::check
   interfaces::RemeshStats surface;
   std::vector<RegionSummary> regions;
   std::size_t relabelled_nodes = 0;
