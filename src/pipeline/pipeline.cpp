@@ -54,11 +54,19 @@ std::vector<double> expected_tets(const Grid& grid, const interfaces::Segmentati
   return cost;
 }
 
-/// Counts tets with a grid node of another region strictly inside (barycentric coordinates all
-/// above a small margin) and such nodes.
-std::pair<std::int64_t, std::int64_t> count_straddling(const TetMesh& mesh, const Grid& grid,
-                                                       const std::vector<std::int32_t>& label) {
+/// Counts tets holding a grid node of another region strictly inside (barycentric coordinates
+/// all above a small margin), and such nodes, counting only nodes that are more than one grid
+/// spacing from the discontinuity: none of their 6-neighbours belongs to the tet's region. (A
+/// node next to a node of the tet's region is ambiguous: the discontinuity lies somewhere
+/// between the two, and the surface is placed there to sub-node accuracy.)
+struct Straddling {
   std::int64_t tets = 0, nodes = 0;
+  std::vector<std::array<double, 4>> examples;  ///< (x, y, z, region of the node), local
+};
+
+Straddling count_straddling(const TetMesh& mesh, const Grid& grid,
+                            const std::vector<std::int32_t>& label) {
+  Straddling out;
   const double d[3] = {grid.dx, grid.dy, grid.dz};
   const std::int64_t n[3] = {grid.nx, grid.ny, grid.nz};
   for (std::size_t t = 0; t < mesh.tet_count(); ++t) {
@@ -103,16 +111,29 @@ std::pair<std::int64_t, std::int64_t> count_straddling(const TetMesh& mesh, cons
           }
           constexpr double kMargin = 1e-6;
           if (std::min({b[0], b[1], b[2], b[3]}) <= kMargin) continue;
-          if (label[grid.index(ix, iy, iz)] != mesh.region[t]) {
-            ++nodes;
+          if (label[grid.index(ix, iy, iz)] == mesh.region[t]) continue;
+          bool next_to_region = false;
+          constexpr int kSteps[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0},
+                                        {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+          for (const auto& st : kSteps) {
+            const std::int64_t jx = ix + st[0], jy = iy + st[1], jz = iz + st[2];
+            if (jx < 0 || jy < 0 || jz < 0 || jx >= n[0] || jy >= n[1] || jz >= n[2]) continue;
+            next_to_region = next_to_region || label[grid.index(jx, jy, jz)] == mesh.region[t];
+          }
+          if (!next_to_region) {
+            ++out.nodes;
             straddles = true;
+            if (out.examples.size() < 5) {
+              out.examples.push_back({ix * d[0], iy * d[1], iz * d[2],
+                                      static_cast<double>(label[grid.index(ix, iy, iz)])});
+            }
           }
         }
       }
     }
-    tets += straddles;
+    out.tets += straddles;
   }
-  return {tets, nodes};
+  return out;
 }
 
 }  // namespace
@@ -251,8 +272,12 @@ MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& lo
                       u[0][2] * (u[1][0] * u[2][1] - u[1][1] * u[2][0])) / 6.0;
   }
   if (options.check) {
-    std::tie(result.straddling_tets, result.misplaced_nodes) =
-        count_straddling(result.mesh, grid, seg.label);
+    const Straddling straddling = count_straddling(result.mesh, grid, seg.label);
+    result.straddling_tets = straddling.tets;
+    result.misplaced_nodes = straddling.nodes;
+    for (const auto& e : straddling.examples) {
+      result.misplaced_examples.push_back({e[0] + grid.ox, e[1] + grid.oy, e[2] + grid.oz, e[3]});
+    }
   }
   log.end(fmt::format("min dihedral {:.1f} deg, size ratio p50 {:.2f} p99 {:.2f}",
                       result.quality.dihedral.min, result.quality.size_ratio_p50,
@@ -296,7 +321,8 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
   }
   if (r.straddling_tets >= 0) {
     j["interfaces_followed"] = {{"straddling_tets", r.straddling_tets},
-                                {"misplaced_grid_nodes", r.misplaced_nodes}};
+                                {"misplaced_grid_nodes", r.misplaced_nodes},
+                                {"misplaced_examples_xyz_region", r.misplaced_examples}};
   }
   json regions = json::array();
   for (const auto& s : r.regions) {

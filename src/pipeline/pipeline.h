@@ -2,6 +2,7 @@
 #pragma once
 // The mesher, end to end in one process: velocity grid in, conforming sized tet mesh out.
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -49,9 +50,10 @@ struct MeshResult {
   std::vector<RegionSummary> regions;
   std::size_t relabelled_nodes = 0;
   std::size_t fine_triangles = 0, sized_triangles = 0;
-  /// Tets holding grid nodes of another region strictly inside (checked only with `check`), and
-  /// such nodes; -1 when not checked.
+  /// Tets holding, strictly inside, grid nodes of another region farther than one grid spacing
+  /// from the discontinuity, and such nodes (checked only with `check`; -1 otherwise).
   std::int64_t straddling_tets = -1, misplaced_nodes = -1;
+  std::vector<std::array<double, 4>> misplaced_examples;  ///< x, y, z (model) and node region
   std::vector<StageRecord> stages;
 };
 
