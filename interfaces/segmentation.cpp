@@ -645,14 +645,14 @@ class ManifoldCleaner {
 
 Segmentation segment(const Grid& grid, const SegmentationOptions& options) {
   check_grid(grid);
-  if (!(options.jump >= 0)) {
+  if (!(options.jump > 0) || std::isinf(options.jump)) {
     std::ostringstream msg;
-    msg << "--jump must be >= 0 (got " << options.jump << ")";
+    msg << "--jump must be a finite relative jump > 0 (got " << options.jump << ")";
     throw InputError(msg.str());
   }
   if (!(options.min_region_volume >= 0) || std::isinf(options.min_region_volume)) {
     std::ostringstream msg;
-    msg << "--min-region-volume must be finite and >= 0 (got " << options.min_region_volume << ")";
+    msg << "--min-region must be finite and >= 0 (got " << options.min_region_volume << ")";
     throw InputError(msg.str());
   }
   if (grid.node_count() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max())) {

@@ -439,7 +439,10 @@ class PatchRemesher {
 
   // --- isotropic remeshing with springs ---------------------------------------------------
   void split_long_edges() {
+    // Splits converge (each halves an edge) unless the mesh is corrupt: bound them anyway.
+    const std::size_t limit = 16 * mesh_.num_edges() + 1024;
     for (std::size_t i = 0; i < mesh_.num_edges(); ++i) {
+      if (i > limit) throw MeshingError("surface remeshing: edge splits do not converge");
       const EdgeIndex e(static_cast<Mesh::size_type>(i));
       if (mesh_.is_removed(e) || is_constrained(e)) continue;
       if (length(e) <= in_.options.split_above * target(e)) continue;

@@ -74,8 +74,6 @@ int run_mesh(MeshCommand cmd) {
                                 cmd.min_region + ")");
     }
   }
-  const std::filesystem::path prefix(cmd.prefix);
-  if (prefix.has_parent_path()) std::filesystem::create_directories(prefix.parent_path());
   const std::string vtu = cmd.prefix + ".vtu", report = cmd.prefix + ".report.json";
 
   seistet::StageLog log;
@@ -86,6 +84,15 @@ int run_mesh(MeshCommand cmd) {
   seistet::MeshResult result = seistet::mesh_model(grid, cmd.options, log);
 
   log.begin("write");
+  const std::filesystem::path prefix(cmd.prefix);
+  if (prefix.has_parent_path()) {
+    std::error_code error;
+    std::filesystem::create_directories(prefix.parent_path(), error);
+    if (error) {
+      throw seistet::InputError("cannot create directory " + prefix.parent_path().string() + ": " +
+                                error.message());
+    }
+  }
   seistet::io::write_vtu(result.mesh, vtu);  // atomic: temporary name, renamed when complete
   log.end(vtu);
   result.stages = log.records();

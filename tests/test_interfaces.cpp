@@ -1,0 +1,586 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+// The interface complex on the small built-in models: fine surface nets, feature curves, the
+// sized complex, and the region-restricted velocity sampler.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "interfaces/feature_curves.h"
+#include "interfaces/interface_complex.h"
+#include "interfaces/segmentation.h"
+#include "interfaces/size_field.h"
+#include "interfaces/surface_remesh.h"
+#include "interfaces/velocity_sampler.h"
+#include "models/builtin_models.h"
+
+namespace seistet::interfaces {
+namespace {
+
+using Triple = std::array<std::uint32_t, 3>;
+constexpr double kPi = 3.14159265358979323846;
+
+/// Every stage of the interface complex of one built-in model, with default options.
+struct ModelComplex {
+  explicit ModelComplex(const std::string& name)
+      : grid(models::make_builtin_model(name)),
+        seg(segment(grid, SegmentationOptions{})),
+        fine(extract_fine_complex(grid, seg.label, SurfaceNetsOptions{})),
+        size(grid, SizeOptions{}),
+        curves(trace_feature_curves(fine)),
+        sized(remesh_complex(fine, curves, size, RemeshOptions{})) {}
+
+  std::int32_t region_count() const { return static_cast<std::int32_t>(seg.regions.size()); }
+
+  Grid grid;
+  Segmentation seg;
+  SurfaceComplex fine;
+  SizeField size;
+  CurveNetwork curves;
+  SurfaceComplex sized;
+};
+
+/// Built once per model and shared by the tests of this process.
+const ModelComplex& model(const std::string& name) {
+  static std::map<std::string, std::unique_ptr<ModelComplex>> cache;
+  auto& entry = cache[name];
+  if (!entry) entry = std::make_unique<ModelComplex>(name);
+  return *entry;
+}
+
+std::array<double, 3> point(const SurfaceComplex& c, std::uint32_t v) {
+  return {c.points[3 * v], c.points[3 * v + 1], c.points[3 * v + 2]};
+}
+
+double distance(const std::array<double, 3>& a, const std::array<double, 3>& b) {
+  return std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
+                   (a[2] - b[2]) * (a[2] - b[2]));
+}
+
+/// Volume enclosed by each region's outward shell (divergence theorem): a triangle counts
+/// positively for `below` and negatively for `above`.
+std::vector<double> shell_volumes(const SurfaceComplex& c, std::int32_t region_count) {
+  std::vector<double> volume(region_count, 0.0);
+  for (std::size_t t = 0; t < c.triangle_count(); ++t) {
+    const auto a = point(c, c.triangles[3 * t]);
+    const auto b = point(c, c.triangles[3 * t + 1]);
+    const auto d = point(c, c.triangles[3 * t + 2]);
+    const double v = (a[0] * (b[1] * d[2] - b[2] * d[1]) - a[1] * (b[0] * d[2] - b[2] * d[0]) +
+                      a[2] * (b[0] * d[1] - b[1] * d[0])) /
+                     6.0;
+    if (c.sides[t].below >= 0) volume[c.sides[t].below] += v;
+    if (c.sides[t].above >= 0) volume[c.sides[t].above] -= v;
+  }
+  return volume;
+}
+
+/// Area of each region's shell.
+std::vector<double> shell_areas(const SurfaceComplex& c, std::int32_t region_count) {
+  std::vector<double> area(region_count, 0.0);
+  for (std::size_t t = 0; t < c.triangle_count(); ++t) {
+    const auto a = point(c, c.triangles[3 * t]);
+    const auto b = point(c, c.triangles[3 * t + 1]);
+    const auto d = point(c, c.triangles[3 * t + 2]);
+    const std::array<double, 3> u{b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+    const std::array<double, 3> w{d[0] - a[0], d[1] - a[1], d[2] - a[2]};
+    const double twice = distance({0, 0, 0}, {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2],
+                                              u[0] * w[1] - u[1] * w[0]});
+    for (const std::int32_t r : {c.sides[t].below, c.sides[t].above}) {
+      if (r >= 0) area[r] += twice / 2;
+    }
+  }
+  return area;
+}
+
+bool is_box_face(std::int32_t label) { return label <= kBoxXMin && label >= kBoxZMax; }
+
+/// Axis and coordinate of the plane of a box-face label.
+std::pair<int, double> box_plane(std::int32_t label, const std::array<double, 3>& extent) {
+  const int index = kBoxXMin - label;  // 0 = x min, 1 = x max, 2 = y min, ...
+  const int axis = index / 2;
+  return {axis, index % 2 == 0 ? 0.0 : extent[axis]};
+}
+
+/// Number of points of box-face patches that are not exactly on their box plane.
+int count_off_plane(const SurfaceComplex& c, const std::array<double, 3>& extent) {
+  int off = 0;
+  for (std::size_t t = 0; t < c.triangle_count(); ++t) {
+    if (!is_box_face(c.sides[t].below)) continue;
+    const auto [axis, value] = box_plane(c.sides[t].below, extent);
+    for (int k = 0; k < 3; ++k) off += c.points[3 * c.triangles[3 * t + k] + axis] != value;
+  }
+  return off;
+}
+
+/// Number of point coordinates outside [0, extent].
+int count_outside_box(const SurfaceComplex& c, const std::array<double, 3>& extent) {
+  int outside = 0;
+  for (std::size_t i = 0; i < c.points.size(); ++i) {
+    outside += !(c.points[i] >= 0 && c.points[i] <= extent[i % 3]);
+  }
+  return outside;
+}
+
+/// Number of vertices sharing their exact coordinates with a vertex of smaller id.
+int count_duplicate_points(const SurfaceComplex& c) {
+  std::vector<std::array<double, 3>> p(c.vertex_count());
+  for (std::uint32_t v = 0; v < c.vertex_count(); ++v) p[v] = point(c, v);
+  std::sort(p.begin(), p.end());
+  return static_cast<int>(p.end() - std::unique(p.begin(), p.end()));
+}
+
+/// Number of triangles with the vertex set of another triangle.
+int count_duplicate_triangles(const SurfaceComplex& c) {
+  std::vector<Triple> sets(c.triangle_count());
+  for (std::size_t t = 0; t < c.triangle_count(); ++t) {
+    sets[t] = {c.triangles[3 * t], c.triangles[3 * t + 1], c.triangles[3 * t + 2]};
+    std::sort(sets[t].begin(), sets[t].end());
+  }
+  std::sort(sets.begin(), sets.end());
+  return static_cast<int>(sets.end() - std::unique(sets.begin(), sets.end()));
+}
+
+/// The triangle (a, b, c) rotated so that its smallest vertex comes first (same orientation).
+Triple rotate_smallest_first(std::uint32_t a, std::uint32_t b, std::uint32_t c) {
+  if (b < a && b < c) return {b, c, a};
+  if (c < a && c < b) return {c, a, b};
+  return {a, b, c};
+}
+
+/// For every ordered pair (r, s) with r a region: the triangles of r's outward shell that face
+/// s, as r sees them.
+std::map<std::pair<std::int32_t, std::int32_t>, std::multiset<Triple>> facing_triangles(
+    const SurfaceComplex& c) {
+  std::map<std::pair<std::int32_t, std::int32_t>, std::multiset<Triple>> facing;
+  for (std::size_t t = 0; t < c.triangle_count(); ++t) {
+    const std::uint32_t* v = &c.triangles[3 * t];
+    const SidePair s = c.sides[t];
+    if (s.below >= 0) facing[{s.below, s.above}].insert(rotate_smallest_first(v[0], v[1], v[2]));
+    if (s.above >= 0) facing[{s.above, s.below}].insert(rotate_smallest_first(v[0], v[2], v[1]));
+  }
+  return facing;
+}
+
+/// Smallest angle of the triangle, degrees.
+double min_angle_deg(const SurfaceComplex& c, std::size_t t) {
+  std::array<std::array<double, 3>, 3> p;
+  for (int k = 0; k < 3; ++k) p[k] = point(c, c.triangles[3 * t + k]);
+  double smallest = 180;
+  for (int k = 0; k < 3; ++k) {
+    const auto& o = p[k];
+    const auto& a = p[(k + 1) % 3];
+    const auto& b = p[(k + 2) % 3];
+    double dot = 0;
+    for (int j = 0; j < 3; ++j) dot += (a[j] - o[j]) * (b[j] - o[j]);
+    const double cosine = std::clamp(dot / (distance(a, o) * distance(b, o)), -1.0, 1.0);
+    smallest = std::min(smallest, std::acos(cosine) * 180 / kPi);
+  }
+  return smallest;
+}
+
+/// Length / h(midpoint) of every distinct edge, sorted.
+std::vector<double> sorted_edge_ratios(const SurfaceComplex& c, const SizeField& size) {
+  std::set<std::array<std::uint32_t, 2>> edges;
+  for (std::size_t t = 0; t < c.triangle_count(); ++t) {
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t a = c.triangles[3 * t + k], b = c.triangles[3 * t + (k + 1) % 3];
+      edges.insert({std::min(a, b), std::max(a, b)});
+    }
+  }
+  std::vector<double> ratios;
+  for (const auto& [a, b] : edges) {
+    const auto pa = point(c, a), pb = point(c, b);
+    const double h = size.size_at((pa[0] + pb[0]) / 2, (pa[1] + pb[1]) / 2, (pa[2] + pb[2]) / 2);
+    ratios.push_back(distance(pa, pb) / h);
+  }
+  std::sort(ratios.begin(), ratios.end());
+  return ratios;
+}
+
+/// The distinct SidePairs of the triangles around each vertex.
+std::vector<std::set<SidePair>> side_pairs_at_vertices(const SurfaceComplex& c) {
+  std::vector<std::set<SidePair>> at(c.vertex_count());
+  for (std::size_t t = 0; t < c.triangle_count(); ++t) {
+    for (int k = 0; k < 3; ++k) at[c.triangles[3 * t + k]].insert(c.sides[t]);
+  }
+  return at;
+}
+
+/// For each feature edge: the set of SidePairs of the triangles around it.
+std::map<std::array<std::uint32_t, 2>, std::set<SidePair>> feature_edge_sides(
+    const SurfaceComplex& c) {
+  std::map<std::array<std::uint32_t, 2>, std::set<SidePair>> around;
+  for (std::size_t t = 0; t < c.triangle_count(); ++t) {
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t a = c.triangles[3 * t + k], b = c.triangles[3 * t + (k + 1) % 3];
+      around[{std::min(a, b), std::max(a, b)}].insert(c.sides[t]);
+    }
+  }
+  for (auto it = around.begin(); it != around.end();) {
+    it = it->second.size() > 1 ? std::next(it) : around.erase(it);
+  }
+  return around;
+}
+
+bool on_box_face(const std::array<double, 3>& p, const std::array<double, 3>& extent) {
+  for (int k = 0; k < 3; ++k) {
+    if (p[k] == 0 || p[k] == extent[k]) return true;
+  }
+  return false;
+}
+
+class SmallModel : public ::testing::TestWithParam<std::string> {};
+
+// ---- fine complex ---------------------------------------------------------------------------
+
+TEST_P(SmallModel, FineShellsAreClosedAndConsistentlyOriented) {
+  const ModelComplex& m = model(GetParam());
+  ASSERT_GT(m.fine.triangle_count(), 0u);
+  EXPECT_EQ(check_region_shells(m.fine, m.region_count()), "");
+}
+
+TEST_P(SmallModel, FineSidePairsAreOrdered) {
+  const ModelComplex& m = model(GetParam());
+  ASSERT_EQ(m.fine.sides.size() * 3, m.fine.triangles.size());
+  int unordered = 0;
+  for (const SidePair& s : m.fine.sides) unordered += !(s.below < s.above);
+  EXPECT_EQ(unordered, 0);
+}
+
+TEST_P(SmallModel, FinePatchesAreSharedByIdWithReversedOrientation) {
+  const ModelComplex& m = model(GetParam());
+  const auto facing = facing_triangles(m.fine);
+  int pairs = 0;
+  for (const auto& [key, triangles] : facing) {
+    const auto [r, s] = key;
+    if (s < 0) continue;
+    ++pairs;
+    const auto other = facing.find({s, r});
+    ASSERT_NE(other, facing.end()) << "region " << r << " faces " << s << " but not back";
+    std::multiset<Triple> reversed;
+    for (const Triple& t : other->second) reversed.insert(rotate_smallest_first(t[0], t[2], t[1]));
+    EXPECT_EQ(triangles, reversed) << "patch between regions " << r << " and " << s;
+  }
+  EXPECT_GT(pairs, 0) << "the model has no interface between two regions";
+  // One triangulation per interface: no triangle twice, no two vertices at one place.
+  EXPECT_EQ(count_duplicate_triangles(m.fine), 0);
+  EXPECT_EQ(count_duplicate_points(m.fine), 0);
+}
+
+TEST_P(SmallModel, FineShellVolumesMatchTheRegionVolumes) {
+  const ModelComplex& m = model(GetParam());
+  const auto volume = shell_volumes(m.fine, m.region_count());
+  // Planar interfaces midway between nodes (layers) are reproduced exactly; smoothing moves
+  // curved ones by a fraction of a cell.
+  const double tolerance = GetParam() == "layers" ? 1e-6 : 0.01;
+  for (std::int32_t r = 0; r < m.region_count(); ++r) {
+    EXPECT_NEAR(volume[r] / m.seg.regions[r].volume, 1.0, tolerance) << "region " << r;
+  }
+}
+
+TEST_P(SmallModel, FinePointsLieInTheNodeBoxAndBoxPatchesOnTheirPlanes) {
+  const ModelComplex& m = model(GetParam());
+  EXPECT_EQ(count_outside_box(m.fine, m.grid.extent()), 0);
+  EXPECT_EQ(count_off_plane(m.fine, m.grid.extent()), 0);
+}
+
+// ---- feature curves -------------------------------------------------------------------------
+
+TEST_P(SmallModel, CurveVerticesLieOnBoxFacesOrWhereThreePatchesMeet) {
+  const ModelComplex& m = model(GetParam());
+  const auto extent = m.grid.extent();
+  const auto sides = side_pairs_at_vertices(m.fine);
+  ASSERT_FALSE(m.curves.curves.empty());
+  int misplaced = 0;
+  for (const auto& curve : m.curves.curves) {
+    ASSERT_GE(curve.size(), 2u);
+    for (std::uint32_t v : curve) {
+      misplaced += !on_box_face(point(m.fine, v), extent) && sides[v].size() < 3;
+      EXPECT_EQ(m.curves.on_curve[v], 1) << "vertex " << v;
+    }
+  }
+  EXPECT_EQ(misplaced, 0);
+}
+
+TEST_P(SmallModel, CurvesEndAtCornersAndRunThroughNone) {
+  const ModelComplex& m = model(GetParam());
+  // Independently of the tracer: a corner has a feature-edge count other than two, or the
+  // SidePairs around its two feature edges differ.
+  std::vector<std::vector<std::set<SidePair>>> incident(m.fine.vertex_count());
+  for (const auto& [edge, around] : feature_edge_sides(m.fine)) {
+    incident[edge[0]].push_back(around);
+    incident[edge[1]].push_back(around);
+  }
+  const auto is_corner = [&](std::uint32_t v) {
+    return incident[v].size() != 2 || incident[v][0] != incident[v][1];
+  };
+  for (const auto& curve : m.curves.curves) {
+    const bool closed = curve.front() == curve.back();
+    if (!closed) {
+      EXPECT_TRUE(is_corner(curve.front())) << "curve starting at " << curve.front();
+      EXPECT_TRUE(is_corner(curve.back())) << "curve ending at " << curve.back();
+    }
+    for (std::size_t i = 1; i + 1 < curve.size(); ++i) {
+      EXPECT_FALSE(is_corner(curve[i])) << "curve runs through corner " << curve[i];
+    }
+  }
+}
+
+TEST_P(SmallModel, CurvesCoverEveryFeatureEdgeOnce) {
+  const ModelComplex& m = model(GetParam());
+  std::vector<std::array<std::uint32_t, 2>> traced;
+  for (const auto& curve : m.curves.curves) {
+    for (std::size_t i = 1; i < curve.size(); ++i) {
+      traced.push_back({std::min(curve[i - 1], curve[i]), std::max(curve[i - 1], curve[i])});
+    }
+  }
+  std::sort(traced.begin(), traced.end());
+  EXPECT_EQ(traced, feature_edges(m.fine));  // sorted and unique: each edge on one curve, once
+}
+
+TEST(FeatureCurves, LayersHasTheBoxEdgesSplitAtInterfacesAndTheInterfaceRims) {
+  const ModelComplex& m = model("layers");
+  const auto extent = m.grid.extent();
+  ASSERT_EQ(extent[0], 1000);
+  ASSERT_EQ(extent[1], 1000);
+  ASSERT_EQ(extent[2], 1500);
+  // 4 vertical box edges in 3 pieces, 8 horizontal box edges, 2 interfaces x 4 side faces.
+  EXPECT_EQ(m.curves.curves.size(), 4u * 3 + 8 + 2 * 4);
+  // Corners: the box corners and where the interfaces meet the vertical box edges.
+  std::set<std::array<double, 3>> expected_corners;
+  for (double x : {0.0, 1000.0}) {
+    for (double y : {0.0, 1000.0}) {
+      for (double z : {0.0, 475.0, 975.0, 1500.0}) expected_corners.insert({x, y, z});
+    }
+  }
+  std::set<std::array<double, 3>> corners;
+  for (const auto& curve : m.curves.curves) {
+    ASSERT_NE(curve.front(), curve.back()) << "no closed loop expected in layers";
+    corners.insert(point(m.fine, curve.front()));
+    corners.insert(point(m.fine, curve.back()));
+  }
+  EXPECT_EQ(corners, expected_corners);
+  // Every curve is a straight line: a box edge (two box coordinates) or an interface rim (one
+  // box coordinate, z at an interface).
+  for (const auto& curve : m.curves.curves) {
+    for (std::uint32_t v : curve) {
+      const auto p = point(m.fine, v);
+      const int box_coordinates =
+          (p[0] == 0 || p[0] == 1000) + (p[1] == 0 || p[1] == 1000) + (p[2] == 0 || p[2] == 1500);
+      const bool on_interface = std::abs(p[2] - 475) < 1e-9 || std::abs(p[2] - 975) < 1e-9;
+      EXPECT_TRUE(box_coordinates >= 2 || (box_coordinates == 1 && on_interface))
+          << "curve vertex at " << p[0] << ", " << p[1] << ", " << p[2];
+    }
+  }
+}
+
+TEST_P(SmallModel, ResamplingKeepsCurveEndsAndSpacesVerticesByTheTargetSize) {
+  const ModelComplex& m = model(GetParam());
+  const std::vector<std::uint8_t> keep = resample_curves(m.fine, m.curves, m.size, {});
+  ASSERT_EQ(keep.size(), m.fine.vertex_count());
+  int checked = 0;
+  for (const auto& curve : m.curves.curves) {
+    EXPECT_EQ(keep[curve.front()], 1);
+    EXPECT_EQ(keep[curve.back()], 1);
+    // Normalised length (integral of ds / h, midpoint rule) between consecutive kept vertices.
+    std::vector<double> steps;
+    double step = 0, total = 0, longest_fine_edge = 0;
+    for (std::size_t i = 1; i < curve.size(); ++i) {
+      const auto a = point(m.fine, curve[i - 1]), b = point(m.fine, curve[i]);
+      const double ds =
+          distance(a, b) / m.size.size_at((a[0] + b[0]) / 2, (a[1] + b[1]) / 2, (a[2] + b[2]) / 2);
+      step += ds;
+      total += ds;
+      longest_fine_edge = std::max(longest_fine_edge, ds);
+      if (keep[curve[i]]) {
+        steps.push_back(step);
+        step = 0;
+      }
+    }
+    // Long curves are cut into round(total) equal steps, each end of a step at the fine vertex
+    // nearest to it: a step is off by less than one fine edge.
+    if (total < 3) continue;
+    ++checked;
+    EXPECT_EQ(steps.size(), static_cast<std::size_t>(std::lround(total)));
+    const double nominal = total / std::lround(total);
+    for (double s : steps) {
+      EXPECT_NEAR(s, nominal, longest_fine_edge + 1e-9)
+          << "curve from " << curve.front() << " to " << curve.back();
+    }
+  }
+  EXPECT_GT(checked, 0);
+}
+
+// ---- sized complex --------------------------------------------------------------------------
+
+TEST_P(SmallModel, SizedShellsAreClosedAndDoNotIntersect) {
+  const ModelComplex& m = model(GetParam());
+  ASSERT_GT(m.sized.triangle_count(), 0u);
+  EXPECT_EQ(check_region_shells(m.sized, m.region_count()), "");
+  const auto intersections = find_self_intersections(m.sized);
+  EXPECT_TRUE(intersections.empty())
+      << intersections.size() << " intersecting pairs, first near " << intersections[0].at[0]
+      << ", " << intersections[0].at[1] << ", " << intersections[0].at[2];
+}
+
+TEST_P(SmallModel, SizedPatchesAreSharedByIdAndBoxPatchesStayOnTheirPlanes) {
+  const ModelComplex& m = model(GetParam());
+  // A curve shared by several patches is one chain of vertex ids: no two ids at one place.
+  EXPECT_EQ(count_duplicate_points(m.sized), 0);
+  EXPECT_EQ(count_duplicate_triangles(m.sized), 0);
+  EXPECT_EQ(count_off_plane(m.sized, m.grid.extent()), 0);
+  EXPECT_EQ(count_outside_box(m.sized, m.grid.extent()), 0);
+  int unordered = 0;
+  for (const SidePair& s : m.sized.sides) unordered += !(s.below < s.above);
+  EXPECT_EQ(unordered, 0);
+}
+
+TEST_P(SmallModel, SizedEdgesFollowTheSizeField) {
+  const ModelComplex& m = model(GetParam());
+  const auto ratios = sorted_edge_ratios(m.sized, m.size);
+  ASSERT_GT(ratios.size(), 100u);
+  const double p05 = ratios[ratios.size() / 20], p50 = ratios[ratios.size() / 2];
+  EXPECT_GE(p50, 0.8);
+  EXPECT_LE(p50, 1.3);
+  EXPECT_GE(p05, 0.4);
+}
+
+TEST_P(SmallModel, SizedTrianglesHaveNoSmallAngles) {
+  const ModelComplex& m = model(GetParam());
+  double smallest = 180;
+  for (std::size_t t = 0; t < m.sized.triangle_count(); ++t) {
+    smallest = std::min(smallest, min_angle_deg(m.sized, t));
+  }
+  EXPECT_GE(smallest, 10.0);
+}
+
+TEST_P(SmallModel, SizedShellVolumesMatchTheFineShells) {
+  const ModelComplex& m = model(GetParam());
+  const auto fine = shell_volumes(m.fine, m.region_count());
+  const auto sized = shell_volumes(m.sized, m.region_count());
+  const auto area = shell_areas(m.fine, m.region_count());
+  const double spacing = std::min({m.grid.dx, m.grid.dy, m.grid.dz});
+  for (std::int32_t r = 0; r < m.region_count(); ++r) {
+    // Mean normal displacement of the shell: a fraction of a grid spacing (DESIGN.md).
+    EXPECT_LE(std::abs(sized[r] - fine[r]) / area[r], 0.5 * spacing) << "region " << r;
+    if (GetParam() == "layers") {
+      EXPECT_NEAR(sized[r] / fine[r], 1.0, 1e-9) << "region " << r;  // planar: no chord error
+    } else if (GetParam() != "sphere") {
+      // The sphere's inclusion (radius 300 m, h ~ 100 m) loses ~7 % to the chord error of an
+      // inscribed polyhedron, so it only gets the displacement bound above.
+      EXPECT_NEAR(sized[r] / fine[r], 1.0, 0.03) << "region " << r;
+    }
+  }
+}
+
+TEST_P(SmallModel, RemeshingIsIndependentOfTheThreadCount) {
+  const ModelComplex& m = model(GetParam());
+  RemeshOptions options;
+  options.threads = 1;
+  const SurfaceComplex serial = remesh_complex(m.fine, m.curves, m.size, options);
+  options.threads = 2;
+  const SurfaceComplex parallel = remesh_complex(m.fine, m.curves, m.size, options);
+  EXPECT_EQ(serial.points, parallel.points);
+  EXPECT_EQ(serial.triangles, parallel.triangles);
+  EXPECT_EQ(serial.sides, parallel.sides);
+  // The default (cached) run used the default thread count: it must agree too.
+  EXPECT_EQ(serial.points, m.sized.points);
+  EXPECT_EQ(serial.triangles, m.sized.triangles);
+}
+
+TEST(Checkers, ReportAFlippedOrMissingTriangleAndAFoldedVertex) {
+  const ModelComplex& m = model("wedge");
+  SurfaceComplex flipped = m.fine;
+  std::swap(flipped.triangles[1], flipped.triangles[2]);
+  const SidePair s = flipped.sides[0];
+  const std::string problem = check_region_shells(flipped, m.region_count());
+  const std::int32_t region = s.below >= 0 ? s.below : s.above;
+  EXPECT_NE(problem.find("region " + std::to_string(region)), std::string::npos) << problem;
+
+  SurfaceComplex open = m.fine;
+  open.triangles.resize(open.triangles.size() - 3);
+  open.sides.pop_back();
+  EXPECT_NE(check_region_shells(open, m.region_count()).find("open shell"), std::string::npos);
+
+  // A sized vertex moved onto the centroid of a far triangle: its triangles touch that one.
+  SurfaceComplex folded = m.sized;
+  const std::uint32_t moved = folded.triangles[0];
+  const std::size_t far = folded.triangle_count() / 2;
+  for (int k = 0; k < 3; ++k) ASSERT_NE(folded.triangles[3 * far + k], moved);
+  std::array<double, 3> centroid{0, 0, 0};
+  for (int c = 0; c < 3; ++c) {
+    for (int k = 0; k < 3; ++k) centroid[k] += point(folded, folded.triangles[3 * far + c])[k] / 3;
+  }
+  for (int k = 0; k < 3; ++k) folded.points[3 * moved + k] = centroid[k];
+  EXPECT_EQ(check_region_shells(folded, m.region_count()), "");  // topology unchanged
+  EXPECT_FALSE(find_self_intersections(folded).empty());
+}
+
+INSTANTIATE_TEST_SUITE_P(BuiltinModels, SmallModel,
+                         ::testing::Values("layers", "sphere", "wedge", "topo"));
+
+// ---- velocity sampler -----------------------------------------------------------------------
+
+TEST(RegionVelocity, ReturnsTheNodeVelocityAtNodesOfTheRegion) {
+  const ModelComplex& m = model("topo");
+  const RegionVelocity velocity(m.grid, m.seg);
+  int checked = 0;
+  for (std::size_t i = 0; i < m.grid.node_count(); i += 7) {
+    const std::int32_t region = m.seg.label[i];
+    if (region < 0) continue;
+    const auto node = m.grid.node_of(i);
+    const double p[3] = {node[0] * m.grid.dx, node[1] * m.grid.dy, node[2] * m.grid.dz};
+    ASSERT_EQ(velocity.at(region, p), m.grid.velocity[i]) << "node " << i;
+    ++checked;
+  }
+  EXPECT_GT(checked, 1000);
+}
+
+TEST(RegionVelocity, NeverMixesInTheOtherSideOfAnInterface) {
+  const ModelComplex& m = model("layers");
+  const RegionVelocity velocity(m.grid, m.seg);
+  const std::int32_t top = m.seg.label[m.grid.index(0, 0, 0)];
+  const std::int32_t middle = m.seg.label[m.grid.index(0, 0, 15)];
+  ASSERT_NE(top, middle);
+  for (double x : {0.0, 333.0, 1000.0}) {
+    for (double z : {451.0, 474.0, 476.0, 499.0}) {
+      const double p[3] = {x, 517.0, z};
+      EXPECT_NEAR(velocity.at(top, p), 1500, 1e-9) << "x " << x << " z " << z;
+      EXPECT_NEAR(velocity.at(middle, p), 2500, 1e-9) << "x " << x << " z " << z;
+    }
+  }
+}
+
+TEST(RegionVelocity, InterpolatesWithinARegionAndFallsBackToTheNearestNode) {
+  // Two regions in a 4 x 4 x 8 grid at 10 m: 1000 + z above z = 35, 3000 + z below.
+  Grid grid;
+  grid.nx = grid.ny = 4;
+  grid.nz = 8;
+  grid.dx = grid.dy = grid.dz = 10;
+  grid.velocity.resize(grid.node_count());
+  for (std::size_t i = 0; i < grid.node_count(); ++i) {
+    const double z = grid.node_of(i)[2] * grid.dz;
+    grid.velocity[i] = static_cast<float>(z < 35 ? 1000 + z : 3000 + z);
+  }
+  const Segmentation seg = segment(grid, SegmentationOptions{});
+  ASSERT_EQ(seg.regions.size(), 2u);
+  const RegionVelocity velocity(grid, seg);
+  const double inside[3] = {15, 15, 12.5};  // between z = 10 and 20: linear in z
+  EXPECT_NEAR(velocity.at(0, inside), 1012.5, 1e-9);
+  const double straddling[3] = {15, 15, 36};  // nodes at z = 30 (region 0) and 40 (region 1)
+  EXPECT_NEAR(velocity.at(0, straddling), 1030, 1e-9);
+  EXPECT_NEAR(velocity.at(1, straddling), 3040, 1e-9);
+  // No node of region 1 among the 8 around the point: the nearest ones (z = 40) are used.
+  const double far_above[3] = {5, 5, 25};
+  EXPECT_NEAR(velocity.at(1, far_above), 3040, 1e-9);
+}
+
+}  // namespace
+}  // namespace seistet::interfaces

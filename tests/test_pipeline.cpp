@@ -1,0 +1,210 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+// The whole mesher on the small built-in models: validity, volumes, interfaces, quality and
+// determinism of the final mesh.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "merge/merge.h"
+#include "models/builtin_models.h"
+#include "pipeline/pipeline.h"
+
+namespace seistet {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+MeshResult run(const std::string& name, int threads) {
+  MeshOptions options;
+  options.check = true;
+  options.threads = threads;
+  StageLog log(true);
+  return mesh_model(models::make_builtin_model(name), options, log);
+}
+
+/// One checked run per model (2 threads), shared by the tests of this process.
+const MeshResult& result(const std::string& name) {
+  static std::map<std::string, std::unique_ptr<MeshResult>> cache;
+  auto& entry = cache[name];
+  if (!entry) entry = std::make_unique<MeshResult>(run(name, 2));
+  return *entry;
+}
+
+double signed_volume(const TetMesh& mesh, std::size_t t) {
+  const std::uint64_t* v = &mesh.tets[4 * t];
+  double u[3][3];
+  for (int c = 0; c < 3; ++c) {
+    for (int k = 0; k < 3; ++k) u[c][k] = mesh.coords[3 * v[c + 1] + k] - mesh.coords[3 * v[0] + k];
+  }
+  return (u[0][0] * (u[1][1] * u[2][2] - u[1][2] * u[2][1]) -
+          u[0][1] * (u[1][0] * u[2][2] - u[1][2] * u[2][0]) +
+          u[0][2] * (u[1][0] * u[2][1] - u[1][1] * u[2][0])) /
+         6.0;
+}
+
+std::array<double, 3> centroid(const TetMesh& mesh, std::size_t t) {
+  std::array<double, 3> c{0, 0, 0};
+  for (int k = 0; k < 4; ++k) {
+    for (int j = 0; j < 3; ++j) c[j] += mesh.coords[3 * mesh.tets[4 * t + k] + j] / 4;
+  }
+  return c;
+}
+
+double box_volume(const std::string& name) {
+  const auto e = models::make_builtin_model(name).extent();
+  return e[0] * e[1] * e[2];
+}
+
+/// FNV-1a over the bytes of a vector.
+template <typename T>
+std::uint64_t fnv1a(const std::vector<T>& data, std::uint64_t hash = 1469598103934665603ull) {
+  const auto* bytes = reinterpret_cast<const unsigned char*>(data.data());
+  for (std::size_t i = 0; i < data.size() * sizeof(T); ++i) {
+    hash = (hash ^ bytes[i]) * 1099511628211ull;
+  }
+  return hash;
+}
+
+std::uint64_t mesh_hash(const TetMesh& m) {
+  return fnv1a(m.target_size, fnv1a(m.velocity, fnv1a(m.region, fnv1a(m.tets, fnv1a(m.coords)))));
+}
+
+/// Depth of the topo model's free surface (air above).
+double topo_surface(double x, double y) {
+  return 200 + 60 * std::sin(2 * kPi * x / 1500) + 40 * std::cos(2 * kPi * y / 1000);
+}
+
+class SmallModel : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(SmallModel, MeshIsConformingAndPositivelyOriented) {
+  const MeshResult& r = result(GetParam());
+  ASSERT_GT(r.mesh.tet_count(), 1000u);
+  EXPECT_TRUE(r.conformity.ok()) << r.conformity.describe();
+  const merge::ConformityReport again = merge::check_conformity(r.mesh);
+  EXPECT_TRUE(again.ok()) << again.describe();
+  EXPECT_EQ(r.quality.inverted_tets, 0u);
+  ASSERT_EQ(r.mesh.region.size(), r.mesh.tet_count());
+  ASSERT_EQ(r.mesh.velocity.size(), r.mesh.tet_count());
+  ASSERT_EQ(r.mesh.target_size.size(), r.mesh.tet_count());
+}
+
+TEST_P(SmallModel, MeshVolumeEqualsTheShellVolumes) {
+  const MeshResult& r = result(GetParam());
+  double volume = 0;
+  for (std::size_t t = 0; t < r.mesh.tet_count(); ++t) volume += signed_volume(r.mesh, t);
+  double shells = 0;
+  for (const RegionSummary& s : r.regions) {
+    shells += s.shell_volume;
+    EXPECT_NEAR(s.mesh_volume, s.shell_volume, 1e-9 * s.shell_volume) << "region " << s.id;
+  }
+  EXPECT_NEAR(volume, shells, 1e-9 * shells);
+  if (GetParam() != "topo") {  // box models: the whole node box
+    EXPECT_NEAR(volume, box_volume(GetParam()), 1e-9 * box_volume(GetParam()));
+  }
+}
+
+TEST_P(SmallModel, TetsMeetQualityAndSizeTargets) {
+  const quality::QualityReport& q = result(GetParam()).quality;
+  EXPECT_GE(q.dihedral.min, 5.0);
+  EXPECT_GE(q.size_ratio_p50, 0.85);
+  EXPECT_LE(q.size_ratio_p50, 1.15);
+  EXPECT_LE(q.size_ratio_p99, 1.5);
+}
+
+TEST_P(SmallModel, TetVelocitiesStayInTheirRegionsRange) {
+  const MeshResult& r = result(GetParam());
+  std::vector<std::uint64_t> tets(r.regions.size(), 0);
+  for (std::size_t t = 0; t < r.mesh.tet_count(); ++t) {
+    const std::int32_t region = r.mesh.region[t];
+    ASSERT_GE(region, 0);
+    ASSERT_LT(region, static_cast<std::int32_t>(r.regions.size()));
+    ++tets[region];
+    const RegionSummary& s = r.regions[region];
+    EXPECT_GE(r.mesh.velocity[t], s.v_min) << "tet " << t << " of region " << region;
+    EXPECT_LE(r.mesh.velocity[t], s.v_max) << "tet " << t << " of region " << region;
+  }
+  for (const RegionSummary& s : r.regions) EXPECT_EQ(tets[s.id], s.tets) << "region " << s.id;
+}
+
+TEST_P(SmallModel, EveryStageIsRecorded) {
+  std::vector<std::string> names;
+  for (const StageRecord& s : result(GetParam()).stages) names.push_back(s.name);
+  const std::vector<std::string> expected = {"size field", "segmentation", "interfaces", "surfaces",
+                                             "volume",     "merge",        "quality"};
+  EXPECT_EQ(names, expected);
+}
+
+INSTANTIATE_TEST_SUITE_P(BuiltinModels, SmallModel,
+                         ::testing::Values("layers", "wedge", "topo", "sphere"));
+
+TEST(Layers, RegionsHaveTheExactLayerVolumesAndNoTetStraddlesAnInterface) {
+  const MeshResult& r = result("layers");
+  ASSERT_EQ(r.regions.size(), 3u);
+  const double expected[3] = {1e6 * 475, 1e6 * 500, 1e6 * 525};
+  const float velocity[3] = {1500, 2500, 3500};
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(r.regions[k].mesh_volume, expected[k], 1e-6 * expected[k]) << "region " << k;
+    EXPECT_EQ(r.regions[k].v_min, velocity[k]);
+  }
+  for (std::size_t t = 0; t < r.mesh.tet_count(); ++t) {
+    ASSERT_EQ(r.mesh.velocity[t], velocity[r.mesh.region[t]]) << "tet " << t;
+  }
+  EXPECT_EQ(r.straddling_tets, 0);
+  EXPECT_EQ(r.misplaced_nodes, 0);
+}
+
+TEST(Wedge, NoTetStraddlesTheTJunction) {
+  const MeshResult& r = result("wedge");
+  ASSERT_EQ(r.regions.size(), 3u);
+  EXPECT_EQ(r.straddling_tets, 0);
+  EXPECT_EQ(r.misplaced_nodes, 0);
+}
+
+TEST(Topo, MeshFollowsTheTopographyAndHasNoAir) {
+  const MeshResult& r = result("topo");
+  constexpr double kSpacing = 50;
+  for (std::size_t t = 0; t < r.mesh.tet_count(); ++t) {
+    ASSERT_GT(r.mesh.velocity[t], 0) << "tet " << t;
+    const auto c = centroid(r.mesh, t);
+    // The free surface is found within one grid spacing of the true one.
+    ASSERT_GT(c[2], topo_surface(c[0], c[1]) - kSpacing) << "tet " << t << " in the air";
+  }
+  // Not a flat top: the mesh reaches up to the shallowest ground (~100 m deep) and stays below
+  // 230 m near x = 375, y = 0, where the ground starts at ~290-300 m.
+  double shallowest = 1e300, shallowest_near_trough = 1e300;
+  for (std::size_t v = 0; v < r.mesh.vertex_count(); ++v) {
+    const double x = r.mesh.coords[3 * v], y = r.mesh.coords[3 * v + 1];
+    const double z = r.mesh.coords[3 * v + 2];
+    shallowest = std::min(shallowest, z);
+    if (std::abs(x - 375) <= 100 && y <= 100) {
+      shallowest_near_trough = std::min(shallowest_near_trough, z);
+    }
+  }
+  EXPECT_LT(shallowest, 150);
+  EXPECT_GT(shallowest_near_trough, 230);
+  EXPECT_LT(shallowest_near_trough, 350);
+}
+
+TEST(Determinism, SameMeshOnRepeatedRunsAndAnyThreadCount) {
+  const MeshResult& first = result("topo");
+  const MeshResult again = run("topo", 2);
+  const MeshResult serial = run("topo", 1);
+  for (const MeshResult* other : {&again, &serial}) {
+    EXPECT_EQ(other->mesh.coords, first.mesh.coords);
+    EXPECT_EQ(other->mesh.tets, first.mesh.tets);
+    EXPECT_EQ(other->mesh.region, first.mesh.region);
+    EXPECT_EQ(other->mesh.velocity, first.mesh.velocity);
+    EXPECT_EQ(other->mesh.target_size, first.mesh.target_size);
+    EXPECT_EQ(mesh_hash(other->mesh), mesh_hash(first.mesh));
+  }
+}
+
+}  // namespace
+}  // namespace seistet

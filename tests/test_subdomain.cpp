@@ -1,0 +1,320 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+// Subdomain assembly from the sized complex and TetGen meshing of closed boundaries.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "core/errors.h"
+#include "interfaces/feature_curves.h"
+#include "interfaces/surface_remesh.h"
+#include "models/builtin_models.h"
+#include "subdomain/subdomain.h"
+
+namespace seistet::subdomain {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+using Triple = std::array<std::uint32_t, 3>;
+
+/// Closed surface of the cube [0, edge]^3 with every face cut into n x n squares, each split
+/// into two triangles, normals outward.
+SubdomainInput cube_surface(double edge, int n) {
+  SubdomainInput in;
+  std::map<std::array<int, 3>, std::uint32_t> id;
+  const auto vertex = [&](const std::array<int, 3>& lattice) {
+    const auto [it, added] = id.emplace(lattice, static_cast<std::uint32_t>(id.size()));
+    if (added) {
+      for (int k = 0; k < 3; ++k) in.points.push_back(edge * lattice[k] / n);
+    }
+    return it->second;
+  };
+  for (int axis = 0; axis < 3; ++axis) {
+    const int a = (axis + 1) % 3, b = (axis + 2) % 3;  // e_a x e_b = e_axis
+    for (int side = 0; side < 2; ++side) {
+      for (int i = 0; i < n; ++i) {
+        for (int j = 0; j < n; ++j) {
+          constexpr int kCorner[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+          std::array<std::uint32_t, 4> q;
+          for (int c = 0; c < 4; ++c) {
+            std::array<int, 3> lattice;
+            lattice[axis] = side * n;
+            lattice[a] = i + kCorner[c][0];
+            lattice[b] = j + kCorner[c][1];
+            q[c] = vertex(lattice);
+          }
+          if (side == 0) std::swap(q[1], q[3]);  // counter-clockwise seen from outside
+          in.triangles.insert(in.triangles.end(), {q[0], q[1], q[2], q[0], q[2], q[3]});
+        }
+      }
+    }
+  }
+  for (std::uint64_t v = 0; v < in.points.size() / 3; ++v) in.vertex_ids.push_back(v);
+  in.enclosed_volume = edge * edge * edge;
+  return in;
+}
+
+/// Size field of a constant-velocity grid covering [0, 100]^3 at 10 m: h = 2000 / (4 fmax).
+interfaces::SizeField constant_size(double fmax) {
+  Grid grid;
+  grid.nx = grid.ny = grid.nz = 11;
+  grid.dx = grid.dy = grid.dz = 10;
+  grid.velocity.assign(grid.node_count(), 2000.0f);
+  interfaces::SizeOptions options;
+  options.fmax = fmax;
+  options.epw = 4;
+  return interfaces::SizeField(grid, options);
+}
+
+/// Boundary points followed by the interior points, 3 per vertex.
+std::vector<double> all_points(const SubdomainInput& in, const SubdomainMesh& mesh) {
+  std::vector<double> p = in.points;
+  p.insert(p.end(), mesh.interior_points.begin(), mesh.interior_points.end());
+  return p;
+}
+
+double signed_volume(const std::vector<double>& p, const std::uint32_t* t) {
+  double u[3], v[3], w[3];
+  for (int k = 0; k < 3; ++k) {
+    u[k] = p[3 * t[1] + k] - p[3 * t[0] + k];
+    v[k] = p[3 * t[2] + k] - p[3 * t[0] + k];
+    w[k] = p[3 * t[3] + k] - p[3 * t[0] + k];
+  }
+  return (u[0] * (v[1] * w[2] - v[2] * w[1]) - u[1] * (v[0] * w[2] - v[2] * w[0]) +
+          u[2] * (v[0] * w[1] - v[1] * w[0])) /
+         6.0;
+}
+
+double total_abs_volume(const SubdomainInput& in, const SubdomainMesh& mesh) {
+  const auto p = all_points(in, mesh);
+  double volume = 0;
+  for (std::size_t t = 0; t < mesh.tets.size(); t += 4) {
+    volume += std::abs(signed_volume(p, &mesh.tets[t]));
+  }
+  return volume;
+}
+
+std::set<Triple> sorted_triangles(const std::vector<std::uint32_t>& triangles) {
+  std::set<Triple> out;
+  for (std::size_t t = 0; t < triangles.size(); t += 3) {
+    Triple f{triangles[t], triangles[t + 1], triangles[t + 2]};
+    std::sort(f.begin(), f.end());
+    out.insert(f);
+  }
+  return out;
+}
+
+/// Faces used by exactly one tet, as sorted vertex triples.
+std::set<Triple> hull_faces(const std::vector<std::uint32_t>& tets) {
+  std::map<Triple, int> uses;
+  for (std::size_t t = 0; t < tets.size(); t += 4) {
+    for (int skip = 0; skip < 4; ++skip) {
+      Triple f;
+      int k = 0;
+      for (int c = 0; c < 4; ++c) {
+        if (c != skip) f[k++] = tets[t + c];
+      }
+      std::sort(f.begin(), f.end());
+      ++uses[f];
+    }
+  }
+  std::set<Triple> hull;
+  for (const auto& [f, n] : uses) {
+    if (n == 1) hull.insert(f);
+  }
+  return hull;
+}
+
+/// Mean edge length over all tet edges (each counted once per tet).
+double mean_edge(const SubdomainInput& in, const SubdomainMesh& mesh) {
+  const auto p = all_points(in, mesh);
+  double sum = 0;
+  std::size_t count = 0;
+  for (std::size_t t = 0; t < mesh.tets.size(); t += 4) {
+    for (int i = 0; i < 4; ++i) {
+      for (int j = i + 1; j < 4; ++j) {
+        double d2 = 0;
+        for (int k = 0; k < 3; ++k) {
+          const double d = p[3 * mesh.tets[t + i] + k] - p[3 * mesh.tets[t + j] + k];
+          d2 += d * d;
+        }
+        sum += std::sqrt(d2);
+        ++count;
+      }
+    }
+  }
+  return sum / count;
+}
+
+/// Solid angle of the shell (region `region`'s outward triangles of the complex) seen from q,
+/// over 4 pi: 1 inside, 0 outside (Van Oosterom and Strackee).
+double winding_number(const interfaces::SurfaceComplex& c, std::int32_t region, const double* q) {
+  double total = 0;
+  for (std::size_t t = 0; t < c.triangle_count(); ++t) {
+    const interfaces::SidePair s = c.sides[t];
+    if (s.below != region && s.above != region) continue;
+    std::array<std::array<double, 3>, 3> r;
+    std::array<double, 3> len;
+    for (int k = 0; k < 3; ++k) {
+      for (int j = 0; j < 3; ++j) r[k][j] = c.points[3 * c.triangles[3 * t + k] + j] - q[j];
+      len[k] = std::sqrt(r[k][0] * r[k][0] + r[k][1] * r[k][1] + r[k][2] * r[k][2]);
+    }
+    const auto dot = [](const std::array<double, 3>& a, const std::array<double, 3>& b) {
+      return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    };
+    const double triple = r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1]) -
+                          r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0]) +
+                          r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]);
+    const double denominator = len[0] * len[1] * len[2] + dot(r[0], r[1]) * len[2] +
+                               dot(r[1], r[2]) * len[0] + dot(r[2], r[0]) * len[1];
+    const double angle = 2 * std::atan2(triple, denominator);
+    total += s.below == region ? angle : -angle;
+  }
+  return total / (4 * kPi);
+}
+
+// ---- a hand-built cube -----------------------------------------------------------------------
+
+TEST(MeshSubdomain, CubeOfTwelveTrianglesIsFilledExactly) {
+  const SubdomainInput in = cube_surface(100, 1);
+  ASSERT_EQ(in.triangles.size(), 36u);
+  const SubdomainMesh mesh = mesh_subdomain(in, constant_size(20), VolumeOptions{});
+  EXPECT_EQ(mesh.boundary_vertex_count, 8u);
+  ASSERT_GE(mesh.tets.size(), 4 * 5u);  // a cube needs at least 5 tets
+  EXPECT_NEAR(total_abs_volume(in, mesh), 1e6, 1e-9 * 1e6);
+  // Non-degenerate, and all oriented alike.
+  const auto p = all_points(in, mesh);
+  int positive = 0, negative = 0;
+  for (std::size_t t = 0; t < mesh.tets.size(); t += 4) {
+    const double v = signed_volume(p, &mesh.tets[t]);
+    positive += v > 1e-6 * 1e6;
+    negative += v < -1e-6 * 1e6;
+  }
+  EXPECT_EQ(positive + negative, static_cast<int>(mesh.tets.size() / 4));
+  EXPECT_TRUE(positive == 0 || negative == 0) << positive << " positive, " << negative;
+  // -Y: the boundary is the input surface, untouched.
+  EXPECT_EQ(hull_faces(mesh.tets), sorted_triangles(in.triangles));
+  for (std::uint32_t v : mesh.tets) EXPECT_LT(v, 8u + mesh.interior_points.size() / 3);
+}
+
+TEST(MeshSubdomain, RefinesToTheSizeFieldKeepingTheBoundary) {
+  std::size_t previous_tets = 0;
+  for (const double fmax : {10.0, 20.0, 40.0, 60.0}) {
+    const double h = 2000 / (4 * fmax);
+    const SubdomainInput in = cube_surface(100, static_cast<int>(std::lround(100 / h)));
+    const SubdomainMesh mesh = mesh_subdomain(in, constant_size(fmax), VolumeOptions{});
+    const std::size_t tets = mesh.tets.size() / 4;
+    EXPECT_GT(tets, previous_tets) << "fmax " << fmax;
+    previous_tets = tets;
+    EXPECT_EQ(mesh.boundary_vertex_count, in.points.size() / 3);
+    EXPECT_NEAR(total_abs_volume(in, mesh), 1e6, 1e-9 * 1e6) << "fmax " << fmax;
+    EXPECT_EQ(hull_faces(mesh.tets), sorted_triangles(in.triangles)) << "fmax " << fmax;
+    if (fmax >= 20) {  // enough tets for the mean edge to follow h
+      const double ratio = mean_edge(in, mesh) / h;
+      EXPECT_GE(ratio, 0.7) << "fmax " << fmax;
+      EXPECT_LE(ratio, 1.4) << "fmax " << fmax;
+    }
+  }
+}
+
+TEST(MeshSubdomain, IsDeterministic) {
+  const SubdomainInput in = cube_surface(100, 4);
+  const auto size = constant_size(20);
+  const SubdomainMesh first = mesh_subdomain(in, size, VolumeOptions{});
+  const SubdomainMesh second = mesh_subdomain(in, size, VolumeOptions{});
+  EXPECT_EQ(first.interior_points, second.interior_points);
+  EXPECT_EQ(first.tets, second.tets);
+}
+
+// Self-intersecting input (a duplicated face, two overlapping cubes) is not tested here: TetGen
+// 1.5.0 crashes in its own cleanup (tetgenmesh::freememory) after detecting it, before
+// mesh_subdomain can turn the error into a MeshingError. The pipeline rejects such shells first
+// (find_self_intersections).
+TEST(MeshSubdomain, OpenOrDegenerateBoundaryThrowsMeshingErrorNamingTheRegion) {
+  SubdomainInput open = cube_surface(100, 1);
+  open.region = 7;
+  open.triangles.resize(open.triangles.size() - 3);  // one triangle missing
+  SubdomainInput degenerate = cube_surface(100, 1);
+  degenerate.region = 7;
+  degenerate.triangles[2] = degenerate.triangles[1];  // a triangle with a repeated vertex
+  for (const SubdomainInput* in : {&open, &degenerate}) {
+    try {
+      mesh_subdomain(*in, constant_size(20), VolumeOptions{});
+      ADD_FAILURE() << "no MeshingError";
+    } catch (const MeshingError& e) {
+      EXPECT_NE(std::string(e.what()).find("region 7"), std::string::npos) << e.what();
+    }
+  }
+}
+
+// ---- the sphere model ------------------------------------------------------------------------
+
+struct SphereComplex {
+  SphereComplex()
+      : grid(models::make_builtin_model("sphere")),
+        seg(interfaces::segment(grid, interfaces::SegmentationOptions{})),
+        size(grid, interfaces::SizeOptions{}) {
+    const auto fine = interfaces::extract_fine_complex(grid, seg.label, {});
+    sized = interfaces::remesh_complex(fine, interfaces::trace_feature_curves(fine), size, {});
+  }
+  Grid grid;
+  interfaces::Segmentation seg;
+  interfaces::SizeField size;
+  interfaces::SurfaceComplex sized;
+};
+
+const SphereComplex& sphere() {
+  static const SphereComplex complex;
+  return complex;
+}
+
+TEST(AssembleSubdomains, SphereGivesABoxWithOneCavityAndABall) {
+  const SphereComplex& s = sphere();
+  ASSERT_EQ(s.seg.regions.size(), 2u);
+  const std::int32_t box = s.seg.label[s.grid.index(0, 0, 0)];
+  const std::int32_t ball = s.seg.label[s.grid.index(20, 20, 20)];
+  ASSERT_NE(box, ball);
+  const auto inputs = assemble_subdomains(s.sized, 2);
+  ASSERT_EQ(inputs.size(), 2u);
+  EXPECT_EQ(inputs[box].region, box);
+  EXPECT_EQ(inputs[ball].region, ball);
+  EXPECT_TRUE(inputs[ball].holes.empty());
+  ASSERT_EQ(inputs[box].holes.size(), 3u);
+  const double* hole = inputs[box].holes.data();
+  const double r = std::sqrt((hole[0] - 500) * (hole[0] - 500) + (hole[1] - 500) * (hole[1] - 500) +
+                             (hole[2] - 500) * (hole[2] - 500));
+  EXPECT_LT(r, 300);
+  EXPECT_NEAR(winding_number(s.sized, ball, hole), 1.0, 1e-9);  // inside the sized ball
+  EXPECT_NEAR(inputs[box].enclosed_volume + inputs[ball].enclosed_volume, 1e9, 1e-9 * 1e9);
+  for (const auto& in : inputs) {
+    ASSERT_TRUE(std::is_sorted(in.vertex_ids.begin(), in.vertex_ids.end()));
+    ASSERT_EQ(in.points.size(), 3 * in.vertex_ids.size());
+    for (std::size_t i = 0; i < in.vertex_ids.size(); ++i) {
+      for (int k = 0; k < 3; ++k) {
+        ASSERT_EQ(in.points[3 * i + k], s.sized.points[3 * in.vertex_ids[i] + k]);
+      }
+    }
+  }
+}
+
+TEST(AssembleSubdomains, SphereSubdomainsMeshToTheirEnclosedVolumes) {
+  const SphereComplex& s = sphere();
+  const auto inputs = assemble_subdomains(s.sized, 2);
+  for (const auto& in : inputs) {
+    const SubdomainMesh mesh = mesh_subdomain(in, s.size, VolumeOptions{});
+    EXPECT_EQ(mesh.region, in.region);
+    EXPECT_EQ(mesh.boundary_vertex_count, in.vertex_ids.size());
+    EXPECT_NEAR(total_abs_volume(in, mesh), in.enclosed_volume, 1e-9 * in.enclosed_volume)
+        << "region " << in.region;
+    EXPECT_EQ(hull_faces(mesh.tets), sorted_triangles(in.triangles)) << "region " << in.region;
+  }
+}
+
+}  // namespace
+}  // namespace seistet::subdomain
