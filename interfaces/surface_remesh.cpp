@@ -298,6 +298,15 @@ class PatchRemesher {
     return false;
   }
 
+  /// True when an edge of length `len` with midpoint `mid` lies farther from the fine surface
+  /// than the allowed deviation: such chords cut thin or strongly curved parts of a region
+  /// (a salt body's rim). Short edges are not tested: they cannot deviate that much.
+  bool deviates(const Point& mid, double len) const {
+    const double tol = in_.options.max_deviation;
+    if (!(tol > 0) || len < 4 * tol) return false;
+    return CGAL::squared_distance(mid, tree_.closest_point(mid)) > tol * tol;
+  }
+
   double length(EdgeIndex e) const {
     return std::sqrt(CGAL::squared_distance(mesh_.point(mesh_.vertex(e, 0)),
                                             mesh_.point(mesh_.vertex(e, 1))));
@@ -375,6 +384,15 @@ class PatchRemesher {
         angle_after = std::min(angle_after, min_angle_deg(target_point, p2, p1));
       }
       if (angle_after < std::min(angle_before, kMinCollapseAngleDeg)) return false;
+      // No edge may come out too long, or too far off the fine surface.
+      for (VertexIndex w : mesh_.vertices_around_target(mesh_.halfedge(from))) {
+        if (w == to) continue;
+        const Point& pw = mesh_.point(w);
+        const Point mid = CGAL::midpoint(pw, target_point);
+        const double len = std::sqrt(CGAL::squared_distance(pw, target_point));
+        if (len > in_.options.split_above * target_at(in_.size, mid)) return false;
+        if (deviates(mid, len)) return false;
+      }
     }
     if (!move_keeps_orientation(from, target_point, false, mesh_.face(h),
                                 mesh_.face(mesh_.opposite(h)))) {
@@ -390,11 +408,31 @@ class PatchRemesher {
   }
 
   // --- curve coarsening -------------------------------------------------------------------
+  /// The interior vertex of a curve stretch nearest to its middle by length: keeping it splits
+  /// the stretch into halves, where keeping one next to an end would leave a sliver edge.
+  std::uint32_t middle_vertex(const std::vector<std::uint32_t>& stretch) const {
+    const auto& pts = in_.fine.points;
+    std::vector<double> along(stretch.size(), 0.0);
+    for (std::size_t i = 1; i < stretch.size(); ++i) {
+      double d2 = 0;
+      for (int k = 0; k < 3; ++k) {
+        const double d = pts[3 * stretch[i] + k] - pts[3 * stretch[i - 1] + k];
+        d2 += d * d;
+      }
+      along[i] = along[i - 1] + std::sqrt(d2);
+    }
+    std::size_t best = 1;
+    for (std::size_t i = 2; i + 1 < stretch.size(); ++i) {
+      if (std::abs(along[i] - along.back() / 2) < std::abs(along[best] - along.back() / 2)) best = i;
+    }
+    return stretch[best];
+  }
+
   /// Removes every curve vertex that is not kept, so that each stretch of a curve between kept
   /// vertices becomes one edge, identical in every patch along the curve. Within a stretch the
   /// order and direction of the collapses are free (they only shape this patch's interior), so
   /// each vertex goes into whichever curve neighbour takes it without folding a triangle, over
-  /// as many passes as make progress. A stretch that still holds vertices reports its first one.
+  /// as many passes as make progress. A stretch that still holds vertices reports its middle one.
   void coarsen_curves(std::vector<std::uint32_t>& failed) {
     std::map<std::uint32_t, VertexIndex> by_fine;  // unique for curve vertices that are not kept
     for (VertexIndex v : mesh_.vertices()) {
@@ -406,34 +444,41 @@ class PatchRemesher {
       }
       return Mesh::null_halfedge();
     };
+    // Stretches chain[start] .. chain[end] between kept vertices, ends included, on this patch.
+    std::vector<std::vector<std::uint32_t>> stretches;
     for (const auto& chain : in_.network.curves) {
       if (!by_fine.count(chain[1]) && !in_.keep[chain[1]]) continue;  // curve not on this patch
       std::size_t start = 0;
       for (std::size_t end = 1; end < chain.size(); ++end) {
         if (!in_.keep[chain[end]]) continue;
-        // The stretch chain[start] .. chain[end]: `alive` holds it, kept ends included.
-        std::vector<std::uint32_t> alive(chain.begin() + start, chain.begin() + end + 1);
-        bool progress = true;
-        while (alive.size() > 2 && progress) {
-          progress = false;
-          for (std::size_t i = 1; i + 1 < alive.size();) {
-            auto it = by_fine.find(alive[i]);
-            if (it == by_fine.end()) break;  // not on this patch
-            const HalfedgeIndex left = halfedge_to(it->second, alive[i - 1]);
-            const HalfedgeIndex right = halfedge_to(it->second, alive[i + 1]);
-            if ((left != Mesh::null_halfedge() && try_collapse(left, false)) ||
-                (right != Mesh::null_halfedge() && try_collapse(right, false))) {
-              by_fine.erase(it);
-              alive.erase(alive.begin() + static_cast<std::ptrdiff_t>(i));
-              progress = true;
-            } else {
-              ++i;
-            }
-          }
+        if (end - start > 1 && by_fine.count(chain[start + 1])) {
+          stretches.emplace_back(chain.begin() + start, chain.begin() + end + 1);
         }
-        if (alive.size() > 2 && by_fine.count(alive[1])) failed.push_back(alive[1]);
         start = end;
       }
+    }
+    // Passes over all stretches until none progresses: coarsening one curve can unblock a
+    // vertex of another (near a corner, a vertex of the other curve may be in the way).
+    for (bool progress = true; progress;) {
+      progress = false;
+      for (auto& alive : stretches) {
+        for (std::size_t i = 1; i + 1 < alive.size();) {
+          auto it = by_fine.find(alive[i]);
+          const HalfedgeIndex left = halfedge_to(it->second, alive[i - 1]);
+          const HalfedgeIndex right = halfedge_to(it->second, alive[i + 1]);
+          if ((left != Mesh::null_halfedge() && try_collapse(left, false)) ||
+              (right != Mesh::null_halfedge() && try_collapse(right, false))) {
+            by_fine.erase(it);
+            alive.erase(alive.begin() + static_cast<std::ptrdiff_t>(i));
+            progress = true;
+          } else {
+            ++i;
+          }
+        }
+      }
+    }
+    for (const auto& alive : stretches) {
+      if (alive.size() > 2) failed.push_back(middle_vertex(alive));
     }
   }
 
@@ -445,9 +490,19 @@ class PatchRemesher {
       if (i > limit) throw MeshingError("surface remeshing: edge splits do not converge");
       const EdgeIndex e(static_cast<Mesh::size_type>(i));
       if (mesh_.is_removed(e) || is_constrained(e)) continue;
-      if (length(e) <= in_.options.split_above * target(e)) continue;
+      const double len = length(e);
       const HalfedgeIndex h = mesh_.halfedge(e);
-      const Point mid = CGAL::midpoint(mesh_.point(mesh_.source(h)), mesh_.point(mesh_.target(h)));
+      Point mid = CGAL::midpoint(mesh_.point(mesh_.source(h)), mesh_.point(mesh_.target(h)));
+      const bool too_long = len > in_.options.split_above * target(e);
+      if (deviates(mid, len)) {
+        // Split onto the fine surface, or the new edges would deviate as much again; where the
+        // surface point is on the patch boundary only a long edge is split.
+        const auto on_surface = project_inside(mid);
+        if (!on_surface && !too_long) continue;
+        if (on_surface) mid = *on_surface;
+      } else if (!too_long) {
+        continue;
+      }
       const HalfedgeIndex hnew = CGAL::Euler::split_edge(h, mesh_);
       mesh_.point(mesh_.target(hnew)) = mid;
       CGAL::Euler::split_face(hnew, mesh_.next(mesh_.next(hnew)), mesh_);
