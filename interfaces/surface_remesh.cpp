@@ -106,6 +106,9 @@ class PatchRemesher {
       if (it == before_curves) {
         coarsen_curves(result.failed_curve_vertices);
         if (!result.failed_curve_vertices.empty()) return result;
+        // The deviation bound matters for the final surface only; on the fine mesh of the first
+        // rounds its surface queries would cost much and change little.
+        bound_deviation_ = true;
       }
       split_long_edges();
       collapse_short_edges();
@@ -115,6 +118,7 @@ class PatchRemesher {
     if (before_curves == in_.options.iterations) {
       coarsen_curves(result.failed_curve_vertices);
       if (!result.failed_curve_vertices.empty()) return result;
+      bound_deviation_ = true;
     }
     for (int s = 0; s < in_.options.relaxation_steps; ++s) {
       flip_edges(FlipGoal::kAngles);
@@ -303,7 +307,7 @@ class PatchRemesher {
   /// (a salt body's rim). Short edges are not tested: they cannot deviate that much.
   bool deviates(const Point& mid, double len) const {
     const double tol = in_.options.max_deviation;
-    if (!(tol > 0) || len < 4 * tol) return false;
+    if (!bound_deviation_ || !(tol > 0) || len < 4 * tol) return false;
     return CGAL::squared_distance(mid, tree_.closest_point(mid)) > tol * tol;
   }
 
@@ -634,6 +638,7 @@ class PatchRemesher {
   std::vector<std::uint8_t> boundary_edges_;  // per surface_ triangle: bit k = edge (k, k+1)
   AabbTree tree_;
   double cos_max_turn_ = 0.5;
+  bool bound_deviation_ = false;  // set once the curves are coarsened
 };
 
 double percentile(std::vector<double> v, double q) {
