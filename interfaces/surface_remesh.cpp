@@ -15,7 +15,6 @@
 #include <mutex>
 #include <numeric>
 #include <optional>
-#include <set>
 #include <thread>
 
 #include "core/errors.h"
@@ -65,8 +64,8 @@ double min_angle_deg(const Point& a, const Point& b, const Point& c) {
   return std::acos(std::clamp((s1 + s2 - opposite) / denom, -1.0, 1.0)) * (180.0 / M_PI);
 }
 
-/// The remeshed triangles of one patch. Vertex references: a fine curve vertex (value < 2^31
-/// flagged by `is_fine`) or an index into `points`.
+/// The remeshed triangles of one patch. Each corner is (true, fine curve vertex) or (false,
+/// index into `points`, the patch's own vertices).
 struct PatchResult {
   std::vector<double> points;
   std::vector<std::pair<bool, std::uint32_t>> corners;  // 3 per triangle
@@ -97,29 +96,20 @@ class PatchRemesher {
     cos_max_turn_ = std::cos(in.options.max_normal_turn_deg * M_PI / 180.0);
   }
 
+  /// Remeshes the patch. When some curve vertex cannot be removed the result lists it and holds
+  /// no triangles.
   PatchResult run() {
     PatchResult result;
     // Coarsen the interior against the fine curves first: a curve vertex then moves onto its
     // kept neighbour past few, distant interior vertices, so no triangle folds on the way.
-    const int before_curves = std::min(2, in_.options.iterations);
-    for (int it = 0; it < in_.options.iterations; ++it) {
-      if (it == before_curves) {
-        coarsen_curves(result.failed_curve_vertices);
-        if (!result.failed_curve_vertices.empty()) return result;
-        // The deviation bound matters for the final surface only; on the fine mesh of the first
-        // rounds its surface queries would cost much and change little.
-        bound_deviation_ = true;
-      }
-      split_long_edges();
-      collapse_short_edges();
-      flip_edges(FlipGoal::kValence);
-      for (int s = 0; s < in_.options.relaxation_steps; ++s) relax();
-    }
-    if (before_curves == in_.options.iterations) {
-      coarsen_curves(result.failed_curve_vertices);
-      if (!result.failed_curve_vertices.empty()) return result;
-      bound_deviation_ = true;
-    }
+    const int before_curves = std::min(kRoundsBeforeCurves, in_.options.iterations);
+    for (int it = 0; it < before_curves; ++it) remesh_round();
+    coarsen_curves(result.failed_curve_vertices);
+    if (!result.failed_curve_vertices.empty()) return result;
+    // The deviation bound matters for the final surface only; on the fine mesh of the first
+    // rounds its surface queries would cost much and change little.
+    bound_deviation_ = true;
+    for (int it = before_curves; it < in_.options.iterations; ++it) remesh_round();
     for (int s = 0; s < in_.options.relaxation_steps; ++s) {
       flip_edges(FlipGoal::kAngles);
       relax();
@@ -130,6 +120,15 @@ class PatchRemesher {
   }
 
  private:
+  static constexpr int kRoundsBeforeCurves = 2;
+
+  void remesh_round() {
+    split_long_edges();
+    collapse_short_edges();
+    flip_edges(FlipGoal::kValence);
+    for (int s = 0; s < in_.options.relaxation_steps; ++s) relax();
+  }
+
   // --- construction -----------------------------------------------------------------------
   void build(const std::vector<std::uint32_t>& tris) {
     const auto& fine = in_.fine;
