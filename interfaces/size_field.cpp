@@ -2,6 +2,7 @@
 #include "interfaces/size_field.h"
 
 #include <algorithm>
+#include <stdexcept>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -35,6 +36,11 @@ void check_options(const SizeOptions& options) {
   if (!(options.hmax > 0)) throw_option("--hmax", "> 0", options.hmax);
   if (!(options.grading > 0) || std::isinf(options.grading)) {
     throw_option("--grading", "finite and > 0", options.grading);
+  }
+  if (!(options.thickness_factor >= 0) || std::isinf(options.thickness_factor)) {
+    std::ostringstream msg;
+    msg << "thickness factor must be finite and >= 0 (got " << options.thickness_factor << ")";
+    throw InputError(msg.str());
   }
   if (options.hmin > options.hmax) {
     std::ostringstream msg;
@@ -155,7 +161,8 @@ bool sweep(std::vector<float>& h, Index nx, Index ny, Index nz, const Steps& ste
 }  // namespace
 
 SizeField::SizeField(const Grid& grid, const SizeOptions& options)
-    : nx_(grid.nx), ny_(grid.ny), nz_(grid.nz), dx_(grid.dx), dy_(grid.dy), dz_(grid.dz) {
+    : nx_(grid.nx), ny_(grid.ny), nz_(grid.nz), dx_(grid.dx), dy_(grid.dy), dz_(grid.dz),
+      grading_(options.grading) {
   check_options(options);
   check_grid(grid);
 
@@ -179,7 +186,17 @@ SizeField::SizeField(const Grid& grid, const SizeOptions& options)
     throw InputError("velocity grid holds no velocity node (every value is <= 0 or NaN)");
   }
 
-  const Steps steps(dx_, dy_, dz_, options.grading);
+  grade();
+}
+
+void SizeField::limit(const std::vector<float>& upper) {
+  if (upper.size() != node_h_.size()) throw std::invalid_argument("SizeField::limit: size mismatch");
+  for (std::size_t i = 0; i < node_h_.size(); ++i) node_h_[i] = std::min(node_h_[i], upper[i]);
+  grade();
+}
+
+void SizeField::grade() {
+  const Steps steps(dx_, dy_, dz_, grading_);
   for (bool dropped = true; dropped;) {
     const bool forward = sweep(node_h_, nx_, ny_, nz_, steps, +1);
     const bool backward = sweep(node_h_, nx_, ny_, nz_, steps, -1);

@@ -16,6 +16,10 @@ struct SizeOptions {
   double hmin = 0.0;  ///< lower clamp of h, m
   double hmax = std::numeric_limits<double>::infinity();  ///< upper clamp of h, m
   double grading = 0.3;  ///< bound on |grad h|
+  /// h is also bounded by this times the local thickness of the region (0: no bound), so that a
+  /// layer or a body's rim thinner than h still gets elements across it. Applied by the pipeline
+  /// (thickness_size_bound) once the regions are known.
+  double thickness_factor = 1.0;
 };
 
 /// h at node = clamp(v / (fmax * epw), hmin, hmax), then lowered until h(x) <= h(y) + g |x - y|
@@ -31,13 +35,20 @@ class SizeField {
   void size_at(const double* points, std::size_t n, double* h_out) const;
   double size_at(double x, double y, double z) const;
 
+  /// Lowers the node sizes to `upper` (one value per node, Grid::index order) where that is
+  /// smaller, then grades again. Throws std::invalid_argument on a size mismatch.
+  void limit(const std::vector<float>& upper);
+
   const std::vector<float>& node_sizes() const { return node_h_; }
   double min_size() const { return min_h_; }
   double max_size() const { return max_h_; }
 
  private:
+  void grade();  // enforces the gradation bound, updates min/max
+
   std::int64_t nx_, ny_, nz_;
   double dx_, dy_, dz_;
+  double grading_;
   std::vector<float> node_h_;  // Grid::index order
   double min_h_ = 0, max_h_ = 0;
 };

@@ -13,6 +13,7 @@
 
 #include "core/errors.h"
 #include "interfaces/feature_curves.h"
+#include "interfaces/feature_size.h"
 #include "interfaces/velocity_sampler.h"
 
 namespace seistet {
@@ -143,7 +144,7 @@ MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& lo
   if (options.threads < 1) throw InputError("--threads must be >= 1");
 
   log.begin("size field");
-  const interfaces::SizeField size(grid, options.size);
+  interfaces::SizeField size(grid, options.size);
   log.end(fmt::format("h from {:.1f} to {:.1f} m", size.min_size(), size.max_size()));
 
   log.begin("segmentation");
@@ -154,6 +155,19 @@ MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& lo
   interfaces::Segmentation seg = interfaces::segment(grid, seg_options);
   const auto region_count = static_cast<std::int32_t>(seg.regions.size());
   log.end(fmt::format("{} regions (jump {:.2f})", region_count, seg_options.jump));
+
+  log.begin("thickness");
+  if (options.size.thickness_factor > 0) {
+    // Thin parts of a region (pinch-outs, a salt cap's rim) get elements across them. The
+    // search radius reaches h_max / 2 so thick regions are never bounded (capped for cost).
+    const double spacing = std::min({grid.dx, grid.dy, grid.dz});
+    const double radius =
+        std::min(size.max_size() / (2 * options.size.thickness_factor), 16 * spacing);
+    size.limit(interfaces::thickness_size_bound(grid, seg.label, options.size.thickness_factor,
+                                                radius, std::max(options.size.hmin, 2 * spacing)));
+  }
+  log.end(fmt::format("h from {:.1f} to {:.1f} m with the thickness bound", size.min_size(),
+                      size.max_size()));
 
   log.begin("interfaces");
   const interfaces::SurfaceComplex fine =

@@ -1,0 +1,121 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "interfaces/feature_size.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+
+#include "interfaces/segmentation.h"
+
+namespace seistet::interfaces {
+
+std::vector<float> thickness_size_bound(const Grid& grid, const std::vector<std::int32_t>& label,
+                                        double factor, double radius, double floor) {
+  const std::int64_t nx = grid.nx, ny = grid.ny, nz = grid.nz;
+  const std::array<double, 3> d{grid.dx, grid.dy, grid.dz};
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  const std::size_t n = grid.node_count();
+  auto inside = [&](std::int64_t x, std::int64_t y, std::int64_t z) {
+    return x >= 0 && y >= 0 && z >= 0 && x < nx && y < ny && z < nz;
+  };
+
+  // Distance to another label: seeds half a spacing from each node next to another label.
+  std::vector<float> dist(n, kInf);
+  for (std::int64_t iy = 0; iy < ny; ++iy) {
+    for (std::int64_t ix = 0; ix < nx; ++ix) {
+      for (std::int64_t iz = 0; iz < nz; ++iz) {
+        const std::size_t i = grid.index(ix, iy, iz);
+        if (label[i] == kAir) continue;
+        for (int axis = 0; axis < 3; ++axis) {
+          for (int sign : {-1, 1}) {
+            std::array<std::int64_t, 3> q{ix, iy, iz};
+            q[axis] += sign;
+            if (!inside(q[0], q[1], q[2])) continue;
+            if (label[grid.index(q[0], q[1], q[2])] != label[i]) {
+              dist[i] = std::min(dist[i], static_cast<float>(0.5 * d[axis]));
+            }
+          }
+        }
+      }
+    }
+  }
+  // Chamfer sweeps through same-label nodes: forward over the 13 earlier neighbours, backward
+  // over the 13 later ones. Only distances below `radius` matter below.
+  struct Offset {
+    std::int64_t x, y, z;
+    float length;
+  };
+  std::vector<Offset> earlier;
+  for (std::int64_t oy = -1; oy <= 1; ++oy) {
+    for (std::int64_t ox = -1; ox <= 1; ++ox) {
+      for (std::int64_t oz = -1; oz <= 1; ++oz) {
+        if (oz + 3 * (ox + 3 * oy) >= 0) continue;
+        const double length = std::sqrt(std::pow(ox * d[0], 2) + std::pow(oy * d[1], 2) +
+                                        std::pow(oz * d[2], 2));
+        earlier.push_back({ox, oy, oz, static_cast<float>(length)});
+      }
+    }
+  }
+  const auto cap = static_cast<float>(radius);
+  auto sweep = [&](std::int64_t direction) {
+    for (std::int64_t sy = 0; sy < ny; ++sy) {
+      const std::int64_t iy = direction > 0 ? sy : ny - 1 - sy;
+      for (std::int64_t sx = 0; sx < nx; ++sx) {
+        const std::int64_t ix = direction > 0 ? sx : nx - 1 - sx;
+        for (std::int64_t sz = 0; sz < nz; ++sz) {
+          const std::int64_t iz = direction > 0 ? sz : nz - 1 - sz;
+          const std::size_t i = grid.index(ix, iy, iz);
+          if (label[i] == kAir) continue;
+          float best = dist[i];
+          for (const Offset& o : earlier) {
+            const std::int64_t qx = ix + direction * o.x, qy = iy + direction * o.y,
+                               qz = iz + direction * o.z;
+            if (!inside(qx, qy, qz)) continue;
+            const std::size_t j = grid.index(qx, qy, qz);
+            if (dist[j] < cap && label[j] == label[i]) best = std::min(best, dist[j] + o.length);
+          }
+          dist[i] = best;
+        }
+      }
+    }
+  };
+  sweep(+1);
+  sweep(-1);
+
+  // Largest distance within `radius` through the region: repeated 6-neighbour maxima. Nodes
+  // deeper than `radius` already hold a large enough value and are skipped.
+  const double step = std::min({d[0], d[1], d[2]});
+  const int rounds = static_cast<int>(std::ceil(radius / step));
+  std::vector<float> widest = dist;
+  for (int r = 0; r < rounds; ++r) {
+    std::vector<float> next = widest;
+    for (std::int64_t iy = 0; iy < ny; ++iy) {
+      for (std::int64_t ix = 0; ix < nx; ++ix) {
+        for (std::int64_t iz = 0; iz < nz; ++iz) {
+          const std::size_t i = grid.index(ix, iy, iz);
+          if (label[i] == kAir || !(dist[i] < cap)) continue;
+          float best = widest[i];
+          const std::array<std::array<std::int64_t, 3>, 6> nbrs{
+              {{ix - 1, iy, iz}, {ix + 1, iy, iz}, {ix, iy - 1, iz},
+               {ix, iy + 1, iz}, {ix, iy, iz - 1}, {ix, iy, iz + 1}}};
+          for (const auto& q : nbrs) {
+            if (!inside(q[0], q[1], q[2])) continue;
+            const std::size_t j = grid.index(q[0], q[1], q[2]);
+            if (label[j] == label[i]) best = std::max(best, widest[j]);
+          }
+          next[i] = best;
+        }
+      }
+    }
+    widest.swap(next);
+  }
+  std::vector<float> bound(n, kInf);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (label[i] == kAir) continue;
+    bound[i] = static_cast<float>(std::max(floor, factor * 2.0 * widest[i]));
+  }
+  return bound;
+}
+
+}  // namespace seistet::interfaces
