@@ -87,28 +87,27 @@ std::vector<float> thickness_size_bound(const Grid& grid, const std::vector<std:
   // deeper than `radius` already hold a large enough value and are skipped.
   const double step = std::min({d[0], d[1], d[2]});
   const int rounds = static_cast<int>(std::ceil(radius / step));
-  std::vector<float> widest = dist;
+  std::vector<std::size_t> near;  // nodes closer than `radius` to another label
+  for (std::size_t i = 0; i < n; ++i) {
+    if (label[i] != kAir && dist[i] < cap) near.push_back(i);
+  }
+  std::vector<float> widest = dist, updated(near.size());
   for (int r = 0; r < rounds; ++r) {
-    std::vector<float> next = widest;
-    for (std::int64_t iy = 0; iy < ny; ++iy) {
-      for (std::int64_t ix = 0; ix < nx; ++ix) {
-        for (std::int64_t iz = 0; iz < nz; ++iz) {
-          const std::size_t i = grid.index(ix, iy, iz);
-          if (label[i] == kAir || !(dist[i] < cap)) continue;
-          float best = widest[i];
-          const std::array<std::array<std::int64_t, 3>, 6> nbrs{
-              {{ix - 1, iy, iz}, {ix + 1, iy, iz}, {ix, iy - 1, iz},
-               {ix, iy + 1, iz}, {ix, iy, iz - 1}, {ix, iy, iz + 1}}};
-          for (const auto& q : nbrs) {
-            if (!inside(q[0], q[1], q[2])) continue;
-            const std::size_t j = grid.index(q[0], q[1], q[2]);
-            if (label[j] == label[i]) best = std::max(best, widest[j]);
-          }
-          next[i] = best;
-        }
+    for (std::size_t k = 0; k < near.size(); ++k) {
+      const std::size_t i = near[k];
+      const auto [ix, iy, iz] = grid.node_of(i);
+      float best = widest[i];
+      const std::array<std::array<std::int64_t, 3>, 6> nbrs{
+          {{ix - 1, iy, iz}, {ix + 1, iy, iz}, {ix, iy - 1, iz},
+           {ix, iy + 1, iz}, {ix, iy, iz - 1}, {ix, iy, iz + 1}}};
+      for (const auto& q : nbrs) {
+        if (!inside(q[0], q[1], q[2])) continue;
+        const std::size_t j = grid.index(q[0], q[1], q[2]);
+        if (label[j] == label[i]) best = std::max(best, widest[j]);
       }
+      updated[k] = best;
     }
-    widest.swap(next);
+    for (std::size_t k = 0; k < near.size(); ++k) widest[near[k]] = updated[k];
   }
   std::vector<float> bound(n, kInf);
   for (std::size_t i = 0; i < n; ++i) {

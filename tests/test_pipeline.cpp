@@ -207,5 +207,21 @@ TEST(Determinism, SameMeshOnRepeatedRunsAndAnyThreadCount) {
   }
 }
 
+// The seed geometry (water, sediment layers, a salt body cutting through them, a hard layer) at
+// 80 m: the acceptance figures of the full seed run, on a model small enough for the suite.
+TEST(SeedSmall, FollowsEveryInterfaceWithGoodElements) {
+  const MeshResult& r = result("seed-small");
+  EXPECT_TRUE(r.conformity.ok()) << r.conformity.describe();
+  EXPECT_EQ(r.straddling_tets, 0);
+  EXPECT_EQ(r.misplaced_nodes, 0);
+  EXPECT_GE(r.quality.dihedral.min, 5.0);
+  EXPECT_GE(r.quality.size_ratio_p50, 0.85);
+  EXPECT_LE(r.quality.size_ratio_p50, 1.15);
+  EXPECT_LE(r.quality.size_ratio_p99, 1.5);
+  EXPECT_GT(r.quality.cfl_efficiency, 0.0);
+  // The node box of the model: 111 x 55 x 63 cells of 80 m.
+  EXPECT_NEAR(r.conformity.volume, 111.0 * 55 * 63 * 80 * 80 * 80, 1e-6 * r.conformity.volume);
+}
+
 }  // namespace
 }  // namespace seistet
