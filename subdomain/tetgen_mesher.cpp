@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <mutex>
 #include <string>
 
 #include "core/errors.h"
@@ -19,6 +20,12 @@ struct Sizing {
   double volume_factor;
 };
 thread_local const Sizing* active_sizing = nullptr;
+
+/// TetGen 1.5 keeps process-wide state (static pivot tables rebuilt by every mesher, the
+/// predicates' error bounds): two concurrent calls gave different meshes for the same input
+/// (seen with `mesh builtin:topo --threads 2 --check`). Calls are serialised; parallel volume
+/// meshing belongs to separate processes (the MPI ranks).
+std::mutex tetgen_mutex;
 
 class SizingScope {
  public:
@@ -103,6 +110,7 @@ SubdomainMesh mesh_subdomain(const SubdomainInput& input, const interfaces::Size
   std::snprintf(switches, sizeof switches, "pYq%g/%gO%d/7o/%gQ", options.max_radius_edge,
                 options.min_dihedral_deg, options.optimisation_level, options.max_dihedral_deg);
   try {
+    std::lock_guard<std::mutex> serial(tetgen_mutex);
     const SizingScope scope(&sizing);
     tetrahedralize(switches, &in, &out);
   } catch (int code) {
