@@ -9,15 +9,13 @@
 #include <CGAL/boost/graph/Euler_operations.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <map>
-#include <mutex>
 #include <numeric>
 #include <optional>
-#include <thread>
 
 #include "core/errors.h"
+#include "core/parallel.h"
 
 namespace seistet::interfaces {
 namespace {
@@ -699,25 +697,9 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     std::stable_sort(pending.begin(), pending.end(), [&](std::size_t a, std::size_t b) {
       return patches[a].second.size() > patches[b].second.size();
     });
-    std::atomic<std::size_t> next{0};
-    std::mutex error_mutex;
-    std::string error;
-    auto worker = [&]() {
-      for (std::size_t k; (k = next.fetch_add(1)) < pending.size();) {
-        const std::size_t p = pending[k];
-        try {
-          results[p] = PatchRemesher(in, patches[p].first, patches[p].second).run();
-        } catch (const std::exception& ex) {
-          std::lock_guard<std::mutex> lock(error_mutex);
-          if (error.empty()) error = ex.what();
-        }
-      }
-    };
-    std::vector<std::thread> pool;
-    for (int t = 1; t < std::max(1, options.threads); ++t) pool.emplace_back(worker);
-    worker();
-    for (auto& th : pool) th.join();
-    if (!error.empty()) throw MeshingError(error);
+    run_parallel(pending, options.threads, [&](std::size_t p) {
+      results[p] = PatchRemesher(in, patches[p].first, patches[p].second).run();
+    });
 
     // Newly kept curve vertices; only the patches that hold one are redone.
     std::vector<std::uint32_t> newly_kept;

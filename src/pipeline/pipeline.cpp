@@ -4,44 +4,18 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
-#include <mutex>
 #include <nlohmann/json.hpp>
 #include <numeric>
-#include <thread>
 
 #include "core/errors.h"
+#include "core/parallel.h"
 #include "interfaces/feature_curves.h"
 #include "interfaces/feature_size.h"
 #include "interfaces/velocity_sampler.h"
 
 namespace seistet {
 namespace {
-
-/// Runs job(i) for i in `order` on `threads` threads; the first exception is rethrown.
-template <typename Job>
-void run_parallel(const std::vector<std::size_t>& order, int threads, Job job) {
-  std::atomic<std::size_t> next{0};
-  std::mutex error_mutex;
-  std::exception_ptr error;
-  auto worker = [&]() {
-    for (std::size_t k; (k = next.fetch_add(1)) < order.size();) {
-      try {
-        job(order[k]);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(error_mutex);
-        if (!error) error = std::current_exception();
-        next = order.size();
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& th : pool) th.join();
-  if (error) std::rethrow_exception(error);
-}
 
 /// Expected tets per region: the integral of 6 sqrt(2) / h^3 over its node cells.
 std::vector<double> expected_tets(const Grid& grid, const interfaces::Segmentation& seg,
