@@ -158,7 +158,7 @@ MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& lo
   log.begin("surfaces");
   interfaces::RemeshOptions remesh_options = options.remesh;
   remesh_options.threads = options.threads;
-  if (remesh_options.max_deviation == 0) {
+  if (remesh_options.max_deviation < 0) {
     remesh_options.max_deviation = 0.75 * std::min({grid.dx, grid.dy, grid.dz});
   }
   const interfaces::SurfaceComplex sized =
