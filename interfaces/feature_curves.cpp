@@ -4,52 +4,9 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
-#include <tuple>
 
 namespace seistet::interfaces {
 namespace {
-
-struct FeatureEdge {
-  std::uint32_t a, b;
-  int signature;  // id of the sorted set of SidePairs around the edge
-};
-
-std::vector<FeatureEdge> classify_feature_edges(const SurfaceComplex& fine) {
-  struct EdgeRecord {
-    std::uint32_t a, b;
-    SidePair sides;
-  };
-  std::vector<EdgeRecord> records;
-  records.reserve(fine.triangles.size());
-  for (std::size_t t = 0; t < fine.triangle_count(); ++t) {
-    for (int k = 0; k < 3; ++k) {
-      std::uint32_t a = fine.triangles[3 * t + k], b = fine.triangles[3 * t + (k + 1) % 3];
-      if (a > b) std::swap(a, b);
-      records.push_back({a, b, fine.sides[t]});
-    }
-  }
-  std::sort(records.begin(), records.end(), [](const EdgeRecord& x, const EdgeRecord& y) {
-    return std::tie(x.a, x.b, x.sides.below, x.sides.above) <
-           std::tie(y.a, y.b, y.sides.below, y.sides.above);
-  });
-  std::map<std::vector<SidePair>, int> signature_ids;
-  std::vector<FeatureEdge> out;
-  for (std::size_t i = 0; i < records.size();) {
-    std::size_t j = i;
-    std::vector<SidePair> pairs;
-    while (j < records.size() && records[j].a == records[i].a && records[j].b == records[i].b) {
-      if (pairs.empty() || !(pairs.back() == records[j].sides)) pairs.push_back(records[j].sides);
-      ++j;
-    }
-    if (pairs.size() > 1) {
-      const int id = signature_ids.emplace(pairs, static_cast<int>(signature_ids.size()))
-                         .first->second;
-      out.push_back({records[i].a, records[i].b, id});
-    }
-    i = j;
-  }
-  return out;
-}
 
 double distance(const SurfaceComplex& c, std::uint32_t a, std::uint32_t b) {
   double s = 0;
@@ -72,6 +29,8 @@ CurveNetwork trace_feature_curves(const SurfaceComplex& fine) {
     adjacent[edges[e].b].push_back({edges[e].a, e});
   }
   CurveNetwork network;
+  network.edges.reserve(edges.size());
+  for (const FeatureEdge& e : edges) network.edges.push_back({e.a, e.b});
   network.on_curve.assign(nv, 0);
   std::vector<std::uint8_t> is_corner(nv, 0);
   for (std::size_t v = 0; v < nv; ++v) {

@@ -2,6 +2,7 @@
 #pragma once
 // Feature curves of an interface complex and their resampling to the target size.
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -17,6 +18,7 @@ namespace seistet::interfaces {
 struct CurveNetwork {
   std::vector<std::vector<std::uint32_t>> curves;  ///< vertex chains of the fine complex
   std::vector<std::uint8_t> on_curve;              ///< per fine vertex: 1 on a feature curve
+  std::vector<std::array<std::uint32_t, 2>> edges;  ///< the feature edges, sorted
 };
 
 CurveNetwork trace_feature_curves(const SurfaceComplex& fine);

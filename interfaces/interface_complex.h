@@ -54,7 +54,17 @@ struct SurfaceNetsOptions {
 SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int32_t>& label,
                                     const SurfaceNetsOptions& options);
 
-/// Edges (vertex pairs, smaller first) where triangles of more than one SidePair meet, sorted.
+/// An edge (a < b) where triangles of more than one SidePair meet, with the id of the set of
+/// SidePairs around it: equal ids, equal sets (ids numbered in edge order, deterministic).
+struct FeatureEdge {
+  std::uint32_t a = 0, b = 0;
+  int signature = 0;
+};
+
+/// Every feature edge, sorted by (a, b).
+std::vector<FeatureEdge> classify_feature_edges(const SurfaceComplex& complex);
+
+/// The vertex pairs of classify_feature_edges, sorted.
 std::vector<std::array<std::uint32_t, 2>> feature_edges(const SurfaceComplex& complex);
 
 /// Checks that the triangles of every region form a closed, consistently oriented surface:

@@ -3,6 +3,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <map>
 #include <sstream>
 #include <string>
 #include <tuple>
@@ -210,7 +211,7 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
   return out;
 }
 
-std::vector<std::array<std::uint32_t, 2>> feature_edges(const SurfaceComplex& complex) {
+std::vector<FeatureEdge> classify_feature_edges(const SurfaceComplex& complex) {
   // (edge, side pair) for every triangle edge; an edge is a feature when its records disagree.
   struct EdgeRecord {
     std::uint32_t a, b;
@@ -229,17 +230,29 @@ std::vector<std::array<std::uint32_t, 2>> feature_edges(const SurfaceComplex& co
     return std::tie(x.a, x.b, x.sides.below, x.sides.above) <
            std::tie(y.a, y.b, y.sides.below, y.sides.above);
   });
-  std::vector<std::array<std::uint32_t, 2>> out;
+  std::map<std::vector<SidePair>, int> signature_ids;
+  std::vector<FeatureEdge> out;
+  std::vector<SidePair> pairs;
   for (std::size_t i = 0; i < records.size();) {
     std::size_t j = i;
-    bool uniform = true;
+    pairs.clear();
     while (j < records.size() && records[j].a == records[i].a && records[j].b == records[i].b) {
-      uniform = uniform && records[j].sides == records[i].sides;
+      if (pairs.empty() || !(pairs.back() == records[j].sides)) pairs.push_back(records[j].sides);
       ++j;
     }
-    if (!uniform) out.push_back({records[i].a, records[i].b});
+    if (pairs.size() > 1) {
+      const int id =
+          signature_ids.emplace(pairs, static_cast<int>(signature_ids.size())).first->second;
+      out.push_back({records[i].a, records[i].b, id});
+    }
     i = j;
   }
+  return out;
+}
+
+std::vector<std::array<std::uint32_t, 2>> feature_edges(const SurfaceComplex& complex) {
+  std::vector<std::array<std::uint32_t, 2>> out;
+  for (const FeatureEdge& e : classify_feature_edges(complex)) out.push_back({e.a, e.b});
   return out;
 }
 

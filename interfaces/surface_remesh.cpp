@@ -43,7 +43,6 @@ struct SharedInput {
   const CurveNetwork& network;
   const SizeField& size;
   const RemeshOptions& options;
-  const std::vector<std::array<std::uint32_t, 2>>& feature_edge_list;  // sorted
   const std::vector<std::uint8_t>& keep;
   /// (fine vertex, curve index) for every curve vertex, sorted: corners are on several curves.
   const std::vector<std::pair<std::uint32_t, std::uint32_t>>& vertex_curves;
@@ -254,7 +253,8 @@ class PatchRemesher {
     const std::uint32_t a = fine_id_[mesh_.vertex(e, 0)], b = fine_id_[mesh_.vertex(e, 1)];
     if (a == kNoFineVertex || b == kNoFineVertex) return false;
     const std::array<std::uint32_t, 2> key{std::min(a, b), std::max(a, b)};
-    return std::binary_search(in_.feature_edge_list.begin(), in_.feature_edge_list.end(), key);
+    const auto& edges = in_.network.edges;
+    return std::binary_search(edges.begin(), edges.end(), key);
   }
 
   /// The box plane (axis * 2 + side) a box-face patch lies in, or -1.
@@ -659,7 +659,6 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
 
   std::vector<std::uint8_t> keep = resample_curves(fine, network, size, {});
   std::vector<PatchResult> results(patches.size());
-  const auto feature_edge_list = feature_edges(fine);
   std::vector<std::pair<std::uint32_t, std::uint32_t>> vertex_curves;
   for (std::uint32_t c = 0; c < network.curves.size(); ++c) {
     for (std::uint32_t v : network.curves[c]) vertex_curves.emplace_back(v, c);
@@ -686,7 +685,7 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
   std::vector<char> dirty(patches.size(), 1);
   int round = 0;
   for (;; ++round) {
-    const SharedInput in{fine, network, size, options, feature_edge_list, keep, vertex_curves,
+    const SharedInput in{fine, network, size, options, keep, vertex_curves,
                          box_extent};
     // Patches are independent: a shared counter hands the pending ones, largest first, to the
     // worker threads. Results land by patch index, so they do not depend on the schedule.

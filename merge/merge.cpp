@@ -19,18 +19,6 @@ Kernel::Point_3 point(const std::vector<double>& coords, std::uint64_t v) {
   return {coords[3 * v], coords[3 * v + 1], coords[3 * v + 2]};
 }
 
-double signed_volume(const std::vector<double>& c, const std::uint64_t* t) {
-  const double* a = &c[3 * t[0]];
-  double u[3], v[3], w[3];
-  for (int k = 0; k < 3; ++k) {
-    u[k] = c[3 * t[1] + k] - a[k];
-    v[k] = c[3 * t[2] + k] - a[k];
-    w[k] = c[3 * t[3] + k] - a[k];
-  }
-  return (u[0] * (v[1] * w[2] - v[2] * w[1]) - u[1] * (v[0] * w[2] - v[2] * w[0]) +
-          u[2] * (v[0] * w[1] - v[1] * w[0])) / 6.0;
-}
-
 }  // namespace
 
 TetMesh merge_subdomains(const std::vector<double>& boundary_points,
@@ -101,7 +89,7 @@ ConformityReport check_conformity(const TetMesh& mesh) {
                           point(mesh.coords, v[2]), point(mesh.coords, v[3])) != CGAL::POSITIVE) {
       ++r.non_positive_tets;
     }
-    r.volume += signed_volume(mesh.coords, v);
+    r.volume += mesh.signed_volume(t);
     constexpr int kFaces[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
     for (const auto& f : kFaces) {
       std::array<std::uint64_t, 3> face{v[f[0]], v[f[1]], v[f[2]]};

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/errors.h"
+#include "cube_lattice.h"
 #include "merge/merge.h"
 #include "subdomain/subdomain.h"
 
@@ -39,32 +40,20 @@ struct TwoCubes {
       return it->second;
     };
     for (int cube = 0; cube < 2; ++cube) {
-      for (int axis = 0; axis < 3; ++axis) {
-        const int a = (axis + 1) % 3, b = (axis + 2) % 3;  // e_a x e_b = e_axis
-        for (int side = 0; side < 2; ++side) {
-          for (int i = 0; i < n; ++i) {
-            for (int j = 0; j < n; ++j) {
-              constexpr int kCorner[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
-              std::array<std::uint64_t, 4> q;
-              for (int c = 0; c < 4; ++c) {
-                std::array<int, 3> lattice;
-                lattice[axis] = side * n;
-                lattice[a] = i + kCorner[c][0];
-                lattice[b] = j + kCorner[c][1];
-                lattice[0] += cube * n;
-                q[c] = vertex(lattice);
-              }
-              if (side == 0) std::swap(q[1], q[3]);  // counter-clockwise seen from outside
-              // Both splits use the diagonal q0-q2, so the shared face is split alike.
-              triangles[cube].insert(triangles[cube].end(), {q[0], q[1], q[2], q[0], q[2], q[3]});
-              if (cube == 0 && axis == 0 && side == 1) {
-                shared.push_back({q[0], q[1], q[2]});
-                shared.push_back({q[0], q[2], q[3]});
-              }
+      testing::for_each_cube_face_square(
+          n, [&](int axis, int side, std::array<std::array<int, 3>, 4> corners) {
+            std::array<std::uint64_t, 4> q;
+            for (int c = 0; c < 4; ++c) {
+              corners[c][0] += cube * n;
+              q[c] = vertex(corners[c]);
             }
-          }
-        }
-      }
+            // Both splits use the diagonal q0-q2, so the shared face is split alike.
+            triangles[cube].insert(triangles[cube].end(), {q[0], q[1], q[2], q[0], q[2], q[3]});
+            if (cube == 0 && axis == 0 && side == 1) {
+              shared.push_back({q[0], q[1], q[2]});
+              shared.push_back({q[0], q[2], q[3]});
+            }
+          });
     }
     for (int cube = 0; cube < 2; ++cube) inputs.push_back(input(cube));
   }

@@ -15,6 +15,7 @@
 #include "interfaces/feature_curves.h"
 #include "interfaces/surface_remesh.h"
 #include "models/builtin_models.h"
+#include "cube_lattice.h"
 #include "subdomain/subdomain.h"
 
 namespace seistet::subdomain {
@@ -35,26 +36,12 @@ SubdomainInput cube_surface(double edge, int n) {
     }
     return it->second;
   };
-  for (int axis = 0; axis < 3; ++axis) {
-    const int a = (axis + 1) % 3, b = (axis + 2) % 3;  // e_a x e_b = e_axis
-    for (int side = 0; side < 2; ++side) {
-      for (int i = 0; i < n; ++i) {
-        for (int j = 0; j < n; ++j) {
-          constexpr int kCorner[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
-          std::array<std::uint32_t, 4> q;
-          for (int c = 0; c < 4; ++c) {
-            std::array<int, 3> lattice;
-            lattice[axis] = side * n;
-            lattice[a] = i + kCorner[c][0];
-            lattice[b] = j + kCorner[c][1];
-            q[c] = vertex(lattice);
-          }
-          if (side == 0) std::swap(q[1], q[3]);  // counter-clockwise seen from outside
-          in.triangles.insert(in.triangles.end(), {q[0], q[1], q[2], q[0], q[2], q[3]});
-        }
-      }
-    }
-  }
+  testing::for_each_cube_face_square(
+      n, [&](int, int, const std::array<std::array<int, 3>, 4>& corners) {
+        std::array<std::uint32_t, 4> q;
+        for (int c = 0; c < 4; ++c) q[c] = vertex(corners[c]);
+        in.triangles.insert(in.triangles.end(), {q[0], q[1], q[2], q[0], q[2], q[3]});
+      });
   for (std::uint64_t v = 0; v < in.points.size() / 3; ++v) in.vertex_ids.push_back(v);
   in.enclosed_volume = edge * edge * edge;
   return in;

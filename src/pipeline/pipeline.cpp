@@ -252,15 +252,7 @@ MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& lo
   for (std::size_t t = 0; t < nt; ++t) {
     RegionSummary& s = result.regions[result.mesh.region[t]];
     ++s.tets;
-    const std::uint64_t* v = &result.mesh.tets[4 * t];
-    const double* a = &result.mesh.coords[3 * v[0]];
-    double u[3][3];
-    for (int c = 0; c < 3; ++c) {
-      for (int k = 0; k < 3; ++k) u[c][k] = result.mesh.coords[3 * v[c + 1] + k] - a[k];
-    }
-    s.mesh_volume += (u[0][0] * (u[1][1] * u[2][2] - u[1][2] * u[2][1]) -
-                      u[0][1] * (u[1][0] * u[2][2] - u[1][2] * u[2][0]) +
-                      u[0][2] * (u[1][0] * u[2][1] - u[1][1] * u[2][0])) / 6.0;
+    s.mesh_volume += result.mesh.signed_volume(t);
   }
   if (options.check) {
     const Straddling straddling = count_straddling(result.mesh, grid, seg.label);
