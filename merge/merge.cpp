@@ -21,48 +21,56 @@ Kernel::Point_3 point(const std::vector<double>& coords, std::uint64_t v) {
 
 }  // namespace
 
-TetMesh merge_subdomains(const std::vector<double>& boundary_points,
-                         const std::vector<subdomain::SubdomainInput>& inputs,
-                         const std::vector<subdomain::SubdomainMesh>& meshes) {
-  if (inputs.size() != meshes.size()) throw MeshingError("merge: inputs and meshes differ");
-  TetMesh out;
-  const std::uint64_t boundary_count = boundary_points.size() / 3;
-  std::vector<std::uint64_t> interior_offset(meshes.size());
-  std::uint64_t next = boundary_count, tet_total = 0;
-  for (std::size_t s = 0; s < meshes.size(); ++s) {  // exclusive scan
-    interior_offset[s] = next;
-    next += meshes[s].interior_points.size() / 3;
-    tet_total += meshes[s].tets.size() / 4;
+std::vector<std::uint64_t> interior_offsets(std::uint64_t boundary_count,
+                                            const std::vector<std::uint64_t>& interior_counts) {
+  std::vector<std::uint64_t> offsets(interior_counts.size());
+  std::uint64_t next = boundary_count;
+  for (std::size_t s = 0; s < interior_counts.size(); ++s) {
+    offsets[s] = next;
+    next += interior_counts[s];
   }
-  out.coords.reserve(3 * next);
+  return offsets;
+}
+
+TetMesh merge_subdomains(const std::vector<double>& boundary_points,
+                         const std::vector<subdomain::SubdomainResult>& results) {
+  const std::uint64_t boundary_count = boundary_points.size() / 3;
+  std::vector<std::uint64_t> counts;
+  std::size_t tet_total = 0;
+  for (const auto& r : results) {
+    counts.push_back(r.interior_count());
+    tet_total += r.tet_count();
+  }
+  const auto offsets = interior_offsets(boundary_count, counts);
+  TetMesh out;
   out.coords = boundary_points;
-  for (const auto& m : meshes) {
-    out.coords.insert(out.coords.end(), m.interior_points.begin(), m.interior_points.end());
+  for (const auto& r : results) {
+    out.coords.insert(out.coords.end(), r.interior_points.begin(), r.interior_points.end());
   }
   out.tets.reserve(4 * tet_total);
   out.region.reserve(tet_total);
-  for (std::size_t s = 0; s < meshes.size(); ++s) {
-    const auto& m = meshes[s];
-    const auto& ids = inputs[s].vertex_ids;
-    if (m.boundary_vertex_count != ids.size()) {
-      throw MeshingError("merge: subdomain " + std::to_string(m.region) + " boundary mismatch");
-    }
-    for (std::size_t t = 0; t < m.tets.size(); t += 4) {
-      std::array<std::uint64_t, 4> g;
-      for (int k = 0; k < 4; ++k) {
-        const std::uint32_t local = m.tets[t + k];
-        g[k] = local < ids.size() ? ids[local] : interior_offset[s] + (local - ids.size());
+  for (std::size_t s = 0; s < results.size(); ++s) {
+    const auto& r = results[s];
+    for (const std::uint64_t id : r.boundary_ids) {
+      if (id >= boundary_count) {
+        throw MeshingError("merge: subdomain " + std::to_string(r.id) + " uses boundary vertex " +
+                           std::to_string(id) + " of " + std::to_string(boundary_count));
       }
-      const auto o = CGAL::orientation(point(out.coords, g[0]), point(out.coords, g[1]),
-                                       point(out.coords, g[2]), point(out.coords, g[3]));
-      if (o == CGAL::COPLANAR) {
-        throw MeshingError("merge: a flat tet in the subdomain of region " + std::to_string(m.region));
-      }
-      if (o == CGAL::NEGATIVE) std::swap(g[2], g[3]);
-      out.tets.insert(out.tets.end(), g.begin(), g.end());
-      out.region.push_back(m.region);
     }
+    for (const std::uint32_t v : r.tets) {
+      if (v >= r.boundary_ids.size() + r.interior_count()) {
+        throw MeshingError("merge: subdomain " + std::to_string(r.id) + " uses vertex " +
+                           std::to_string(v) + " it does not have");
+      }
+      out.tets.push_back(global_vertex(r, offsets[s], v));
+    }
+    out.region.insert(out.region.end(), r.tet_count(), r.region);
+    out.velocity.insert(out.velocity.end(), r.velocity.begin(), r.velocity.end());
+    out.target_size.insert(out.target_size.end(), r.target_size.begin(), r.target_size.end());
   }
+  // Per-tet arrays are all or nothing.
+  if (out.velocity.size() != tet_total) out.velocity.clear();
+  if (out.target_size.size() != tet_total) out.target_size.clear();
   return out;
 }
 

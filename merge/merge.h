@@ -7,19 +7,29 @@
 #include <vector>
 
 #include "core/tet_mesh.h"
-#include "subdomain/subdomain.h"
+#include "subdomain/task.h"
 
 namespace seistet::merge {
 
-/// Welds by id, never by tolerance: boundary vertex i of subdomain s is global vertex
-/// inputs[s].vertex_ids[i] (coordinates from `boundary_points`, 3 per global boundary vertex);
-/// interior vertices follow all boundary vertices, numbered by an exclusive scan over the
-/// subdomains in the given (canonical) order. Tets are made positively oriented (exact
-/// orientation predicate; a flat tet throws MeshingError). `region` is set; velocity and
-/// target_size are left empty.
+/// Global numbering: all boundary vertices first (ids of the sized complex), then each
+/// subdomain's interior vertices in canonical order, by an exclusive scan of their counts.
+/// Returns the first global id of each subdomain's interior vertices.
+std::vector<std::uint64_t> interior_offsets(std::uint64_t boundary_count,
+                                            const std::vector<std::uint64_t>& interior_counts);
+
+/// Global vertex id of local vertex `v` of `result`, whose interior vertices start at `offset`.
+inline std::uint64_t global_vertex(const subdomain::SubdomainResult& result, std::uint64_t offset,
+                                   std::uint32_t v) {
+  const std::size_t nb = result.boundary_ids.size();
+  return v < nb ? result.boundary_ids[v] : offset + (v - nb);
+}
+
+/// Welds by id, never by tolerance: coordinates of boundary vertices come from
+/// `boundary_points` (3 per global boundary vertex), results are taken in the given (canonical)
+/// order. Tets keep their (positive) orientation; region, velocity and target size are copied.
+/// Throws MeshingError when a result refers to a boundary vertex that does not exist.
 TetMesh merge_subdomains(const std::vector<double>& boundary_points,
-                         const std::vector<subdomain::SubdomainInput>& inputs,
-                         const std::vector<subdomain::SubdomainMesh>& meshes);
+                         const std::vector<subdomain::SubdomainResult>& results);
 
 struct ConformityReport {
   std::uint64_t tets = 0;

@@ -1,4 +1,5 @@
-add_library(seistet_mpi runtime.cpp)
+add_library(seistet_mpi runtime.cpp scheduler.cpp puml_writer.cpp mesh_job.cpp)
 target_include_directories(seistet_mpi PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(seistet_mpi PUBLIC seistet_core MPI::MPI_CXX)
+target_link_libraries(seistet_mpi PUBLIC seistet_core seistet_pipeline MPI::MPI_CXX
+  PRIVATE HDF5::HDF5 fmt::fmt)
 seistet_warnings(seistet_mpi)

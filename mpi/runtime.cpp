@@ -1,6 +1,10 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 #include "mpi/runtime.h"
 
+#include <chrono>
+#include <cstdio>
+#include <thread>
+
 namespace seistet::mpi {
 
 Environment::Environment(int* argc, char*** argv) {
@@ -22,10 +26,61 @@ int size(MPI_Comm comm) {
   return s;
 }
 
+void wait_politely(MPI_Request& request) {
+  for (int done = 0;;) {
+    MPI_Test(&request, &done, MPI_STATUS_IGNORE);
+    if (done) return;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+}
+
+std::vector<std::uint8_t> broadcast(MPI_Comm comm, int root, std::vector<std::uint8_t> bytes) {
+  std::uint64_t n = bytes.size();
+  MPI_Request request;
+  MPI_Ibcast(&n, 1, MPI_UINT64_T, root, comm, &request);
+  wait_politely(request);
+  bytes.resize(n);
+  MPI_Ibcast(bytes.data(), static_cast<int>(n), MPI_BYTE, root, comm, &request);
+  wait_politely(request);
+  return bytes;
+}
+
+std::vector<std::vector<std::uint8_t>> gather(MPI_Comm comm, int root,
+                                              const std::vector<std::uint8_t>& bytes) {
+  const int ranks = size(comm), me = rank(comm);
+  const int n = static_cast<int>(bytes.size());
+  std::vector<int> counts(me == root ? ranks : 0), offsets(counts.size(), 0);
+  MPI_Request request;
+  MPI_Igather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, root, comm, &request);
+  wait_politely(request);
+  std::vector<std::uint8_t> all;
+  if (me == root) {
+    for (int r = 1; r < ranks; ++r) offsets[r] = offsets[r - 1] + counts[r - 1];
+    all.resize(static_cast<std::size_t>(offsets.back()) + counts.back());
+  }
+  MPI_Igatherv(bytes.data(), n, MPI_BYTE, all.data(), counts.data(), offsets.data(), MPI_BYTE,
+               root, comm, &request);
+  wait_politely(request);
+  std::vector<std::vector<std::uint8_t>> out;
+  for (int r = 0; r < static_cast<int>(counts.size()); ++r) {
+    out.emplace_back(all.begin() + offsets[r], all.begin() + offsets[r] + counts[r]);
+  }
+  return out;
+}
+
 int agree_on_exit_code(MPI_Comm comm, int local_code) {
   int code = local_code;
-  MPI_Allreduce(&local_code, &code, 1, MPI_INT, MPI_MAX, comm);
+  MPI_Request request;
+  MPI_Iallreduce(&local_code, &code, 1, MPI_INT, MPI_MAX, comm, &request);
+  wait_politely(request);
   return code;
+}
+
+void abort_all(MPI_Comm comm, const std::string& message, int exit_code) {
+  std::fprintf(stderr, "%s\n", message.c_str());
+  std::fflush(stderr);
+  MPI_Abort(comm, exit_code);
+  std::abort();  // MPI_Abort does not return; this keeps the [[noreturn]] promise
 }
 
 }  // namespace seistet::mpi

@@ -1,14 +1,16 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 #pragma once
-// MPI start-up and the agreement of all ranks on success. The only place that calls MPI.
+// MPI start-up, waiting without spinning, and small collectives. MPI is called only in mpi/.
 
 #include <mpi.h>
 
+#include <cstdint>
 #include <string>
+#include <vector>
 
 namespace seistet::mpi {
 
-/// Initialises MPI for the lifetime of the object (funneled threads: worker threads never call
+/// Initialises MPI for the lifetime of the object (funneled threads: only the main thread calls
 /// MPI) and finalises it afterwards.
 class Environment {
  public:
@@ -21,8 +23,22 @@ class Environment {
 int rank(MPI_Comm comm);
 int size(MPI_Comm comm);
 
+/// Waits for `request` by testing it every millisecond: a blocking MPI wait spins a core, which
+/// on a node shared by several ranks slows down the rank doing the work.
+void wait_politely(MPI_Request& request);
+
+/// Collective: `bytes` of `root`, on every rank (waits politely).
+std::vector<std::uint8_t> broadcast(MPI_Comm comm, int root, std::vector<std::uint8_t> bytes);
+
+/// Collective: the `bytes` of every rank, on `root` in rank order (empty elsewhere).
+std::vector<std::vector<std::uint8_t>> gather(MPI_Comm comm, int root,
+                                              const std::vector<std::uint8_t>& bytes);
+
 /// Collective: the largest `local_code` over the ranks of `comm` (0 = success), so every rank
 /// leaves with the same exit code.
 int agree_on_exit_code(MPI_Comm comm, int local_code);
+
+/// Ends every rank of `comm` at once: prints `message` on stderr and aborts with `exit_code`.
+[[noreturn]] void abort_all(MPI_Comm comm, const std::string& message, int exit_code);
 
 }  // namespace seistet::mpi

@@ -57,13 +57,19 @@ std::vector<std::uint32_t> triangle_components(const std::vector<std::uint32_t>&
 std::vector<SubdomainInput> assemble_subdomains(const interfaces::SurfaceComplex& sized,
                                                 std::int32_t region_count) {
   std::vector<std::vector<std::uint32_t>> global_tris(region_count);
+  std::vector<SubdomainInput> out(region_count);
   for (std::size_t t = 0; t < sized.triangle_count(); ++t) {
     const auto s = sized.sides[t];
     const std::uint32_t* v = &sized.triangles[3 * t];
-    if (s.below >= 0) global_tris[s.below].insert(global_tris[s.below].end(), {v[0], v[1], v[2]});
-    if (s.above >= 0) global_tris[s.above].insert(global_tris[s.above].end(), {v[0], v[2], v[1]});
+    if (s.below >= 0) {
+      global_tris[s.below].insert(global_tris[s.below].end(), {v[0], v[1], v[2]});
+      out[s.below].neighbour.push_back(s.above);
+    }
+    if (s.above >= 0) {
+      global_tris[s.above].insert(global_tris[s.above].end(), {v[0], v[2], v[1]});
+      out[s.above].neighbour.push_back(s.below);
+    }
   }
-  std::vector<SubdomainInput> out(region_count);
   for (std::int32_t r = 0; r < region_count; ++r) {
     SubdomainInput& sub = out[r];
     sub.region = r;

@@ -3,6 +3,7 @@
 // Subdomains: each region's closed boundary, and its tetrahedralization as an independent task.
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -13,10 +14,11 @@ namespace seistet::subdomain {
 
 /// Input of one independent volume-meshing task.
 struct SubdomainInput {
-  std::int32_t region = 0;
+  std::int32_t region = 0;                ///< the label (region or block) it fills
   std::vector<std::uint64_t> vertex_ids;  ///< global ids of the boundary vertices, ascending
   std::vector<double> points;             ///< 3 per boundary vertex, in vertex_ids order
   std::vector<std::uint32_t> triangles;   ///< 3 per face, indices into points, outward normals
+  std::vector<std::int32_t> neighbour;    ///< per face: the label on its other side (or a box face)
   std::vector<double> holes;              ///< 3 per cavity (inner shell): a point inside it
   double enclosed_volume = 0;             ///< volume inside the shells (outer minus cavities)
 };
@@ -51,11 +53,19 @@ struct SubdomainMesh {
   double seconds = 0;
 };
 
+/// Target edge length at a point (local coordinates).
+using SizeLookup = std::function<double(const double* point)>;
+
+/// The lookup of a whole-grid size field, which must outlive it.
+inline SizeLookup lookup(const interfaces::SizeField& size) {
+  return [&size](const double* p) { return size.size_at(p[0], p[1], p[2]); };
+}
+
 /// Tetrahedralizes the closed boundary with TetGen (-p -Y: boundary kept exactly, -q quality,
-/// optimisation), refining by the size field sampled at each tet's centroid. Thread-safe for
-/// different inputs. Throws MeshingError naming the region when TetGen fails or changes the
-/// boundary.
-SubdomainMesh mesh_subdomain(const SubdomainInput& input, const interfaces::SizeField& size,
+/// optimisation), refining by the size sampled at each tet's centroid. Callable from several
+/// threads, but TetGen calls are serialised within a process. Throws MeshingError naming the
+/// region when TetGen fails or changes the boundary.
+SubdomainMesh mesh_subdomain(const SubdomainInput& input, const SizeLookup& size,
                              const VolumeOptions& options);
 
 }  // namespace seistet::subdomain

@@ -16,7 +16,7 @@ namespace {
 /// TetGen's sizing callback takes no user pointer, so the sizing of the call in progress on this
 /// thread is reached through this thread-local pointer (set and cleared by SizingScope).
 struct Sizing {
-  const interfaces::SizeField* size;
+  const SizeLookup* size;
   double volume_factor;
 };
 thread_local const Sizing* active_sizing = nullptr;
@@ -41,8 +41,7 @@ double regular_volume(double h) { return h * h * h / (6.0 * std::sqrt(2.0)); }
 bool tet_too_big(REAL* a, REAL* b, REAL* c, REAL* d, REAL* /*edge_lengths*/, REAL /*volume*/) {
   const double centroid[3] = {(a[0] + b[0] + c[0] + d[0]) / 4, (a[1] + b[1] + c[1] + d[1]) / 4,
                               (a[2] + b[2] + c[2] + d[2]) / 4};
-  double h;
-  active_sizing->size->size_at(centroid, 1, &h);
+  const double h = (*active_sizing->size)(centroid);
   double u[3], v[3], w[3];
   for (int k = 0; k < 3; ++k) {
     u[k] = b[k] - a[k];
@@ -69,7 +68,7 @@ std::string describe_tetgen_error(int code) {
 
 }  // namespace
 
-SubdomainMesh mesh_subdomain(const SubdomainInput& input, const interfaces::SizeField& size,
+SubdomainMesh mesh_subdomain(const SubdomainInput& input, const SizeLookup& size,
                              const VolumeOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   const std::string name = "subdomain of region " + std::to_string(input.region);

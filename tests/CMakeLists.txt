@@ -31,3 +31,10 @@ seistet_test(test_merge seistet_merge seistet_subdomain seistet_interfaces seist
 seistet_test(test_pipeline seistet_pipeline seistet_models)
 seistet_cli_test(test_cli seistet_io seistet_models nlohmann_json::nlohmann_json)
 seistet_test(test_feature_size seistet_interfaces)
+seistet_test(test_blocks seistet_interfaces seistet_models)
+
+# Runs of the binary under mpiexec (1..4 ranks), checked with h5py (tests/check_puml.py).
+add_test(NAME mpi_runs
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_mpi.py $<TARGET_FILE:seistet>
+          ${MPIEXEC_EXECUTABLE} ${CMAKE_CURRENT_BINARY_DIR}/tmp/mpi)
+set_tests_properties(mpi_runs PROPERTIES TIMEOUT 900)

@@ -67,10 +67,12 @@ std::vector<std::string> entries(const fs::path& dir) {
 
 TEST(Cli, MeshesABuiltinModelAndWritesMeshAndReport) {
   const fs::path dir = fresh_dir();
-  const CliRun run = run_cli("mesh builtin:layers --check -o " + (dir / "x").string());
+  const CliRun run =
+      run_cli("mesh builtin:layers --check --format h5,vtu -o " + (dir / "x").string());
   ASSERT_EQ(run.exit_code, 0) << run.err;
-  // Only the two results, no temporary files.
-  EXPECT_EQ(entries(dir), (std::vector<std::string>{"x.report.json", "x.vtu"}));
+  // Only the results, no temporary files.
+  EXPECT_EQ(entries(dir),
+            (std::vector<std::string>{"x.h5", "x.report.json", "x.vtu", "x.xdmf"}));
   EXPECT_NE(read_file(dir / "x.vtu").find("<VTKFile type=\"UnstructuredGrid\""), std::string::npos);
   const nlohmann::json report = nlohmann::json::parse(read_file(dir / "x.report.json"));
   EXPECT_GT(report.at("quality").at("tets").get<long>(), 0);
@@ -100,11 +102,11 @@ TEST(Cli, WrittenModelMeshesLikeTheBuiltinAndRunsAreReproducible) {
   ASSERT_EQ(run_cli("model layers -o " + (dir / "m.rsf").string()).exit_code, 0);
   ASSERT_TRUE(fs::exists(dir / "m.rsf"));
   const CliRun from_file =
-      run_cli("mesh " + (dir / "m.rsf").string() + " -o " + (dir / "y").string());
+      run_cli("mesh " + (dir / "m.rsf").string() + " --format vtu -o " + (dir / "y").string());
   ASSERT_EQ(from_file.exit_code, 0) << from_file.err;
-  const CliRun builtin = run_cli("mesh builtin:layers -o " + (dir / "x").string());
+  const CliRun builtin = run_cli("mesh builtin:layers --format vtu -o " + (dir / "x").string());
   ASSERT_EQ(builtin.exit_code, 0) << builtin.err;
-  const CliRun serial = run_cli("mesh builtin:layers --threads 1 -o " + (dir / "z").string());
+  const CliRun serial = run_cli("mesh builtin:layers --format vtu --threads 1 -o " + (dir / "z").string());
   ASSERT_EQ(serial.exit_code, 0) << serial.err;
 
   const std::string x = read_file(dir / "x.vtu");

@@ -18,7 +18,7 @@
 #include "interfaces/segmentation.h"
 #include "interfaces/size_field.h"
 #include "interfaces/surface_remesh.h"
-#include "interfaces/velocity_sampler.h"
+#include "interfaces/model_window.h"
 #include "models/builtin_models.h"
 
 namespace seistet::interfaces {
@@ -526,39 +526,47 @@ TEST(Checkers, ReportAFlippedOrMissingTriangleAndAFoldedVertex) {
 INSTANTIATE_TEST_SUITE_P(BuiltinModels, SmallModel,
                          ::testing::Values("layers", "sphere", "wedge", "topo"));
 
-// ---- velocity sampler -----------------------------------------------------------------------
+// ---- model window: velocity sampling -----------------------------------------------------------
 
-TEST(RegionVelocity, ReturnsTheNodeVelocityAtNodesOfTheRegion) {
+/// The whole grid as the window of one region.
+ModelWindow whole_grid(const Grid& grid, const Segmentation& seg, std::int32_t region) {
+  return extract_window(grid, seg.label, region, seg.regions.at(region).v_mean, {0, 0, 0},
+                        grid.extent(), 0, nullptr);
+}
+
+TEST(ModelWindow, ReturnsTheNodeVelocityAtNodesOfTheRegion) {
   const ModelComplex& m = model("topo");
-  const RegionVelocity velocity(m.grid, m.seg);
+  std::vector<ModelWindow> windows;
+  for (std::size_t r = 0; r < m.seg.regions.size(); ++r) {
+    windows.push_back(whole_grid(m.grid, m.seg, static_cast<std::int32_t>(r)));
+  }
   int checked = 0;
   for (std::size_t i = 0; i < m.grid.node_count(); i += 7) {
     const std::int32_t region = m.seg.label[i];
     if (region < 0) continue;
     const auto node = m.grid.node_of(i);
     const double p[3] = {node[0] * m.grid.dx, node[1] * m.grid.dy, node[2] * m.grid.dz};
-    ASSERT_EQ(velocity.at(region, p), m.grid.velocity[i]) << "node " << i;
+    ASSERT_EQ(windows[region].velocity_at(p), m.grid.velocity[i]) << "node " << i;
     ++checked;
   }
   EXPECT_GT(checked, 1000);
 }
 
-TEST(RegionVelocity, NeverMixesInTheOtherSideOfAnInterface) {
+TEST(ModelWindow, NeverMixesInTheOtherSideOfAnInterface) {
   const ModelComplex& m = model("layers");
-  const RegionVelocity velocity(m.grid, m.seg);
   const std::int32_t top = m.seg.label[m.grid.index(0, 0, 0)];
   const std::int32_t middle = m.seg.label[m.grid.index(0, 0, 15)];
   ASSERT_NE(top, middle);
   for (double x : {0.0, 333.0, 1000.0}) {
     for (double z : {451.0, 474.0, 476.0, 499.0}) {
       const double p[3] = {x, 517.0, z};
-      EXPECT_NEAR(velocity.at(top, p), 1500, 1e-9) << "x " << x << " z " << z;
-      EXPECT_NEAR(velocity.at(middle, p), 2500, 1e-9) << "x " << x << " z " << z;
+      EXPECT_NEAR(whole_grid(m.grid, m.seg, top).velocity_at(p), 1500, 1e-9) << "x " << x << " z " << z;
+      EXPECT_NEAR(whole_grid(m.grid, m.seg, middle).velocity_at(p), 2500, 1e-9) << "x " << x << " z " << z;
     }
   }
 }
 
-TEST(RegionVelocity, InterpolatesWithinARegionAndFallsBackToTheNearestNode) {
+TEST(ModelWindow, InterpolatesWithinARegionAndFallsBackToTheNearestNode) {
   // Two regions in a 4 x 4 x 8 grid at 10 m: 1000 + z above z = 35, 3000 + z below.
   Grid grid;
   grid.nx = grid.ny = 4;
@@ -571,15 +579,34 @@ TEST(RegionVelocity, InterpolatesWithinARegionAndFallsBackToTheNearestNode) {
   }
   const Segmentation seg = segment(grid, SegmentationOptions{});
   ASSERT_EQ(seg.regions.size(), 2u);
-  const RegionVelocity velocity(grid, seg);
   const double inside[3] = {15, 15, 12.5};  // between z = 10 and 20: linear in z
-  EXPECT_NEAR(velocity.at(0, inside), 1012.5, 1e-9);
+  EXPECT_NEAR(whole_grid(grid, seg, 0).velocity_at(inside), 1012.5, 1e-9);
   const double straddling[3] = {15, 15, 36};  // nodes at z = 30 (region 0) and 40 (region 1)
-  EXPECT_NEAR(velocity.at(0, straddling), 1030, 1e-9);
-  EXPECT_NEAR(velocity.at(1, straddling), 3040, 1e-9);
+  EXPECT_NEAR(whole_grid(grid, seg, 0).velocity_at(straddling), 1030, 1e-9);
+  EXPECT_NEAR(whole_grid(grid, seg, 1).velocity_at(straddling), 3040, 1e-9);
   // No node of region 1 among the 8 around the point: the nearest ones (z = 40) are used.
   const double far_above[3] = {5, 5, 25};
-  EXPECT_NEAR(velocity.at(1, far_above), 3040, 1e-9);
+  EXPECT_NEAR(whole_grid(grid, seg, 1).velocity_at(far_above), 3040, 1e-9);
+}
+
+TEST(ModelWindow, ASubWindowSamplesExactlyLikeTheWholeGrid) {
+  const ModelComplex& m = model("topo");
+  const SizeField size(m.grid, SizeOptions{});
+  const std::int32_t region = m.seg.label[m.grid.index(m.grid.nx / 2, m.grid.ny / 2, m.grid.nz - 1)];
+  const ModelWindow whole = extract_window(m.grid, m.seg.label, region, 0, {0, 0, 0},
+                                           m.grid.extent(), 0, &size);
+  const auto e = m.grid.extent();
+  const std::array<double, 3> lo{0.3 * e[0], 0.2 * e[1], 0.4 * e[2]}, hi{0.6 * e[0], 0.5 * e[1], e[2]};
+  const ModelWindow part = extract_window(m.grid, m.seg.label, region, 0, lo, hi, 3, &size);
+  ASSERT_LT(part.node_count(), whole.node_count() / 4);
+  for (int i = 0; i < 2000; ++i) {
+    const double p[3] = {lo[0] + (hi[0] - lo[0]) * ((i * 37) % 101) / 100.0,
+                         lo[1] + (hi[1] - lo[1]) * ((i * 53) % 97) / 96.0,
+                         lo[2] + (hi[2] - lo[2]) * ((i * 71) % 89) / 88.0};
+    ASSERT_EQ(part.size_at(p), whole.size_at(p)) << i;
+    ASSERT_EQ(part.size_at(p), size.size_at(p[0], p[1], p[2])) << i;
+    ASSERT_EQ(part.velocity_at(p), whole.velocity_at(p)) << i;
+  }
 }
 
 }  // namespace

@@ -95,11 +95,19 @@ interfaces::SizeField quarter_size() {
 struct MeshedCubes {
   TwoCubes cubes;
   std::vector<SubdomainMesh> meshes;
+  std::vector<subdomain::SubdomainResult> results;
   MeshedCubes() {
     const auto size = quarter_size();
     for (const auto& in : cubes.inputs) {
-      meshes.push_back(subdomain::mesh_subdomain(in, size, subdomain::VolumeOptions{}));
+      meshes.push_back(subdomain::mesh_subdomain(in, subdomain::lookup(size), subdomain::VolumeOptions{}));
+      results.push_back(oriented(in, meshes.back()));
     }
+  }
+  static subdomain::SubdomainResult oriented(const SubdomainInput& in, const SubdomainMesh& mesh) {
+    subdomain::SubdomainResult r = subdomain::oriented_result(in, mesh);
+    r.id = static_cast<std::uint32_t>(in.region);
+    r.region = in.region;
+    return r;
   }
 };
 
@@ -123,7 +131,7 @@ std::map<std::int32_t, int> tets_with_face(const TetMesh& mesh, Triple f) {
 
 TEST(MergeSubdomains, TwoCubesWeldIntoOneConformingBox) {
   const MeshedCubes& m = meshed_cubes();
-  const TetMesh mesh = merge_subdomains(m.cubes.points, m.cubes.inputs, m.meshes);
+  const TetMesh mesh = merge_subdomains(m.cubes.points, m.results);
   const std::size_t interior =
       m.meshes[0].interior_points.size() / 3 + m.meshes[1].interior_points.size() / 3;
   ASSERT_GT(m.meshes[1].interior_points.size(), 0u);
@@ -155,19 +163,20 @@ TEST(MergeSubdomains, TwoCubesWeldIntoOneConformingBox) {
 
 TEST(MergeSubdomains, WeldsByIdNotByCoordinates) {
   const MeshedCubes& m = meshed_cubes();
-  const TetMesh reference = merge_subdomains(m.cubes.points, m.cubes.inputs, m.meshes);
+  const TetMesh reference = merge_subdomains(m.cubes.points, m.results);
 
   // The subdomains' own copies of boundary coordinates play no part: global ones are used.
   std::vector<SubdomainInput> inputs = m.cubes.inputs;
   for (double& c : inputs[1].points) c += 1e-7;
-  const TetMesh shifted_copies = merge_subdomains(m.cubes.points, inputs, m.meshes);
+  const TetMesh shifted_copies = merge_subdomains(
+      m.cubes.points, {m.results[0], MeshedCubes::oriented(inputs[1], m.meshes[1])});
   EXPECT_EQ(shifted_copies.coords, reference.coords);
   EXPECT_EQ(shifted_copies.tets, reference.tets);
 
   // Moving an interior vertex of subdomain 1 moves exactly that vertex; topology is unchanged.
-  std::vector<SubdomainMesh> meshes = m.meshes;
-  meshes[1].interior_points[0] += 1e-6;
-  const TetMesh moved = merge_subdomains(m.cubes.points, m.cubes.inputs, meshes);
+  std::vector<subdomain::SubdomainResult> results = m.results;
+  results[1].interior_points[0] += 1e-6;
+  const TetMesh moved = merge_subdomains(m.cubes.points, results);
   EXPECT_EQ(moved.tets, reference.tets);
   EXPECT_EQ(moved.region, reference.region);
   const std::size_t index =
@@ -184,10 +193,15 @@ TEST(MergeSubdomains, WeldsByIdNotByCoordinates) {
 
 TEST(MergeSubdomains, RejectsMismatchedInputs) {
   const MeshedCubes& m = meshed_cubes();
-  EXPECT_THROW(merge_subdomains(m.cubes.points, m.cubes.inputs, {m.meshes[0]}), MeshingError);
   std::vector<SubdomainInput> inputs = m.cubes.inputs;
   inputs[0].vertex_ids.pop_back();  // boundary vertex count of subdomain 0 no longer agrees
-  EXPECT_THROW(merge_subdomains(m.cubes.points, inputs, m.meshes), MeshingError);
+  EXPECT_THROW(subdomain::oriented_result(inputs[0], m.meshes[0]), MeshingError);
+  std::vector<subdomain::SubdomainResult> results = m.results;
+  results[0].boundary_ids.back() = m.cubes.points.size();  // not a boundary vertex
+  EXPECT_THROW(merge_subdomains(m.cubes.points, results), MeshingError);
+  results = m.results;
+  results[1].tets[0] = static_cast<std::uint32_t>(results[1].boundary_ids.size() + results[1].interior_count());
+  EXPECT_THROW(merge_subdomains(m.cubes.points, results), MeshingError);
 }
 
 // ---- check_conformity on tiny meshes ---------------------------------------------------------

@@ -136,9 +136,8 @@ TEST_P(SmallModel, TetVelocitiesStayInTheirRegionsRange) {
 TEST_P(SmallModel, EveryStageIsRecorded) {
   std::vector<std::string> names;
   for (const StageRecord& s : result(GetParam()).stages) names.push_back(s.name);
-  const std::vector<std::string> expected = {"size field", "segmentation", "thickness",
-                                             "interfaces", "surfaces",     "volume",
-                                             "merge",      "quality"};
+  const std::vector<std::string> expected = {"size field", "segmentation", "thickness", "blocks",
+                                             "interfaces", "surfaces",     "volume",    "merge"};
   EXPECT_EQ(names, expected);
 }
 

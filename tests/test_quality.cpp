@@ -288,5 +288,53 @@ TEST(Report, SummaryIsAFewLines) {
   EXPECT_NE(text.find("CFL efficiency: 1.000"), std::string::npos) << text;
 }
 
+// ---- combine ---------------------------------------------------------------------------------
+
+/// The tets [first, last) of `mesh` as a mesh of their own (same vertices).
+TetMesh part_of(const TetMesh& mesh, std::size_t first, std::size_t last) {
+  TetMesh part;
+  part.coords = mesh.coords;
+  part.tets.assign(mesh.tets.begin() + 4 * first, mesh.tets.begin() + 4 * last);
+  part.region.assign(mesh.region.begin() + first, mesh.region.begin() + last);
+  part.velocity.assign(mesh.velocity.begin() + first, mesh.velocity.begin() + last);
+  part.target_size.assign(mesh.target_size.begin() + first, mesh.target_size.begin() + last);
+  return part;
+}
+
+TEST(Combine, PartsGiveTheWholeMeshFiguresPercentilesToABin) {
+  // Six tets of the unit cube (Kuhn split) with varied targets, velocities and regions.
+  TetMesh mesh = unit_cube_vertices();
+  for (const auto& t : std::vector<std::array<std::uint64_t, 4>>{
+           {0, 1, 3, 7}, {0, 1, 5, 7}, {0, 2, 3, 7}, {0, 2, 6, 7}, {0, 4, 5, 7}, {0, 4, 6, 7}}) {
+    add_positive_tet(mesh, t);
+  }
+  mesh.region = {0, 0, 1, 1, 2, 2};
+  mesh.velocity = {1500, 1600, 2000, 2100, 3000, 3500};
+  mesh.target_size = {1.0f, 1.2f, 0.8f, 1.5f, 2.0f, 0.9f};
+  const QualityReport whole = assess(mesh);
+  const QualityReport parts = combine({assess(part_of(mesh, 0, 1)), assess(part_of(mesh, 1, 4)),
+                                       QualityReport{}, assess(part_of(mesh, 4, 6))});
+  EXPECT_EQ(parts.tets, whole.tets);
+  EXPECT_EQ(parts.tets_per_region, whole.tets_per_region);
+  EXPECT_NEAR(parts.volume, 1.0, 1e-12);
+  EXPECT_EQ(parts.dihedral.min, whole.dihedral.min);
+  EXPECT_EQ(parts.dihedral.max, whole.dihedral.max);
+  EXPECT_NEAR(parts.dihedral.mean, whole.dihedral.mean, 1e-12);
+  EXPECT_NEAR(parts.aspect_ratio.mean, whole.aspect_ratio.mean, 1e-12);
+  EXPECT_EQ(parts.radius_ratio.min, whole.radius_ratio.min);
+  EXPECT_EQ(parts.size_ratio_min, whole.size_ratio_min);
+  EXPECT_EQ(parts.size_ratio_max, whole.size_ratio_max);
+  const double bin = std::exp2(1.0 / kRatioBinsPerOctave);
+  for (const auto& [combined, exact] : {std::pair{parts.size_ratio_p01, whole.size_ratio_p01},
+                                        std::pair{parts.size_ratio_p50, whole.size_ratio_p50},
+                                        std::pair{parts.size_ratio_p99, whole.size_ratio_p99}}) {
+    EXPECT_LE(combined, exact * bin);
+    EXPECT_GE(combined, exact / bin);
+  }
+  EXPECT_DOUBLE_EQ(parts.cfl_efficiency, whole.cfl_efficiency);
+  EXPECT_EQ(parts.worst_dihedral_at, whole.worst_dihedral_at);
+  EXPECT_EQ(combine({}).tets, 0u);
+}
+
 }  // namespace
 }  // namespace seistet::quality

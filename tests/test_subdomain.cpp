@@ -17,6 +17,7 @@
 #include "models/builtin_models.h"
 #include "cube_lattice.h"
 #include "subdomain/subdomain.h"
+#include "subdomain/task.h"
 
 namespace seistet::subdomain {
 namespace {
@@ -171,7 +172,7 @@ double winding_number(const interfaces::SurfaceComplex& c, std::int32_t region, 
 TEST(MeshSubdomain, CubeOfTwelveTrianglesIsFilledExactly) {
   const SubdomainInput in = cube_surface(100, 1);
   ASSERT_EQ(in.triangles.size(), 36u);
-  const SubdomainMesh mesh = mesh_subdomain(in, constant_size(20), VolumeOptions{});
+  const SubdomainMesh mesh = mesh_subdomain(in, lookup(constant_size(20)), VolumeOptions{});
   EXPECT_EQ(mesh.boundary_vertex_count, 8u);
   ASSERT_GE(mesh.tets.size(), 4 * 5u);  // a cube needs at least 5 tets
   EXPECT_NEAR(total_abs_volume(in, mesh), 1e6, 1e-9 * 1e6);
@@ -195,7 +196,7 @@ TEST(MeshSubdomain, RefinesToTheSizeFieldKeepingTheBoundary) {
   for (const double fmax : {10.0, 20.0, 40.0, 60.0}) {
     const double h = 2000 / (4 * fmax);
     const SubdomainInput in = cube_surface(100, static_cast<int>(std::lround(100 / h)));
-    const SubdomainMesh mesh = mesh_subdomain(in, constant_size(fmax), VolumeOptions{});
+    const SubdomainMesh mesh = mesh_subdomain(in, lookup(constant_size(fmax)), VolumeOptions{});
     const std::size_t tets = mesh.tets.size() / 4;
     EXPECT_GT(tets, previous_tets) << "fmax " << fmax;
     previous_tets = tets;
@@ -213,8 +214,8 @@ TEST(MeshSubdomain, RefinesToTheSizeFieldKeepingTheBoundary) {
 TEST(MeshSubdomain, IsDeterministic) {
   const SubdomainInput in = cube_surface(100, 4);
   const auto size = constant_size(20);
-  const SubdomainMesh first = mesh_subdomain(in, size, VolumeOptions{});
-  const SubdomainMesh second = mesh_subdomain(in, size, VolumeOptions{});
+  const SubdomainMesh first = mesh_subdomain(in, lookup(size), VolumeOptions{});
+  const SubdomainMesh second = mesh_subdomain(in, lookup(size), VolumeOptions{});
   EXPECT_EQ(first.interior_points, second.interior_points);
   EXPECT_EQ(first.tets, second.tets);
 }
@@ -232,7 +233,7 @@ TEST(MeshSubdomain, OpenOrDegenerateBoundaryThrowsMeshingErrorNamingTheRegion) {
   degenerate.triangles[2] = degenerate.triangles[1];  // a triangle with a repeated vertex
   for (const SubdomainInput* in : {&open, &degenerate}) {
     try {
-      mesh_subdomain(*in, constant_size(20), VolumeOptions{});
+      mesh_subdomain(*in, lookup(constant_size(20)), VolumeOptions{});
       ADD_FAILURE() << "no MeshingError";
     } catch (const MeshingError& e) {
       EXPECT_NE(std::string(e.what()).find("region 7"), std::string::npos) << e.what();
@@ -294,13 +295,108 @@ TEST(AssembleSubdomains, SphereSubdomainsMeshToTheirEnclosedVolumes) {
   const SphereComplex& s = sphere();
   const auto inputs = assemble_subdomains(s.sized, 2);
   for (const auto& in : inputs) {
-    const SubdomainMesh mesh = mesh_subdomain(in, s.size, VolumeOptions{});
+    const SubdomainMesh mesh = mesh_subdomain(in, lookup(s.size), VolumeOptions{});
     EXPECT_EQ(mesh.region, in.region);
     EXPECT_EQ(mesh.boundary_vertex_count, in.vertex_ids.size());
     EXPECT_NEAR(total_abs_volume(in, mesh), in.enclosed_volume, 1e-9 * in.enclosed_volume)
         << "region " << in.region;
     EXPECT_EQ(hull_faces(mesh.tets), sorted_triangles(in.triangles)) << "region " << in.region;
   }
+}
+
+// ---- tasks --------------------------------------------------------------------------------------
+
+/// The cube [0, 100]^3 (n x n squares per face) as a task: its bottom (z = 0, the top of the model
+/// since z is depth) faces the box's z-min face, the other faces the x-max face; the model is a
+/// constant 2000 m/s grid at 10 m, sized for 20 Hz (h = 25 m).
+SubdomainTask cube_task(int n) {
+  SubdomainTask task;
+  task.id = 3;
+  task.region = 5;
+  task.input = cube_surface(100, n);
+  for (std::size_t f = 0; f < task.input.triangles.size() / 3; ++f) {
+    bool top = true;
+    for (int k = 0; k < 3; ++k) top = top && task.input.points[3 * task.input.triangles[3 * f + k] + 2] == 0;
+    task.input.neighbour.push_back(top ? interfaces::kBoxZMin : interfaces::kBoxXMax);
+  }
+  Grid grid;
+  grid.nx = grid.ny = grid.nz = 11;
+  grid.dx = grid.dy = grid.dz = 10;
+  grid.velocity.assign(grid.node_count(), 2000.0f);
+  const auto size = constant_size(20);
+  task.window = interfaces::extract_window(grid, std::vector<std::int32_t>(grid.node_count(), 0), 0,
+                                           2000, {0, 0, 0}, grid.extent(), 0, &size);
+  return task;
+}
+
+TEST(SubdomainTask, TagsEveryHullFaceInPumlOrderAndSamplesTheWindow) {
+  const SubdomainTask task = cube_task(4);
+  const SubdomainResult r = run_task(task, VolumeOptions{});
+  ASSERT_GT(r.tet_count(), 20u);
+  EXPECT_EQ(r.id, 3u);
+  EXPECT_EQ(r.region, 5);
+  EXPECT_EQ(r.boundary_ids, task.input.vertex_ids);
+  EXPECT_EQ(r.quality.tets, r.tet_count());
+  EXPECT_NEAR(r.quality.volume, 1e6, 1e-6);
+  const auto p = all_points(task.input, SubdomainMesh{5, r.boundary_ids.size(), r.interior_points, r.tets, 0});
+  std::map<Triple, int> uses;
+  for (std::size_t t = 0; t < r.tet_count(); ++t) {
+    EXPECT_GT(signed_volume(p, &r.tets[4 * t]), 0) << "tet " << t;
+    EXPECT_EQ(r.velocity[t], 2000.0f);
+    EXPECT_EQ(r.target_size[t], 25.0f);
+    for (int f = 0; f < 4; ++f) {
+      Triple face;
+      for (int k = 0; k < 3; ++k) face[k] = r.tets[4 * t + kPumlFaceVertices[f][k]];
+      std::sort(face.begin(), face.end());
+      ++uses[face];
+    }
+  }
+  int free_surface = 0, absorbing = 0;
+  for (std::size_t t = 0; t < r.tet_count(); ++t) {
+    for (int f = 0; f < 4; ++f) {
+      Triple face;
+      double z = 0;
+      for (int k = 0; k < 3; ++k) {
+        face[k] = r.tets[4 * t + kPumlFaceVertices[f][k]];
+        z = std::max(z, p[3 * face[k] + 2]);
+      }
+      std::sort(face.begin(), face.end());
+      const int tag = (r.boundary[t] >> (8 * f)) & 0xff;
+      if (uses[face] == 2) {
+        EXPECT_EQ(tag, kInteriorFace) << "tet " << t << " face " << f;
+      } else {
+        EXPECT_EQ(tag, z == 0 ? kFreeSurface : kAbsorbing) << "tet " << t << " face " << f;
+        free_surface += tag == kFreeSurface;
+        absorbing += tag == kAbsorbing;
+      }
+    }
+  }
+  EXPECT_EQ(free_surface, 2 * 4 * 4);  // the z = 0 face's triangles
+  EXPECT_EQ(absorbing, 5 * 2 * 4 * 4);
+}
+
+TEST(SubdomainTask, TasksAndResultsSurviveTheirByteEncoding) {
+  const SubdomainTask task = cube_task(2);
+  const SubdomainTask copy = decode_task(encode(task));
+  EXPECT_EQ(copy.id, task.id);
+  EXPECT_EQ(copy.region, task.region);
+  EXPECT_EQ(copy.input.points, task.input.points);
+  EXPECT_EQ(copy.input.triangles, task.input.triangles);
+  EXPECT_EQ(copy.input.neighbour, task.input.neighbour);
+  EXPECT_EQ(copy.window.size, task.window.size);
+  EXPECT_EQ(copy.window.member, task.window.member);
+  const SubdomainResult r = run_task(copy, VolumeOptions{});
+  const SubdomainResult again = decode_result(encode(r));
+  EXPECT_EQ(again.tets, r.tets);
+  EXPECT_EQ(again.interior_points, r.interior_points);
+  EXPECT_EQ(again.boundary, r.boundary);
+  EXPECT_EQ(again.velocity, r.velocity);
+  EXPECT_EQ(again.quality.size_ratio_histogram, r.quality.size_ratio_histogram);
+  EXPECT_EQ(again.quality.tets_per_region, r.quality.tets_per_region);
+  EXPECT_EQ(run_task(task, VolumeOptions{}).tets, r.tets);  // the copy meshes like the original
+  std::vector<std::uint8_t> bytes = encode(task);
+  bytes.resize(bytes.size() / 2);
+  EXPECT_THROW(decode_task(bytes), std::runtime_error);
 }
 
 }  // namespace

@@ -1,3 +1,3 @@
 add_executable(seistet main.cpp)
-target_link_libraries(seistet PRIVATE seistet_pipeline seistet_mpi CLI11::CLI11 fmt::fmt)
+target_link_libraries(seistet PRIVATE seistet_pipeline seistet_mpi seistet_io seistet_models CLI11::CLI11 fmt::fmt)
 seistet_warnings(seistet)

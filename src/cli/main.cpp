@@ -1,25 +1,23 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 // seistet: tetrahedral meshes for seismic velocity models.
-//   seistet mesh MODEL -o PREFIX [--fmax HZ] [--epw N] ...   MODEL = file.rsf | builtin:NAME
+//   [mpirun -n N] seistet mesh MODEL -o PREFIX [--fmax HZ] [--epw N] ...
+//                                                            MODEL = file.rsf | builtin:NAME
 //   seistet model NAME -o FILE.rsf                           write a built-in model
 // Exit codes: 0 success, 2 bad input or options, 3 meshing failed.
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
-#include <fstream>
 #include <string>
-#include <unistd.h>
 
 #include "core/errors.h"
 #include "io/rsf.h"
-#include "io/vtu.h"
 #include "models/builtin_models.h"
+#include "mpi/mesh_job.h"
 #include "mpi/runtime.h"
-#include "pipeline/pipeline.h"
 
 namespace {
 
@@ -35,114 +33,97 @@ seistet::Grid load_model(const std::string& spec) {
   return grid;
 }
 
-std::string temporary_name(const std::string& path) {
-  return path + ".tmp-" + std::to_string(::getpid());
-}
-
-void write_text_atomically(const std::string& path, const std::string& text) {
-  const std::string tmp = temporary_name(path);
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    out << text;
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw seistet::InputError("cannot write " + path);
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw seistet::InputError("cannot write " + path);
-  }
-}
-
 struct MeshCommand {
-  std::string model;
-  std::string prefix;
-  seistet::MeshOptions options;
+  seistet::mpi::MeshJob job;
   std::string min_region = "auto";
+  std::string blocks = "auto";
+  std::string formats = "h5";
 };
 
-int run_mesh(MeshCommand cmd) {
+/// The options CLI11 cannot check on its own, turned into the job.
+void finish_options(MeshCommand& cmd) {
+  auto& options = cmd.job.options;
   if (cmd.min_region != "auto") {
     try {
       std::size_t used = 0;
       const double v = std::stod(cmd.min_region, &used);
       if (used != cmd.min_region.size() || !(v >= 0) || !std::isfinite(v)) throw std::invalid_argument("");
-      cmd.options.segmentation.min_region_volume = v;
+      options.segmentation.min_region_volume = v;
     } catch (const std::logic_error&) {
       throw seistet::InputError("--min-region must be 'auto' or a volume >= 0 in m^3 (got " +
                                 cmd.min_region + ")");
     }
   }
-  const std::string vtu = cmd.prefix + ".vtu", report = cmd.prefix + ".report.json";
-
-  seistet::StageLog log;
-  log.begin("model");
-  const seistet::Grid grid = load_model(cmd.model);
-  log.end(fmt::format("{} x {} x {} nodes at {} x {} x {} m", grid.nx, grid.ny, grid.nz, grid.dx,
-                      grid.dy, grid.dz));
-  seistet::MeshResult result = seistet::mesh_model(grid, cmd.options, log);
-
-  log.begin("write");
-  const std::filesystem::path prefix(cmd.prefix);
-  if (prefix.has_parent_path()) {
-    std::error_code error;
-    std::filesystem::create_directories(prefix.parent_path(), error);
-    if (error) {
-      throw seistet::InputError("cannot create directory " + prefix.parent_path().string() + ": " +
-                                error.message());
+  if (cmd.blocks != "auto") {
+    std::array<int, 3> counts{0, 0, 0};
+    char tail = 0;
+    if (std::sscanf(cmd.blocks.c_str(), "%d,%d,%d%c", &counts[0], &counts[1], &counts[2], &tail) != 3 ||
+        counts[0] < 1 || counts[1] < 1 || counts[2] < 1 || counts[0] > 1000 || counts[1] > 1000 ||
+        counts[2] > 1000) {
+      throw seistet::InputError("--blocks must be 'auto' or NX,NY,NZ with each in 1..1000 (got " +
+                                cmd.blocks + ")");
     }
+    options.blocks.counts = counts;
   }
-  seistet::io::write_vtu(result.mesh, vtu);  // atomic: temporary name, renamed when complete
-  log.end(vtu);
-  result.stages = log.records();
-  try {
-    write_text_atomically(report, seistet::report_json(result, cmd.options, cmd.model) + "\n");
-  } catch (...) {
-    std::remove(vtu.c_str());  // a mesh without its report is not a complete result
-    throw;
+  cmd.job.write_h5 = cmd.job.write_vtu = false;
+  std::size_t start = 0;
+  while (start <= cmd.formats.size()) {
+    const std::size_t comma = std::min(cmd.formats.find(',', start), cmd.formats.size());
+    const std::string format = cmd.formats.substr(start, comma - start);
+    if (format == "h5") {
+      cmd.job.write_h5 = true;
+    } else if (format == "vtu") {
+      cmd.job.write_vtu = true;
+    } else {
+      throw seistet::InputError("--format takes h5, vtu or h5,vtu (got " + cmd.formats + ")");
+    }
+    start = comma + 1;
   }
-  std::printf("%s", seistet::quality::summary(result.quality).c_str());
-  std::printf("wrote %s and %s in %.1f s (%.0f tets/s)\n", vtu.c_str(), report.c_str(),
-              log.elapsed(), result.mesh.tet_count() / log.elapsed());
-  return 0;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   seistet::mpi::Environment mpi_environment(&argc, &argv);
-  if (seistet::mpi::size(MPI_COMM_WORLD) > 1) {
-    if (seistet::mpi::rank(MPI_COMM_WORLD) == 0) {
-      std::fprintf(stderr, "error: this build meshes on one rank; run without mpirun or with -n 1\n");
-    }
-    return kExitBadInput;
-  }
+  const bool root = seistet::mpi::rank(MPI_COMM_WORLD) == 0;
 
   CLI::App app{"seistet: conforming, velocity-sized tetrahedral meshes for seismic models"};
   app.require_subcommand(1);
 
   MeshCommand mesh;
-  auto* mesh_cmd = app.add_subcommand("mesh", "Mesh a velocity model");
-  mesh_cmd->add_option("model", mesh.model, "Model: a .rsf header path or builtin:NAME")->required();
-  mesh_cmd->add_option("-o,--output", mesh.prefix, "Output prefix (writes PREFIX.vtu, PREFIX.report.json)")
+  auto& job = mesh.job;
+  auto* mesh_cmd = app.add_subcommand("mesh", "Mesh a velocity model (under mpirun: on every rank)");
+  mesh_cmd->add_option("model", job.model, "Model: a .rsf header path or builtin:NAME")->required();
+  mesh_cmd->add_option("-o,--output", job.prefix,
+                       "Output prefix (writes PREFIX.h5 + PREFIX.xdmf and/or PREFIX.vtu, and "
+                       "PREFIX.report.json)")
       ->required();
-  auto& size = mesh.options.size;
+  auto& size = job.options.size;
   mesh_cmd->add_option("--fmax", size.fmax, "Highest frequency, Hz")->capture_default_str();
   mesh_cmd->add_option("--epw", size.epw, "Elements per wavelength")->capture_default_str();
   mesh_cmd->add_option("--hmin", size.hmin, "Smallest target edge length, m")->capture_default_str();
   mesh_cmd->add_option("--hmax", size.hmax, "Largest target edge length, m (default: none)");
   mesh_cmd->add_option("--grading", size.grading, "Bound on the size gradient |grad h|")
       ->capture_default_str();
-  mesh_cmd->add_option("--jump", mesh.options.segmentation.jump,
+  mesh_cmd->add_option("--jump", job.options.segmentation.jump,
                        "Relative velocity jump that makes an interface")
       ->capture_default_str();
   mesh_cmd->add_option("--min-region", mesh.min_region,
                        "Regions below this volume (m^3) merge into a neighbour; auto = (2 hmin)^3")
       ->capture_default_str();
-  mesh_cmd->add_option("--threads", mesh.options.threads, "Worker threads")->capture_default_str();
-  mesh_cmd->add_flag("--check", mesh.options.check,
-                     "Run every stage's invariant checker (watertight shells, interfaces followed)");
+  mesh_cmd->add_option("--blocks", mesh.blocks,
+                       "Cut regions into blocks: auto (no block above 1/16 of the expected tets) "
+                       "or NX,NY,NZ")
+      ->capture_default_str();
+  mesh_cmd->add_option("--format", mesh.formats,
+                       "Outputs: h5 (SeisSol PUML + XDMF), vtu (gathered on rank 0: small meshes), "
+                       "or h5,vtu")
+      ->capture_default_str();
+  mesh_cmd->add_option("--threads", job.options.threads, "Threads of rank 0 for the surfaces")
+      ->capture_default_str();
+  mesh_cmd->add_flag("--check", job.options.check,
+                     "Run every stage's invariant checker (watertight shells, interfaces "
+                     "followed; gathers the mesh on rank 0)");
 
   std::string model_name, model_out;
   bool list_models = false;
@@ -154,12 +135,22 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
+    // Every rank parses the same arguments; rank 0 speaks for all.
+    const int code = root ? app.exit(e) : e.get_exit_code();
     return code == 0 ? 0 : kExitBadInput;
   }
 
+  if (*mesh_cmd) {
+    try {
+      finish_options(mesh);
+    } catch (const seistet::InputError& e) {
+      if (root) std::fprintf(stderr, "error: %s\n", e.what());
+      return kExitBadInput;
+    }
+    return seistet::mpi::run_mesh_job(MPI_COMM_WORLD, job, [&] { return load_model(job.model); });
+  }
+  if (!root) return 0;  // writing a model is rank 0's job
   try {
-    if (*mesh_cmd) return run_mesh(mesh);
     if (list_models) {
       for (const auto& m : seistet::models::builtin_models()) {
         std::printf("%-12s %s\n", m.name.c_str(), m.description.c_str());
@@ -174,14 +165,8 @@ int main(int argc, char** argv) {
   } catch (const seistet::InputError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return kExitBadInput;
-  } catch (const seistet::MeshingError& e) {
-    std::fprintf(stderr, "meshing failed: %s\n", e.what());
-    return kExitMeshingFailed;
-  } catch (const std::bad_alloc&) {
-    std::fprintf(stderr, "meshing failed: out of memory\n");
-    return kExitMeshingFailed;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "meshing failed: %s\n", e.what());
+    std::fprintf(stderr, "error: %s\n", e.what());
     return kExitMeshingFailed;
   }
 }

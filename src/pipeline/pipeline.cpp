@@ -12,20 +12,17 @@
 #include "core/parallel.h"
 #include "interfaces/feature_curves.h"
 #include "interfaces/feature_size.h"
-#include "interfaces/velocity_sampler.h"
 
 namespace seistet {
 namespace {
 
-/// Expected tets per region: the integral of 6 sqrt(2) / h^3 over its node cells.
-std::vector<double> expected_tets(const Grid& grid, const interfaces::Segmentation& seg,
-                                  const interfaces::SizeField& size) {
-  std::vector<double> cost(seg.regions.size(), 0.0);
+/// Expected tets in each node's cell: 6 sqrt(2) / h^3 times the cell volume (a regular tet of
+/// edge h has volume h^3 / (6 sqrt(2))).
+std::vector<double> expected_tets_per_node(const Grid& grid, const interfaces::SizeField& size) {
   const double cell = grid.dx * grid.dy * grid.dz;
   const auto& h = size.node_sizes();
-  for (std::size_t i = 0; i < seg.label.size(); ++i) {
-    if (seg.label[i] >= 0) cost[seg.label[i]] += 6 * std::sqrt(2.0) * cell / std::pow(h[i], 3.0);
-  }
+  std::vector<double> cost(h.size());
+  for (std::size_t i = 0; i < h.size(); ++i) cost[i] = 6 * std::sqrt(2.0) * cell / std::pow(h[i], 3.0);
   return cost;
 }
 
@@ -113,12 +110,13 @@ Straddling count_straddling(const TetMesh& mesh, const Grid& grid,
 
 }  // namespace
 
-MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& log) {
-  MeshResult result;
+PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, StageLog& log) {
+  PreparedModel model;
   if (options.threads < 1) throw InputError("--threads must be >= 1");
 
   log.begin("size field");
-  interfaces::SizeField size(grid, options.size);
+  model.size = std::make_unique<interfaces::SizeField>(grid, options.size);
+  interfaces::SizeField& size = *model.size;
   log.end(fmt::format("h from {:.1f} to {:.1f} m", size.min_size(), size.max_size()));
 
   log.begin("segmentation");
@@ -126,9 +124,9 @@ MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& lo
   if (seg_options.min_region_volume < 0) {
     seg_options.min_region_volume = std::pow(2 * size.min_size(), 3.0);
   }
-  interfaces::Segmentation seg = interfaces::segment(grid, seg_options);
-  const auto region_count = static_cast<std::int32_t>(seg.regions.size());
-  log.end(fmt::format("{} regions (jump {:.2f})", region_count, seg_options.jump));
+  model.seg = interfaces::segment(grid, seg_options);
+  const interfaces::Segmentation& seg = model.seg;
+  log.end(fmt::format("{} regions (jump {:.2f})", seg.regions.size(), seg_options.jump));
 
   log.begin("thickness");
   if (options.size.thickness_factor > 0) {
@@ -143,15 +141,36 @@ MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& lo
   log.end(fmt::format("h from {:.1f} to {:.1f} m with the thickness bound", size.min_size(),
                       size.max_size()));
 
+  log.begin("blocks");
+  const std::vector<double> node_cost = expected_tets_per_node(grid, size);
+  model.blocks = interfaces::split_into_blocks(grid, seg, node_cost, options.blocks);
+  const auto block_count = static_cast<std::int32_t>(model.blocks.blocks.size());
+  model.expected_tets.assign(block_count, 0);
+  double total_cost = 0;
+  for (std::size_t i = 0; i < node_cost.size(); ++i) {
+    if (model.blocks.label[i] < 0) continue;
+    model.expected_tets[model.blocks.label[i]] += node_cost[i];
+    total_cost += node_cost[i];
+  }
+  model.order.resize(block_count);
+  std::iota(model.order.begin(), model.order.end(), 0);
+  std::stable_sort(model.order.begin(), model.order.end(), [&](std::size_t a, std::size_t b) {
+    return model.expected_tets[a] > model.expected_tets[b];
+  });
+  const double largest = block_count > 0 ? model.expected_tets[model.order.front()] : 0;
+  log.end(fmt::format("{} subdomains from {} regions, {:.0f} expected tets, largest {:.1f} %",
+                      block_count, seg.regions.size(), total_cost,
+                      total_cost > 0 ? 100 * largest / total_cost : 0.0));
+
   log.begin("interfaces");
   const interfaces::SurfaceComplex fine =
-      interfaces::extract_fine_complex(grid, seg.label, options.surface_nets);
+      interfaces::extract_fine_complex(grid, model.blocks.label, options.surface_nets);
   if (options.check) {
-    const std::string problem = interfaces::check_region_shells(fine, region_count);
+    const std::string problem = interfaces::check_region_shells(fine, block_count);
     if (!problem.empty()) throw MeshingError("interface complex: " + problem);
   }
   const interfaces::CurveNetwork curves = interfaces::trace_feature_curves(fine);
-  result.fine_triangles = fine.triangle_count();
+  model.fine_triangles = fine.triangle_count();
   log.end(fmt::format("{} fine triangles, {} feature curves", fine.triangle_count(),
                       curves.curves.size()));
 
@@ -161,11 +180,10 @@ MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& lo
   if (remesh_options.max_deviation < 0) {
     remesh_options.max_deviation = 0.75 * std::min({grid.dx, grid.dy, grid.dz});
   }
-  const interfaces::SurfaceComplex sized =
-      interfaces::remesh_complex(fine, curves, size, remesh_options, &result.surface);
-  result.sized_triangles = sized.triangle_count();
+  model.sized = interfaces::remesh_complex(fine, curves, size, remesh_options, &model.surface);
+  const interfaces::SurfaceComplex& sized = model.sized;
   if (options.check) {
-    const std::string problem = interfaces::check_region_shells(sized, region_count);
+    const std::string problem = interfaces::check_region_shells(sized, block_count);
     if (!problem.empty()) throw MeshingError("sized surfaces: " + problem);
   }
   // TetGen cannot recover from an intersecting boundary: find it first and say where.
@@ -178,93 +196,113 @@ MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& lo
         a.below, a.above, b.below, b.above, x.at[0] + grid.ox, x.at[1] + grid.oy,
         x.at[2] + grid.oz));
   }
-  const auto& worst = result.surface.worst_triangle_at;
+  model.inputs = subdomain::assemble_subdomains(sized, block_count);
+  const auto& worst = model.surface.worst_triangle_at;
   log.end(fmt::format(
       "{} triangles in {} patches, min angle {:.1f} deg ({}|{} at {:.0f},{:.0f},{:.0f}), "
       "{} below 20 deg, edge/h p50 {:.2f}, {} curve vertices after {} rounds",
-      sized.triangle_count(), result.surface.patches, result.surface.min_angle_deg,
-      result.surface.worst_triangle_sides.below, result.surface.worst_triangle_sides.above,
+      sized.triangle_count(), model.surface.patches, model.surface.min_angle_deg,
+      model.surface.worst_triangle_sides.below, model.surface.worst_triangle_sides.above,
       worst[0] + grid.ox, worst[1] + grid.oy, worst[2] + grid.oz,
-      result.surface.triangles_below_20_deg, result.surface.edge_ratio_p50,
-      result.surface.curve_vertices_kept, result.surface.curve_rounds));
+      model.surface.triangles_below_20_deg, model.surface.edge_ratio_p50,
+      model.surface.curve_vertices_kept, model.surface.curve_rounds));
+  return model;
+}
 
-  log.begin("volume");
-  const std::vector<subdomain::SubdomainInput> inputs =
-      subdomain::assemble_subdomains(sized, region_count);
-  const std::vector<double> cost = expected_tets(grid, seg, size);
-  std::vector<std::size_t> order(inputs.size());
-  std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(),
-                   [&](std::size_t a, std::size_t b) { return cost[a] > cost[b]; });
-  std::vector<subdomain::SubdomainMesh> meshes(inputs.size());
-  run_parallel(order, options.threads, [&](std::size_t s) {
-    meshes[s] = subdomain::mesh_subdomain(inputs[s], size, options.volume);
-  });
-  std::size_t tet_count = 0;
-  for (const auto& m : meshes) tet_count += m.tets.size() / 4;
-  log.end(fmt::format("{} tets in {} subdomains", tet_count, meshes.size()));
-
-  log.begin("merge");
-  result.mesh = merge::merge_subdomains(sized.points, inputs, meshes);
-  result.mesh.origin = {grid.ox, grid.oy, grid.oz};
-  const interfaces::RegionVelocity velocity(grid, seg);
-  const std::size_t nt = result.mesh.tet_count();
-  result.mesh.velocity.resize(nt);
-  result.mesh.target_size.resize(nt);
-  constexpr std::size_t kChunk = 1 << 16;
-  std::vector<std::size_t> chunks((nt + kChunk - 1) / kChunk);
-  std::iota(chunks.begin(), chunks.end(), 0);
-  run_parallel(chunks, options.threads, [&](std::size_t chunk) {
-    for (std::size_t t = chunk * kChunk; t < std::min(nt, (chunk + 1) * kChunk); ++t) {
-      double c[3] = {0, 0, 0};
-      for (int k = 0; k < 4; ++k) {
-        for (int j = 0; j < 3; ++j) {
-          c[j] += 0.25 * result.mesh.coords[3 * result.mesh.tets[4 * t + k] + j];
-        }
-      }
-      result.mesh.velocity[t] = static_cast<float>(velocity.at(result.mesh.region[t], c));
-      double h;
-      size.size_at(c, 1, &h);
-      result.mesh.target_size[t] = static_cast<float>(h);
-    }
-  });
-  if (options.check) {
-    result.conformity = merge::check_conformity(result.mesh);
-    if (!result.conformity.ok()) {
-      throw MeshingError("merged mesh is not conforming: " + result.conformity.describe());
-    }
+subdomain::SubdomainTask make_task(const Grid& grid, const PreparedModel& model, std::size_t s) {
+  subdomain::SubdomainTask task;
+  task.id = static_cast<std::uint32_t>(s);
+  task.region = model.blocks.region.at(s);
+  task.input = model.inputs.at(s);
+  std::array<double, 3> lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+  for (std::size_t i = 0; i < task.input.points.size(); ++i) {
+    lo[i % 3] = std::min(lo[i % 3], task.input.points[i]);
+    hi[i % 3] = std::max(hi[i % 3], task.input.points[i]);
   }
-  log.end(fmt::format("{} vertices{}", result.mesh.vertex_count(),
-                      options.check ? ", conformity checked" : ""));
+  // Three nodes of margin: velocity_at looks up to two cells beyond a point's own cell.
+  constexpr std::int64_t kMargin = 3;
+  task.window = interfaces::extract_window(grid, model.blocks.label, task.input.region,
+                                           model.blocks.blocks.at(s).v_mean, lo, hi, kMargin,
+                                           model.size.get());
+  return task;
+}
 
-  log.begin("quality");
-  result.quality = quality::assess(result.mesh);
-  result.regions.resize(region_count);
+void summarise(const Grid& grid, const PreparedModel& model,
+               const std::vector<SubdomainSummary>& subdomains,
+               const std::vector<quality::QualityReport>& parts, std::uint64_t vertex_count,
+               MeshResult& result) {
+  result.subdomains = subdomains;
+  result.block_cuts = model.blocks.cuts;
+  const double origin_of_axis[3] = {grid.ox, grid.oy, grid.oz};
+  for (auto& cut : result.block_cuts) cut.position += origin_of_axis[cut.axis];  // model coordinates
+  result.surface = model.surface;
+  result.fine_triangles = model.fine_triangles;
+  result.sized_triangles = model.sized.triangle_count();
+  result.quality = quality::combine(parts);
+  result.quality.vertices = vertex_count;
+  for (int k = 0; k < 3; ++k) result.quality.worst_dihedral_at[k] += origin_of_axis[k];
+  const auto region_count = static_cast<std::int32_t>(model.seg.regions.size());
+  result.regions.assign(region_count, RegionSummary{});
   for (std::int32_t r = 0; r < region_count; ++r) {
     RegionSummary& s = result.regions[r];
     s.id = r;
-    s.grid_volume = seg.regions[r].volume;
-    s.shell_volume = inputs[r].enclosed_volume;
-    s.v_min = seg.regions[r].v_min;
-    s.v_max = seg.regions[r].v_max;
-    s.mesh_seconds = meshes[r].seconds;
+    s.grid_volume = model.seg.regions[r].volume;
+    s.v_min = model.seg.regions[r].v_min;
+    s.v_max = model.seg.regions[r].v_max;
   }
-  for (std::size_t t = 0; t < nt; ++t) {
-    RegionSummary& s = result.regions[result.mesh.region[t]];
-    ++s.tets;
-    s.mesh_volume += result.mesh.signed_volume(t);
+  for (std::size_t b = 0; b < model.inputs.size(); ++b) {
+    result.regions[model.blocks.region[b]].shell_volume += model.inputs[b].enclosed_volume;
   }
-  if (options.check) {
-    const Straddling straddling = count_straddling(result.mesh, grid, seg.label);
-    result.straddling_tets = straddling.tets;
-    result.misplaced_nodes = straddling.nodes;
-    for (const auto& e : straddling.examples) {
-      result.misplaced_examples.push_back({e[0] + grid.ox, e[1] + grid.oy, e[2] + grid.oz, e[3]});
-    }
+  for (const SubdomainSummary& sub : subdomains) {
+    RegionSummary& s = result.regions.at(sub.region);
+    s.tets += sub.tets;
+    s.mesh_volume += sub.volume;
+    s.mesh_seconds += sub.seconds;
+    ++s.subdomains;
   }
-  log.end(fmt::format("min dihedral {:.1f} deg, size ratio p50 {:.2f} p99 {:.2f}",
-                      result.quality.dihedral.min, result.quality.size_ratio_p50,
-                      result.quality.size_ratio_p99));
+}
+
+void check_mesh(const Grid& grid, const PreparedModel& model, MeshResult& result) {
+  result.conformity = merge::check_conformity(result.mesh);
+  if (!result.conformity.ok()) {
+    throw MeshingError("merged mesh is not conforming: " + result.conformity.describe());
+  }
+  const Straddling straddling = count_straddling(result.mesh, grid, model.seg.label);
+  result.straddling_tets = straddling.tets;
+  result.misplaced_nodes = straddling.nodes;
+  for (const auto& e : straddling.examples) {
+    result.misplaced_examples.push_back({e[0] + grid.ox, e[1] + grid.oy, e[2] + grid.oz, e[3]});
+  }
+}
+
+MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& log) {
+  const PreparedModel model = prepare_subdomains(grid, options, log);
+
+  log.begin("volume");
+  std::vector<subdomain::SubdomainResult> results(model.inputs.size());
+  run_parallel(model.order, options.threads, [&](std::size_t s) {
+    results[s] = subdomain::run_task(make_task(grid, model, s), options.volume);
+  });
+  std::size_t tet_count = 0;
+  for (const auto& r : results) tet_count += r.tet_count();
+  log.end(fmt::format("{} tets in {} subdomains", tet_count, results.size()));
+
+  log.begin("merge");
+  MeshResult result;
+  result.mesh = merge::merge_subdomains(model.sized.points, results);
+  result.mesh.origin = {grid.ox, grid.oy, grid.oz};
+  std::vector<SubdomainSummary> subdomains;
+  std::vector<quality::QualityReport> parts;
+  for (const auto& r : results) {
+    subdomains.push_back({r.id, r.region, 0, model.expected_tets[r.id], r.tet_count(),
+                          r.interior_count(), r.quality.volume, r.seconds});
+    parts.push_back(r.quality);
+  }
+  results.clear();
+  summarise(grid, model, subdomains, parts, result.mesh.vertex_count(), result);
+  if (options.check) check_mesh(grid, model, result);
+  log.end(fmt::format("{} vertices{}", result.mesh.vertex_count(),
+                      options.check ? ", conformity checked" : ""));
   result.stages = log.records();
   return result;
 }
@@ -279,7 +317,10 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
                   {"hmax", std::isfinite(o.size.hmax) ? json(o.size.hmax) : json(nullptr)},
                   {"grading", o.size.grading},
                   {"jump", o.segmentation.jump},
-                  {"threads", o.threads}};
+                  {"threads", o.threads},
+                  {"blocks", o.blocks.counts == std::array<int, 3>{0, 0, 0}
+                                 ? json("auto")
+                                 : json(o.blocks.counts)}};
   j["quality"] = json::parse(quality::to_json(r.quality));
   j["surfaces"] = {{"fine_triangles", r.fine_triangles},
                    {"sized_triangles", r.sized_triangles},
@@ -316,9 +357,39 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
                        {"grid_volume_m3", s.grid_volume},
                        {"shell_volume_m3", s.shell_volume},
                        {"mesh_volume_m3", s.mesh_volume},
-                       {"mesh_seconds", s.mesh_seconds}});
+                       {"mesh_seconds", s.mesh_seconds},
+                       {"subdomains", s.subdomains}});
   }
   j["regions"] = regions;
+  json subdomains = json::array();
+  for (const auto& s : r.subdomains) {
+    subdomains.push_back({{"id", s.id},
+                          {"region", s.region},
+                          {"rank", s.rank},
+                          {"expected_tets", s.expected_tets},
+                          {"tets", s.tets},
+                          {"interior_vertices", s.interior_vertices},
+                          {"volume_m3", s.volume},
+                          {"seconds", s.seconds}});
+  }
+  j["subdomains"] = subdomains;
+  json cuts = json::array();
+  for (const auto& c : r.block_cuts) {
+    cuts.push_back({{"region", c.region},
+                    {"axis", std::string(1, "xyz"[c.axis])},
+                    {"position_m", c.position},
+                    {"near_interface", c.near_interface}});
+  }
+  j["block_cuts"] = cuts;
+  json ranks = json::array();
+  for (const auto& s : r.ranks) {
+    ranks.push_back({{"rank", s.rank},
+                     {"subdomains", s.subdomains},
+                     {"tets", s.tets},
+                     {"seconds", s.seconds},
+                     {"peak_rss_mib", s.peak_rss_mb}});
+  }
+  j["ranks"] = ranks;
   json stages = json::array();
   double total = 0;
   for (const auto& s : r.stages) {
@@ -327,7 +398,7 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
   }
   j["stages"] = stages;
   j["total_seconds"] = total;
-  j["tets_per_second"] = total > 0 ? r.mesh.tet_count() / total : 0.0;
+  j["tets_per_second"] = total > 0 ? r.quality.tets / total : 0.0;
   return j.dump(2);
 }
 

@@ -3,11 +3,13 @@
 // The mesher, end to end in one process: velocity grid in, conforming sized tet mesh out.
 
 #include <array>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "core/grid.h"
 #include "core/tet_mesh.h"
+#include "interfaces/blocks.h"
 #include "interfaces/segmentation.h"
 #include "interfaces/size_field.h"
 #include "interfaces/interface_complex.h"
@@ -16,6 +18,7 @@
 #include "pipeline/stage_log.h"
 #include "quality/quality.h"
 #include "subdomain/subdomain.h"
+#include "subdomain/task.h"
 
 namespace seistet {
 
@@ -26,10 +29,30 @@ struct MeshOptions {
   interfaces::SizeOptions size;
   interfaces::SurfaceNetsOptions surface_nets;
   interfaces::RemeshOptions remesh;
+  interfaces::BlockOptions blocks;
   subdomain::VolumeOptions volume;
   int threads = 2;     ///< worker threads for patches and subdomains (mesh independent of it)
   bool check = false;  ///< run the invariant checkers of every stage (slower)
   MeshOptions() { segmentation.min_region_volume = -1; }
+};
+
+/// One volume-meshing task as it ran.
+struct SubdomainSummary {
+  std::uint32_t id = 0;
+  std::int32_t region = 0;
+  int rank = 0;  ///< the MPI rank that meshed it (0 in a single process)
+  double expected_tets = 0;
+  std::uint64_t tets = 0, interior_vertices = 0;
+  double volume = 0, seconds = 0;
+};
+
+/// What one MPI rank did in the volume stage.
+struct RankSummary {
+  int rank = 0;
+  int subdomains = 0;
+  std::uint64_t tets = 0;
+  double seconds = 0;      ///< summed over its subdomains
+  double peak_rss_mb = 0;  ///< of the whole run
 };
 
 struct RegionSummary {
@@ -39,16 +62,19 @@ struct RegionSummary {
   double mesh_volume = 0;   ///< volume of its tets
   std::uint64_t tets = 0;
   double v_min = 0, v_max = 0;
-  double mesh_seconds = 0;
+  double mesh_seconds = 0;  ///< summed over its subdomains
+  int subdomains = 0;
 };
 
 struct MeshResult {
-  TetMesh mesh;
+  TetMesh mesh;  ///< the whole mesh where it was assembled (single process, or gathered)
   quality::QualityReport quality;
   merge::ConformityReport conformity;  ///< filled only with MeshOptions::check
   interfaces::RemeshStats surface;
   std::vector<RegionSummary> regions;
-  std::size_t relabelled_nodes = 0;
+  std::vector<SubdomainSummary> subdomains;  ///< canonical order
+  std::vector<RankSummary> ranks;            ///< filled by the MPI driver
+  std::vector<interfaces::BlockCut> block_cuts;  ///< positions in model coordinates
   std::size_t fine_triangles = 0, sized_triangles = 0;
   /// Tets holding, strictly inside, grid nodes of another region farther than one grid spacing
   /// from the discontinuity, and such nodes (checked only with `check`; -1 otherwise).
@@ -57,7 +83,40 @@ struct MeshResult {
   std::vector<StageRecord> stages;
 };
 
-/// Runs every stage; throws InputError for bad options, MeshingError when a stage fails.
+/// What the surface stages hand to volume meshing: the subdomains (a region or a block of one)
+/// with their closed boundaries, and what is needed to cut each one's window out of the model.
+struct PreparedModel {
+  interfaces::Segmentation seg;  ///< regions
+  interfaces::Blocks blocks;     ///< subdomain labels
+  std::unique_ptr<interfaces::SizeField> size;
+  interfaces::SurfaceComplex sized;
+  std::vector<subdomain::SubdomainInput> inputs;  ///< one per block, canonical order
+  std::vector<double> expected_tets;              ///< per block: integral of 6 sqrt(2) / h^3
+  std::vector<std::size_t> order;                 ///< blocks by decreasing expected tets
+  interfaces::RemeshStats surface;
+  std::size_t fine_triangles = 0;
+};
+
+/// Size field, segmentation, thickness bound, blocks, interfaces and sized surfaces. Throws
+/// InputError for bad options, MeshingError when a stage fails.
+PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, StageLog& log);
+
+/// The self-contained task of subdomain s: its boundary and its window of the model.
+subdomain::SubdomainTask make_task(const Grid& grid, const PreparedModel& model, std::size_t s);
+
+/// Fills the region table, subdomain table and combined quality of `result` from the finished
+/// subdomains (`subdomains` and `parts` in canonical order) and the global vertex count.
+void summarise(const Grid& grid, const PreparedModel& model,
+               const std::vector<SubdomainSummary>& subdomains,
+               const std::vector<quality::QualityReport>& parts, std::uint64_t vertex_count,
+               MeshResult& result);
+
+/// The invariant checks of --check on the assembled mesh: conformity (throws MeshingError when it
+/// fails) and the interfaces-followed count.
+void check_mesh(const Grid& grid, const PreparedModel& model, MeshResult& result);
+
+/// Every stage in this process (subdomains on `threads` threads); the same mesh as any number of
+/// MPI ranks gives. Throws InputError for bad options, MeshingError when a stage fails.
 MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& log);
 
 /// The report (JSON text): options, regions, surface and volume statistics, quality, stages.

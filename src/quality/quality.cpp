@@ -61,6 +61,21 @@ void check_per_tet_size(std::size_t size, std::size_t tets, const char* name) {
 
 bool positive_finite(double value) { return value > 0 && std::isfinite(value); }
 
+std::size_t ratio_bin(double ratio) {
+  const double bin = std::floor(std::log2(ratio) * kRatioBinsPerOctave) + kRatioBins / 2;
+  return static_cast<std::size_t>(std::clamp(bin, 0.0, kRatioBins - 1.0));
+}
+
+/// The geometric centre of a histogram bin.
+double ratio_of_bin(std::size_t bin) {
+  return std::exp2((static_cast<double>(bin) - kRatioBins / 2 + 0.5) / kRatioBinsPerOctave);
+}
+
+double cfl_efficiency(double min_inradius_over_velocity, double min_target_over_velocity) {
+  if (!(std::isfinite(min_target_over_velocity) && min_target_over_velocity > 0)) return 0;
+  return min_inradius_over_velocity / (kRegularInradiusPerEdge * min_target_over_velocity);
+}
+
 std::string format(const char* pattern, ...) __attribute__((format(printf, 1, 2)));
 std::string format(const char* pattern, ...) {
   char buffer[512];
@@ -164,6 +179,7 @@ QualityReport assess(const TetMesh& mesh) {
 
   std::vector<double> size_ratios;
   if (has_target) size_ratios.reserve(tet_count);
+  report.size_ratio_histogram.assign(kRatioBins, 0);
 
   double min_inradius_over_velocity = kInfinity, min_target_over_velocity = kInfinity;
 
@@ -201,6 +217,7 @@ QualityReport assess(const TetMesh& mesh) {
     const double target = mesh.target_size[t];
     if (!positive_finite(target)) continue;
     size_ratios.push_back(shape.mean_edge / target);
+    ++report.size_ratio_histogram[ratio_bin(size_ratios.back())];
     if (!has_velocity) continue;
     const double velocity = mesh.velocity[t];
     if (!positive_finite(velocity)) continue;
@@ -231,9 +248,9 @@ QualityReport assess(const TetMesh& mesh) {
     report.size_ratio_p99 = size_ratios[i99];
   }
 
-  if (std::isfinite(min_target_over_velocity) && min_target_over_velocity > 0)
-    report.cfl_efficiency =
-        min_inradius_over_velocity / (kRegularInradiusPerEdge * min_target_over_velocity);
+  report.min_inradius_over_velocity = min_inradius_over_velocity;
+  report.min_target_over_velocity = min_target_over_velocity;
+  report.cfl_efficiency = cfl_efficiency(min_inradius_over_velocity, min_target_over_velocity);
 
   if (tet_count > 0) {
     for (int axis = 0; axis < 3; ++axis) {
@@ -243,6 +260,75 @@ QualityReport assess(const TetMesh& mesh) {
     }
   }
   return report;
+}
+
+QualityReport combine(const std::vector<QualityReport>& parts) {
+  QualityReport out;
+  out.size_ratio_histogram.assign(kRatioBins, 0);
+  out.min_inradius_over_velocity = out.min_target_over_velocity = kInfinity;
+  out.size_ratio_min = kInfinity;
+  out.size_ratio_max = -kInfinity;
+  std::map<std::int32_t, std::uint64_t> region_counts;
+  double dihedral_sum = 0, aspect_sum = 0, radius_sum = 0;
+  double worst = kInfinity;
+  MinMeanMax dihedral{kInfinity, 0, 0}, aspect{kInfinity, 0, 0}, radius{kInfinity, 0, 0};
+  for (const QualityReport& p : parts) {
+    if (p.tets == 0) continue;
+    out.tets += p.tets;
+    out.vertices += p.vertices;
+    for (const auto& [region, tets] : p.tets_per_region) region_counts[region] += tets;
+    out.volume += p.volume;
+    out.inverted_tets += p.inverted_tets;
+    out.sliver_tets += p.sliver_tets;
+    const auto n = static_cast<double>(p.tets);
+    dihedral_sum += p.dihedral.mean * n;
+    aspect_sum += p.aspect_ratio.mean * n;
+    radius_sum += p.radius_ratio.mean * n;
+    if (p.dihedral.min < worst) {
+      worst = p.dihedral.min;
+      out.worst_dihedral_at = p.worst_dihedral_at;
+    }
+    dihedral = {std::min(dihedral.min, p.dihedral.min), 0, std::max(dihedral.max, p.dihedral.max)};
+    aspect = {std::min(aspect.min, p.aspect_ratio.min), 0, std::max(aspect.max, p.aspect_ratio.max)};
+    radius = {std::min(radius.min, p.radius_ratio.min), 0, std::max(radius.max, p.radius_ratio.max)};
+    std::uint64_t part_ratios = 0;
+    for (std::size_t b = 0; b < p.size_ratio_histogram.size() && b < out.size_ratio_histogram.size(); ++b) {
+      out.size_ratio_histogram[b] += p.size_ratio_histogram[b];
+      part_ratios += p.size_ratio_histogram[b];
+    }
+    if (part_ratios > 0) {
+      out.size_ratio_min = std::min(out.size_ratio_min, p.size_ratio_min);
+      out.size_ratio_max = std::max(out.size_ratio_max, p.size_ratio_max);
+    }
+    out.min_inradius_over_velocity =
+        std::min(out.min_inradius_over_velocity, p.min_inradius_over_velocity);
+    out.min_target_over_velocity = std::min(out.min_target_over_velocity, p.min_target_over_velocity);
+  }
+  if (out.tets == 0) return QualityReport{};
+  const auto n = static_cast<double>(out.tets);
+  out.tets_per_region.assign(region_counts.begin(), region_counts.end());
+  out.dihedral = {dihedral.min, dihedral_sum / n, dihedral.max};
+  out.aspect_ratio = {aspect.min, aspect_sum / n, aspect.max};
+  out.radius_ratio = {radius.min, radius_sum / n, radius.max};
+  out.cfl_efficiency = cfl_efficiency(out.min_inradius_over_velocity, out.min_target_over_velocity);
+
+  std::uint64_t ratios = 0;
+  for (const auto c : out.size_ratio_histogram) ratios += c;
+  if (ratios == 0) {
+    out.size_ratio_min = out.size_ratio_max = 0;
+    return out;
+  }
+  const auto percentile = [&](std::size_t percent) {
+    const std::uint64_t rank = nearest_rank_index(ratios, percent) + 1;
+    std::uint64_t seen = 0;
+    std::size_t bin = 0;
+    while ((seen += out.size_ratio_histogram[bin]) < rank) ++bin;
+    return std::clamp(ratio_of_bin(bin), out.size_ratio_min, out.size_ratio_max);
+  };
+  out.size_ratio_p01 = percentile(1);
+  out.size_ratio_p50 = percentile(50);
+  out.size_ratio_p99 = percentile(99);
+  return out;
 }
 
 std::string to_json(const QualityReport& report) {

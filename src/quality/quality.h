@@ -60,11 +60,26 @@ struct QualityReport {
   double cfl_efficiency = 0;
   /// Centroid of the tet with the smallest dihedral angle, model coordinates (origin added).
   std::array<double, 3> worst_dihedral_at{0, 0, 0};
+
+  /// Raw figures that let reports of disjoint tet sets be combined: the two minima behind
+  /// cfl_efficiency (+inf when undefined), and the size ratios counted in kRatioBins bins of
+  /// log2(ratio) of width 1 / kRatioBinsPerOctave centred on ratio 1 (outliers in the end bins).
+  double min_inradius_over_velocity = 0, min_target_over_velocity = 0;
+  std::vector<std::uint64_t> size_ratio_histogram;
 };
+
+inline constexpr int kRatioBinsPerOctave = 256;
+inline constexpr int kRatioBins = 16 * kRatioBinsPerOctave;  ///< ratios 1/256 .. 256
 
 /// Single serial pass plus a selection for the percentiles. Throws std::invalid_argument when a
 /// non-empty per-tet array does not have one entry per tet or a vertex index is out of range.
 QualityReport assess(const TetMesh& mesh);
+
+/// The report of the union of disjoint tet sets, combined in the given order (so the result does
+/// not depend on how the sets were spread over ranks). Percentiles come from the histograms and
+/// are exact to a bin (0.27 %), clamped to the exact min and max; `vertices` is the sum (the
+/// caller sets it when sets share vertices); everything else is exact.
+QualityReport combine(const std::vector<QualityReport>& parts);
 
 /// JSON object text (pretty-printed) of the report.
 std::string to_json(const QualityReport& report);

@@ -1,0 +1,127 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "interfaces/model_window.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace seistet::interfaces {
+namespace {
+
+/// Cell (whole-grid index) and fraction of coordinate u = p / spacing, clamped to the node box
+/// exactly as SizeField does it.
+void locate(double coordinate, double spacing, std::int64_t grid_count, std::int64_t& cell,
+            double& fraction) {
+  const double u = std::clamp(coordinate / spacing, 0.0, static_cast<double>(grid_count - 1));
+  cell = std::min(static_cast<std::int64_t>(u), std::max<std::int64_t>(grid_count - 2, 0));
+  fraction = u - static_cast<double>(cell);
+}
+
+}  // namespace
+
+double ModelWindow::size_at(const double* p) const {
+  if (std::isnan(p[0]) || std::isnan(p[1]) || std::isnan(p[2])) {
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  std::array<std::int64_t, 3> cell;
+  std::array<double, 3> f;
+  for (int k = 0; k < 3; ++k) {
+    locate(p[k], spacing[k], grid_count[k], cell[k], f[k]);
+    cell[k] = std::clamp<std::int64_t>(cell[k] - first[k], 0, std::max<std::int64_t>(count[k] - 2, 0));
+  }
+  // On a single-node axis the fraction is 0 and the second node is never weighted.
+  const std::int64_t stride_x = count[2], stride_y = count[2] * count[0];
+  const std::int64_t step_x = count[0] > 1 ? stride_x : 0, step_y = count[1] > 1 ? stride_y : 0,
+                     step_z = count[2] > 1 ? 1 : 0;
+  const float* h = size.data() + cell[2] + stride_x * cell[0] + stride_y * cell[1];
+  const auto along_z = [&](std::int64_t offset) {
+    return h[offset] + f[2] * (static_cast<double>(h[offset + step_z]) - h[offset]);
+  };
+  const double y0 = along_z(0) + f[0] * (along_z(step_x) - along_z(0));
+  const double y1 = along_z(step_y) + f[0] * (along_z(step_y + step_x) - along_z(step_y));
+  return y0 + f[1] * (y1 - y0);
+}
+
+double ModelWindow::velocity_at(const double* p) const {
+  std::array<std::int64_t, 3> base;  // window indices
+  std::array<double, 3> frac;
+  for (int k = 0; k < 3; ++k) {
+    locate(p[k], spacing[k], grid_count[k], base[k], frac[k]);
+    base[k] -= first[k];
+  }
+  const auto inside = [&](const std::array<std::int64_t, 3>& q) {
+    for (int k = 0; k < 3; ++k) {
+      if (q[k] < 0 || q[k] >= count[k]) return false;
+    }
+    return true;
+  };
+  double sum = 0, weight = 0;
+  for (int c = 0; c < 8; ++c) {
+    std::array<std::int64_t, 3> q;
+    double w = 1;
+    for (int k = 0; k < 3; ++k) {
+      const int bit = (c >> k) & 1;
+      q[k] = std::min(base[k] + bit, grid_count[k] - 1 - first[k]);
+      w *= bit ? frac[k] : 1 - frac[k];
+    }
+    if (!inside(q)) continue;
+    const std::size_t i = index(q[0], q[1], q[2]);
+    if (!member[i]) continue;
+    sum += w * velocity[i];
+    weight += w;
+  }
+  if (weight > 1e-12) return sum / weight;
+  // Nearest member node within two cells.
+  double best = std::numeric_limits<double>::infinity(), value = mean_velocity;
+  for (std::int64_t dy = -2; dy <= 3; ++dy) {
+    for (std::int64_t dx = -2; dx <= 3; ++dx) {
+      for (std::int64_t dz = -2; dz <= 3; ++dz) {
+        const std::array<std::int64_t, 3> q{base[0] + dx, base[1] + dy, base[2] + dz};
+        if (!inside(q)) continue;
+        const std::size_t i = index(q[0], q[1], q[2]);
+        if (!member[i]) continue;
+        double dist2 = 0;
+        for (int k = 0; k < 3; ++k) dist2 += std::pow((q[k] + first[k]) * spacing[k] - p[k], 2);
+        if (dist2 < best) {
+          best = dist2;
+          value = velocity[i];
+        }
+      }
+    }
+  }
+  return value;
+}
+
+ModelWindow extract_window(const Grid& grid, const std::vector<std::int32_t>& label,
+                           std::int32_t member_label, double mean_velocity,
+                           const std::array<double, 3>& lo, const std::array<double, 3>& hi,
+                           std::int64_t margin, const SizeField* size) {
+  ModelWindow w;
+  w.grid_count = {grid.nx, grid.ny, grid.nz};
+  w.spacing = {grid.dx, grid.dy, grid.dz};
+  w.mean_velocity = mean_velocity;
+  for (int k = 0; k < 3; ++k) {
+    const auto first = static_cast<std::int64_t>(std::floor(lo[k] / w.spacing[k])) - margin;
+    const auto last = static_cast<std::int64_t>(std::ceil(hi[k] / w.spacing[k])) + margin;
+    w.first[k] = std::clamp<std::int64_t>(first, 0, w.grid_count[k] - 1);
+    w.count[k] = std::clamp<std::int64_t>(last, 0, w.grid_count[k] - 1) - w.first[k] + 1;
+  }
+  const std::size_t n = w.node_count();
+  w.velocity.resize(n);
+  w.member.resize(n);
+  if (size) w.size.resize(n);
+  for (std::int64_t wy = 0; wy < w.count[1]; ++wy) {
+    for (std::int64_t wx = 0; wx < w.count[0]; ++wx) {
+      const std::size_t row = grid.index(wx + w.first[0], wy + w.first[1], w.first[2]);
+      const std::size_t out = w.index(wx, wy, 0);
+      for (std::int64_t wz = 0; wz < w.count[2]; ++wz) {
+        w.velocity[out + wz] = grid.velocity[row + wz];
+        w.member[out + wz] = label[row + wz] == member_label;
+        if (size) w.size[out + wz] = size->node_sizes()[row + wz];
+      }
+    }
+  }
+  return w;
+}
+
+}  // namespace seistet::interfaces

@@ -1,0 +1,347 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "mpi/mesh_job.h"
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <new>
+
+#include "core/bytes.h"
+#include "core/errors.h"
+#include "io/vtu.h"
+#include "mpi/puml_writer.h"
+#include "mpi/runtime.h"
+#include "mpi/scheduler.h"
+
+namespace seistet::mpi {
+namespace {
+
+constexpr int kRoot = 0;
+constexpr int kExitBadInput = 2;
+constexpr int kExitMeshingFailed = 3;
+
+/// Runs `step`, turning its exception into an exit code and a message.
+template <typename Step>
+int attempt(Step step, std::string& message) {
+  try {
+    step();
+    return 0;
+  } catch (const InputError& e) {
+    message = std::string("error: ") + e.what();
+    return kExitBadInput;
+  } catch (const MeshingError& e) {
+    message = std::string("meshing failed: ") + e.what();
+  } catch (const std::bad_alloc&) {
+    message = "meshing failed: out of memory";
+  } catch (const std::exception& e) {
+    message = std::string("meshing failed: ") + e.what();
+  }
+  return kExitMeshingFailed;
+}
+
+/// Collective: the worst exit code of the ranks, and rank 0 prints the first message it knows
+/// (its own, or the lowest failing rank's).
+int agree(MPI_Comm comm, int code, const std::string& message) {
+  const int worst = agree_on_exit_code(comm, code);
+  if (worst == 0) return 0;
+  ByteWriter w;
+  w.put_string(code != 0 ? message : std::string());
+  const auto messages = gather(comm, kRoot, w.take());
+  if (rank(comm) == kRoot) {
+    for (std::size_t r = 0; r < messages.size(); ++r) {
+      ByteReader reader(messages[r]);
+      const std::string text = reader.get_string();
+      if (text.empty()) continue;
+      std::fprintf(stderr, "%s%s\n", r == 0 ? "" : fmt::format("rank {}: ", r).c_str(), text.c_str());
+      break;
+    }
+  }
+  return worst;
+}
+
+void write_text(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+  out.close();
+  if (!out) throw InputError("cannot write " + path);
+}
+
+/// A test hook: SEISTET_INJECT_FAILURE=<subdomain id> makes that subdomain's task fail, to
+/// exercise the failure path on whichever rank it lands.
+void maybe_inject_failure(std::uint32_t id) {
+  const char* value = std::getenv("SEISTET_INJECT_FAILURE");
+  if (value && std::to_string(id) == value) {
+    throw MeshingError("injected failure (SEISTET_INJECT_FAILURE=" + std::string(value) + ")");
+  }
+}
+
+/// Where each subdomain's rows go in the global arrays (canonical order), and the totals.
+struct Placement {
+  std::vector<std::uint64_t> first_vertex, first_tet;
+  std::uint64_t vertices = 0, tets = 0;
+};
+
+}  // namespace
+
+int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>& load) {
+  const int me = rank(comm), ranks = size(comm);
+  const bool root = me == kRoot;
+  StageLog log(!root);
+  const std::string h5 = job.prefix + ".h5", xdmf = job.prefix + ".xdmf",
+                    vtu = job.prefix + ".vtu", report = job.prefix + ".report.json";
+  const std::string suffix = ".tmp-" + std::to_string(::getpid());
+
+  // ---- rank 0: model and surfaces; the others wait (politely) for the outcome.
+  Grid grid;
+  PreparedModel model;
+  std::string message;
+  int code = 0;
+  if (root) {
+    code = attempt(
+        [&] {
+          log.begin("model");
+          grid = load();
+          log.end(fmt::format("{} x {} x {} nodes at {} x {} x {} m", grid.nx, grid.ny, grid.nz,
+                              grid.dx, grid.dy, grid.dz));
+          model = prepare_subdomains(grid, job.options, log);
+        },
+        message);
+  }
+  ByteWriter outcome;
+  outcome.put(code);
+  outcome.put_string(message);
+  outcome.put_string(suffix);
+  outcome.put(std::array<double, 3>{grid.ox, grid.oy, grid.oz});
+  const std::vector<std::uint8_t> outcome_bytes = broadcast(comm, kRoot, outcome.take());
+  ByteReader shared(outcome_bytes);
+  code = shared.get<int>();
+  if (code != 0) {
+    if (root) std::fprintf(stderr, "%s\n", message.c_str());
+    return code;
+  }
+  shared.get_string();
+  const std::string tmp = shared.get_string();  // rank 0's temporary suffix, used by all
+  const auto origin = shared.get<std::array<double, 3>>();
+
+  // ---- volume: every rank, largest subdomains first.
+  log.begin("volume");
+  const auto results = schedule(
+      comm, kRoot, model.order,
+      [&](std::size_t s) { return make_task(grid, model, s); },
+      [&](const subdomain::SubdomainTask& task) {
+        maybe_inject_failure(task.id);
+        return subdomain::run_task(task, job.options.volume);
+      });
+  std::uint64_t my_tets = 0;
+  double my_seconds = 0;
+  ByteWriter counts;
+  for (const auto& r : results) {
+    my_tets += r.tet_count();
+    my_seconds += r.seconds;
+    counts.put(r.id);
+    counts.put<std::uint64_t>(r.interior_count());
+    counts.put<std::uint64_t>(r.tet_count());
+    counts.put(r.seconds);
+    counts.put(r.quality.volume);
+  }
+  const auto all_counts = gather(comm, kRoot, counts.take());
+
+  // ---- merge: global numbering by exclusive scan in canonical order, placed on rank 0.
+  MeshResult result;
+  std::vector<std::uint8_t> placement_bytes;
+  if (root) {
+    const std::size_t n = model.inputs.size();
+    std::vector<std::uint64_t> interior(n), tets(n);
+    result.subdomains.resize(n);
+    result.ranks.resize(ranks);
+    for (int r = 0; r < ranks; ++r) {
+      ByteReader reader(all_counts[r]);
+      result.ranks[r].rank = r;
+      while (!reader.at_end()) {
+        const auto id = reader.get<std::uint32_t>();
+        SubdomainSummary& s = result.subdomains.at(id);
+        s.id = id;
+        s.region = model.blocks.region[id];
+        s.rank = r;
+        s.expected_tets = model.expected_tets[id];
+        s.interior_vertices = interior[id] = reader.get<std::uint64_t>();
+        s.tets = tets[id] = reader.get<std::uint64_t>();
+        s.seconds = reader.get<double>();
+        s.volume = reader.get<double>();
+        ++result.ranks[r].subdomains;
+        result.ranks[r].tets += s.tets;
+        result.ranks[r].seconds += s.seconds;
+      }
+    }
+    ByteWriter w;
+    w.put_vector(merge::interior_offsets(model.sized.vertex_count(), interior));
+    w.put_vector(merge::interior_offsets(0, tets));
+    std::uint64_t total_interior = 0, total_tets = 0;
+    for (std::size_t s = 0; s < n; ++s) total_interior += interior[s], total_tets += tets[s];
+    w.put(model.sized.vertex_count() + total_interior);
+    w.put(total_tets);
+    placement_bytes = w.take();
+    std::uint64_t total = 0;
+    for (const auto& r : result.ranks) total += r.tets;
+    log.end(fmt::format("{} tets in {} subdomains on {} ranks", total, n, ranks));
+    for (const auto& r : result.ranks) {
+      std::fprintf(stderr, "  rank %d: %d subdomains, %llu tets, %.1f s meshing\n", r.rank,
+                   r.subdomains, static_cast<unsigned long long>(r.tets), r.seconds);
+    }
+    log.begin("merge");
+  }
+  placement_bytes = broadcast(comm, kRoot, std::move(placement_bytes));
+  ByteReader placed(placement_bytes);
+  Placement place;
+  place.first_vertex = placed.get_vector<std::uint64_t>();
+  place.first_tet = placed.get_vector<std::uint64_t>();
+  place.vertices = placed.get<std::uint64_t>();
+  place.tets = placed.get<std::uint64_t>();
+
+  std::vector<TetPiece> tet_pieces;
+  std::vector<VertexPiece> vertex_pieces;
+  if (root) {
+    VertexPiece boundary{0, model.sized.points};
+    for (std::size_t i = 0; i < boundary.geometry.size(); ++i) boundary.geometry[i] += origin[i % 3];
+    vertex_pieces.push_back(std::move(boundary));
+  }
+  for (const auto& r : results) {
+    TetPiece piece;
+    piece.first_tet = place.first_tet[r.id];
+    piece.connect.reserve(r.tets.size());
+    for (const std::uint32_t v : r.tets) {
+      piece.connect.push_back(merge::global_vertex(r, place.first_vertex[r.id], v));
+    }
+    piece.group.assign(r.tet_count(), r.region);
+    piece.boundary = r.boundary;
+    piece.velocity = r.velocity;
+    tet_pieces.push_back(std::move(piece));
+    VertexPiece vertices{place.first_vertex[r.id], r.interior_points};
+    for (std::size_t i = 0; i < vertices.geometry.size(); ++i) vertices.geometry[i] += origin[i % 3];
+    vertex_pieces.push_back(std::move(vertices));
+  }
+
+  // Quality and the whole mesh (for VTU and --check only) are gathered on rank 0.
+  ByteWriter parts;
+  parts.put<std::uint64_t>(results.size());
+  for (const auto& r : results) {
+    parts.put(r.id);
+    parts.put_vector(subdomain::encode(r.quality));
+  }
+  const auto all_parts = gather(comm, kRoot, parts.take());
+  const bool gather_mesh = job.write_vtu || job.options.check;
+  std::vector<std::vector<std::uint8_t>> all_results;
+  if (gather_mesh) {
+    ByteWriter mine;
+    mine.put<std::uint64_t>(results.size());
+    for (const auto& r : results) mine.put_vector(subdomain::encode(r));
+    all_results = gather(comm, kRoot, mine.take());
+  }
+  if (root) {
+    code = attempt(
+        [&] {
+          std::vector<quality::QualityReport> reports(model.inputs.size());
+          for (const auto& bytes : all_parts) {
+            ByteReader reader(bytes);
+            for (auto k = reader.get<std::uint64_t>(); k > 0; --k) {
+              const auto id = reader.get<std::uint32_t>();
+              reports.at(id) = subdomain::decode_quality(reader.get_vector<std::uint8_t>());
+            }
+          }
+          const auto subdomains = result.subdomains;
+          const auto rank_table = result.ranks;
+          summarise(grid, model, subdomains, reports, place.vertices, result);
+          result.ranks = rank_table;
+          if (gather_mesh) {
+            std::vector<subdomain::SubdomainResult> every(model.inputs.size());
+            for (const auto& bytes : all_results) {
+              ByteReader reader(bytes);
+              for (auto k = reader.get<std::uint64_t>(); k > 0; --k) {
+                auto r = subdomain::decode_result(reader.get_vector<std::uint8_t>());
+                const auto id = r.id;
+                every.at(id) = std::move(r);
+              }
+            }
+            result.mesh = merge::merge_subdomains(model.sized.points, every);
+            result.mesh.origin = origin;
+            if (job.options.check) check_mesh(grid, model, result);
+          }
+          log.end(fmt::format("{} vertices{}", place.vertices,
+                              job.options.check ? ", conformity checked" : ""));
+          log.begin("write");
+          const std::filesystem::path prefix(job.prefix);
+          if (prefix.has_parent_path()) {
+            std::error_code error;
+            std::filesystem::create_directories(prefix.parent_path(), error);
+            if (error) {
+              throw InputError("cannot create directory " + prefix.parent_path().string() + ": " +
+                               error.message());
+            }
+          }
+        },
+        message);
+  }
+  code = agree(comm, code, message);
+  if (code != 0) return code;
+
+  // ---- write: the HDF5 file collectively, the rest on rank 0, all under temporary names.
+  if (job.write_h5) {
+    code = attempt(
+        [&] { write_puml(comm, h5 + tmp, place.tets, place.vertices, tet_pieces, vertex_pieces); },
+        message);
+  }
+  tet_pieces.clear();
+  vertex_pieces.clear();
+  if (root && code == 0) {
+    code = attempt(
+        [&] {
+          if (job.write_h5) {
+            write_text(xdmf + tmp,
+                       puml_xdmf(std::filesystem::path(h5).filename().string(), place.tets,
+                                 place.vertices));
+          }
+          if (job.write_vtu) io::write_vtu(result.mesh, vtu + tmp);
+        },
+        message);
+  }
+  code = agree(comm, code, message);
+  // Peak memory per rank, for the report.
+  ByteWriter rss;
+  rss.put(peak_rss_mb());
+  const auto all_rss = gather(comm, kRoot, rss.take());
+  if (root && code == 0) {
+    for (int r = 0; r < ranks; ++r) result.ranks[r].peak_rss_mb = ByteReader(all_rss[r]).get<double>();
+    log.end(job.write_h5 ? h5 : vtu);
+    result.stages = log.records();
+    code = attempt(
+        [&] {
+          write_text(report + tmp, report_json(result, job.options, job.model) + "\n");
+          std::vector<std::string> finals;
+          if (job.write_h5) finals.insert(finals.end(), {h5, xdmf});
+          if (job.write_vtu) finals.push_back(vtu);
+          finals.push_back(report);  // last: a report means the mesh files are complete
+          for (const auto& f : finals) {
+            if (std::rename((f + tmp).c_str(), f.c_str()) != 0) throw InputError("cannot write " + f);
+          }
+        },
+        message);
+    if (code == 0) {
+      std::printf("%s", quality::summary(result.quality).c_str());
+      std::printf("wrote %s%s%s in %.1f s (%.0f tets/s) on %d rank%s\n",
+                  job.write_h5 ? (h5 + ", " + xdmf + ", ").c_str() : "",
+                  job.write_vtu ? (vtu + ", ").c_str() : "", report.c_str(), log.elapsed(),
+                  result.quality.tets / log.elapsed(), ranks, ranks == 1 ? "" : "s");
+    }
+  }
+  code = agree(comm, code, message);
+  if (code != 0 && root) {
+    for (const auto& f : {h5, xdmf, vtu, report}) std::remove((f + tmp).c_str());
+  }
+  return code;
+}
+
+}  // namespace seistet::mpi

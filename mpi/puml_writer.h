@@ -1,0 +1,39 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+// The mesh in SeisSol's PUML HDF5 layout, written collectively: every rank writes its own rows.
+
+#include <mpi.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace seistet::mpi {
+
+/// Rows of the global arrays that one rank holds, by first row. Pieces of one rank are sorted by
+/// offset and do not overlap those of other ranks; together they cover every row once.
+struct TetPiece {
+  std::uint64_t first_tet = 0;
+  std::vector<std::uint64_t> connect;  ///< 4 global vertex ids per tet
+  std::vector<std::int32_t> group;     ///< region per tet
+  std::vector<std::int32_t> boundary;  ///< PUML "i32" face tags per tet
+  std::vector<float> velocity;         ///< per tet
+};
+struct VertexPiece {
+  std::uint64_t first_vertex = 0;
+  std::vector<double> geometry;  ///< 3 per vertex
+};
+
+/// Collective over `comm`: creates `path` (truncating it) and writes /connect uint64 (nTets, 4),
+/// /geometry float64 (nVertices, 3), /group int32 (nTets), /boundary int32 (nTets) with root
+/// attribute boundary-format = "i32", and /velocity float32 (nTets), by collective hyperslab
+/// writes (MPI-IO). Throws std::runtime_error naming the file when HDF5 fails.
+void write_puml(MPI_Comm comm, const std::string& path, std::uint64_t total_tets,
+                std::uint64_t total_vertices, const std::vector<TetPiece>& tets,
+                const std::vector<VertexPiece>& vertices);
+
+/// The XDMF text that lets ParaView open `h5_name` (a path relative to the XDMF file).
+std::string puml_xdmf(const std::string& h5_name, std::uint64_t total_tets,
+                      std::uint64_t total_vertices);
+
+}  // namespace seistet::mpi

@@ -1,0 +1,135 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "mpi/scheduler.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <exception>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "mpi/runtime.h"
+
+namespace seistet::mpi {
+namespace {
+
+enum Tag : int { kRequest = 101, kTask = 102, kDone = 103, kFailed = 104 };
+constexpr int kExitMeshingFailed = 3;
+
+std::string failure(int rank, std::size_t s, const std::string& what) {
+  return "meshing failed on rank " + std::to_string(rank) + ", subdomain " + std::to_string(s) +
+         ": " + what;
+}
+
+/// Receives the message `status` announced (tag and source known), any length.
+std::vector<std::uint8_t> receive(MPI_Comm comm, const MPI_Status& status) {
+  int n = 0;
+  MPI_Get_count(&status, MPI_BYTE, &n);
+  std::vector<std::uint8_t> bytes(n);
+  MPI_Recv(bytes.data(), n, MPI_BYTE, status.MPI_SOURCE, status.MPI_TAG, comm, MPI_STATUS_IGNORE);
+  return bytes;
+}
+
+/// Probes politely for a message from `source` (or any) with any tag.
+MPI_Status wait_for_message(MPI_Comm comm, int source) {
+  for (;;) {
+    int flag = 0;
+    MPI_Status status;
+    MPI_Iprobe(source, MPI_ANY_TAG, comm, &flag, &status);
+    if (flag) return status;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+}
+
+std::vector<subdomain::SubdomainResult> serve(MPI_Comm comm, const std::vector<std::size_t>& order,
+                                              const TaskMaker& make, const TaskRunner& run) {
+  const int me = rank(comm);
+  std::atomic<std::size_t> next{0};
+  std::vector<subdomain::SubdomainResult> mine;
+  std::mutex failure_mutex;
+  std::string local_failure;
+  std::atomic<bool> local_done{false};
+  // The root's own worker: MPI-free, so the main thread can keep answering requests.
+  std::thread worker([&] {
+    for (std::size_t k; (k = next.fetch_add(1)) < order.size();) {
+      try {
+        mine.push_back(run(make(order[k])));
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> lock(failure_mutex);
+        local_failure = failure(me, order[k], e.what());
+        break;
+      }
+    }
+    local_done = true;
+  });
+  int working = size(comm) - 1;
+  while (working > 0 || !local_done) {
+    {
+      std::lock_guard<std::mutex> lock(failure_mutex);
+      if (!local_failure.empty()) abort_all(comm, local_failure, kExitMeshingFailed);
+    }
+    int flag = 0;
+    MPI_Status status;
+    MPI_Iprobe(MPI_ANY_SOURCE, MPI_ANY_TAG, comm, &flag, &status);
+    if (!flag) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      continue;
+    }
+    const std::vector<std::uint8_t> message = receive(comm, status);
+    if (status.MPI_TAG == kFailed) {
+      abort_all(comm, std::string(message.begin(), message.end()), kExitMeshingFailed);
+    }
+    const std::size_t k = next.fetch_add(1);
+    if (k >= order.size()) {
+      MPI_Send(nullptr, 0, MPI_BYTE, status.MPI_SOURCE, kDone, comm);
+      --working;
+      continue;
+    }
+    std::vector<std::uint8_t> task;
+    try {
+      task = subdomain::encode(make(order[k]));
+    } catch (const std::exception& e) {
+      abort_all(comm, failure(me, order[k], e.what()), kExitMeshingFailed);
+    }
+    MPI_Send(task.data(), static_cast<int>(task.size()), MPI_BYTE, status.MPI_SOURCE, kTask, comm);
+  }
+  worker.join();
+  return mine;
+}
+
+std::vector<subdomain::SubdomainResult> work(MPI_Comm comm, int root, const TaskRunner& run) {
+  const int me = rank(comm);
+  std::vector<subdomain::SubdomainResult> mine;
+  for (;;) {
+    MPI_Send(nullptr, 0, MPI_BYTE, root, kRequest, comm);
+    const MPI_Status status = wait_for_message(comm, root);
+    const std::vector<std::uint8_t> bytes = receive(comm, status);
+    if (status.MPI_TAG == kDone) return mine;
+    std::size_t id = 0;
+    try {
+      const subdomain::SubdomainTask task = subdomain::decode_task(bytes);
+      id = task.id;
+      mine.push_back(run(task));
+    } catch (const std::exception& e) {
+      const std::string text = failure(me, id, e.what());
+      MPI_Send(text.data(), static_cast<int>(text.size()), MPI_BYTE, root, kFailed, comm);
+      // The root aborts the job on receipt; wait for that rather than race it.
+      for (;;) std::this_thread::sleep_for(std::chrono::seconds(1));
+    }
+  }
+}
+
+}  // namespace
+
+std::vector<subdomain::SubdomainResult> schedule(MPI_Comm comm, int root,
+                                                 const std::vector<std::size_t>& order,
+                                                 const TaskMaker& make, const TaskRunner& run) {
+  std::vector<subdomain::SubdomainResult> mine =
+      rank(comm) == root ? serve(comm, order, make, run) : work(comm, root, run);
+  std::sort(mine.begin(), mine.end(),
+            [](const auto& a, const auto& b) { return a.id < b.id; });
+  return mine;
+}
+
+}  // namespace seistet::mpi

@@ -1,0 +1,66 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+// One subdomain's volume meshing as a self-contained task: everything it needs in, its finished
+// tets out. A task runs on any rank or thread and gives the same result; both travel as bytes.
+
+#include <cstdint>
+#include <vector>
+
+#include "interfaces/model_window.h"
+#include "quality/quality.h"
+#include "subdomain/subdomain.h"
+
+namespace seistet::subdomain {
+
+/// Boundary tags of tet faces (SeisSol): 0 inside, 1 free surface, 5 absorbing.
+inline constexpr std::uint8_t kInteriorFace = 0, kFreeSurface = 1, kAbsorbing = 5;
+/// Local vertices of face f of a tet in the order of PUML files (TUM-I5/PUML2 Numbering.h; the
+/// normal points out of a positively oriented tet). SeisSol's own order swaps faces 2 and 3.
+inline constexpr int kPumlFaceVertices[4][3] = {{1, 0, 2}, {0, 1, 3}, {1, 2, 3}, {2, 0, 3}};
+
+/// The tag of a subdomain boundary face whose other side is `neighbour` (a label or a box face):
+/// the top of the box (z min; z is depth) and air are the free surface, the other box faces
+/// absorb, faces between labels are interior.
+std::uint8_t face_tag(std::int32_t neighbour);
+
+struct SubdomainTask {
+  std::uint32_t id = 0;     ///< canonical index of the subdomain
+  std::int32_t region = 0;  ///< the model region its tets belong to (input.region is its label)
+  SubdomainInput input;
+  interfaces::ModelWindow window;  ///< members: the nodes of input.region's label
+};
+
+/// A subdomain's tets. Local vertex numbering as SubdomainMesh: boundary vertex i is global
+/// vertex boundary_ids[i], interior vertex j is global vertex (offset of this subdomain) + j.
+struct SubdomainResult {
+  std::uint32_t id = 0;
+  std::int32_t region = 0;
+  std::vector<std::uint64_t> boundary_ids;
+  std::vector<double> interior_points;  ///< 3 per interior vertex
+  std::vector<std::uint32_t> tets;      ///< 4 per tet, positively oriented (exact predicate)
+  std::vector<float> velocity;          ///< per tet: model velocity at the centroid
+  std::vector<float> target_size;       ///< per tet: target edge length at the centroid
+  std::vector<std::int32_t> boundary;   ///< per tet: face f's tag in bits 8f..8f+7 (PUML "i32")
+  quality::QualityReport quality;       ///< of these tets
+  double seconds = 0;                   ///< volume meshing and sampling
+
+  std::size_t tet_count() const { return tets.size() / 4; }
+  std::size_t interior_count() const { return interior_points.size() / 3; }
+};
+
+/// The tets of `mesh` made positively oriented; per-tet data and quality left empty. Throws
+/// MeshingError for a flat tet.
+SubdomainResult oriented_result(const SubdomainInput& input, SubdomainMesh mesh);
+
+/// Meshes the task (mesh_subdomain sized by the window), orients the tets, and fills velocity,
+/// target size, boundary tags and quality.
+SubdomainResult run_task(const SubdomainTask& task, const VolumeOptions& options);
+
+std::vector<std::uint8_t> encode(const SubdomainTask& task);
+SubdomainTask decode_task(const std::vector<std::uint8_t>& bytes);
+std::vector<std::uint8_t> encode(const SubdomainResult& result);
+SubdomainResult decode_result(const std::vector<std::uint8_t>& bytes);
+std::vector<std::uint8_t> encode(const quality::QualityReport& report);
+quality::QualityReport decode_quality(const std::vector<std::uint8_t>& bytes);
+
+}  // namespace seistet::subdomain

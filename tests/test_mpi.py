@@ -1,0 +1,97 @@
+#!/usr/bin/python3
+# SPDX-License-Identifier: AGPL-3.0-or-later
+"""MPI runs of the seistet binary: the same PUML file on 1..4 ranks, a valid PUML layout, one
+clear failure when a worker's subdomain fails, and bad input ending every rank.
+
+  test_mpi.py SEISTET MPIEXEC WORKDIR
+"""
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+CHECK_PUML = os.path.join(HERE, "check_puml.py")
+failures = 0
+
+
+def check(ok, message):
+    global failures
+    if not ok:
+        failures += 1
+        print("FAIL:", message, flush=True)
+    return ok
+
+
+def run(command, env_extra=None, timeout=600):
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               OMPI_MCA_rmaps_base_oversubscribe="1")
+    env.update(env_extra or {})
+    start = time.monotonic()
+    p = subprocess.run(command, env=env, capture_output=True, text=True, timeout=timeout)
+    return p, time.monotonic() - start
+
+
+def main():
+    seistet, mpiexec, work = sys.argv[1:4]
+    shutil.rmtree(work, ignore_errors=True)
+    os.makedirs(work)
+    mpi = lambda n: [mpiexec, "--oversubscribe", "-n", str(n)]
+    # layers cut into 2 x 2 x 1 blocks: 12 subdomains, so every rank count shares them out.
+    mesh = ["mesh", "builtin:layers", "--blocks", "2,2,1"]
+
+    serial, _ = run([seistet] + mesh + ["-o", os.path.join(work, "serial")])
+    check(serial.returncode == 0, "serial run failed: " + serial.stderr)
+    for n in (1, 2, 3, 4):
+        prefix = os.path.join(work, f"l{n}")
+        p, seconds = run(mpi(n) + [seistet] + mesh + ["-o", prefix])
+        if not check(p.returncode == 0, f"{n} ranks: exit {p.returncode}: {p.stderr}"):
+            continue
+        print(f"{n} ranks: {seconds:.1f} s", flush=True)
+        check(sorted(os.listdir(work)).count(f"l{n}.h5") == 1, f"{n} ranks: no l{n}.h5")
+        check(f"rank {n - 1}:" in p.stderr, f"{n} ranks: the log does not show rank {n - 1}")
+        same = subprocess.run(["/usr/bin/python3", CHECK_PUML, "--same",
+                               os.path.join(work, "serial.h5"), prefix + ".h5"],
+                              capture_output=True, text=True)
+        check(same.returncode == 0, f"{n} ranks: datasets differ from the serial run:\n{same.stdout}")
+    puml = subprocess.run(["/usr/bin/python3", CHECK_PUML, os.path.join(work, "l2"), "--box",
+                           "--groups", "3"], capture_output=True, text=True)
+    check(puml.returncode == 0, "layers PUML check:\n" + puml.stdout)
+
+    # Topography: the free surface follows the ground, tagged 1.
+    topo = os.path.join(work, "topo")
+    p, _ = run(mpi(2) + [seistet, "mesh", "builtin:topo", "-o", topo])
+    if check(p.returncode == 0, "topo on 2 ranks: " + p.stderr):
+        puml = subprocess.run(["/usr/bin/python3", CHECK_PUML, topo, "--groups", "2"],
+                              capture_output=True, text=True)
+        check(puml.returncode == 0, "topo PUML check:\n" + puml.stdout)
+
+    # A failing subdomain on a worker ends every rank quickly, names rank and subdomain, and
+    # leaves no output.
+    failed = os.path.join(work, "failed")
+    p, seconds = run(mpi(3) + [seistet] + mesh + ["-o", failed],
+                     env_extra={"SEISTET_INJECT_FAILURE": "5"}, timeout=120)
+    check(p.returncode != 0, "an injected failure exited 0")
+    check("subdomain 5" in p.stderr and "rank " in p.stderr and "injected failure" in p.stderr,
+          "the failure message does not name the rank and subdomain:\n" + p.stderr)
+    check(seconds < 60, f"the failed run took {seconds:.0f} s")
+    leftovers = [f for f in os.listdir(work) if f.startswith("failed")]
+    check(not leftovers, f"the failed run left {leftovers}")
+
+    # Bad input: every rank exits 2, one message.
+    p, _ = run(mpi(2) + [seistet, "mesh", os.path.join(work, "missing.rsf"), "-o",
+                         os.path.join(work, "bad")], timeout=120)
+    check(p.returncode == 2, f"missing model: exit {p.returncode}")
+    check(p.stderr.count("missing.rsf") == 1, "missing model: not one message naming the file:\n" + p.stderr)
+    p, _ = run(mpi(2) + [seistet] + mesh + ["--blocks", "2,x", "-o", os.path.join(work, "bad")],
+               timeout=120)
+    check(p.returncode == 2 and p.stderr.count("--blocks") == 1,
+          f"bad --blocks: exit {p.returncode}:\n{p.stderr}")
+
+    print("OK" if failures == 0 else f"{failures} failures")
+    return 0 if failures == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
