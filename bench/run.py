@@ -1,62 +1,93 @@
 #!/usr/bin/env python3
 # SPDX-License-Identifier: AGPL-3.0-or-later
-"""End-to-end benchmark of the serial mesher on the built-in seed model.
+"""End-to-end benchmark of seistet on the built-in seed model, on one or more MPI ranks.
 
-Runs each case REPEATS times in one session (side by side, so machine noise hits all cases alike)
-and prints the median per-stage seconds, the peak memory and tets per second, from the
-PREFIX.report.json files the runs write. Usage:
+Runs each case REPEATS times in one session, interleaved (side by side, so machine noise hits all
+cases alike), and prints the median per-stage seconds, the peak memory, tets per second and, for
+cases with more ranks, the speed-up over the one-rank case of the same --fmax. A case is FMAX or
+FMAX:RANKS. Usage:
     bench/run.py [--binary build/src/cli/seistet] [--repeats 3] [--cases 5,8] [--threads 2]
+    bench/run.py --cases 8:1,8:2          # one rank against two, at ~5 M tets
 """
 import argparse
+import glob
 import json
 import os
+import shutil
 import statistics
 import subprocess
 import sys
 import tempfile
 
 
-def run_case(binary, fmax, threads, workdir, index):
-    prefix = os.path.join(workdir, f"seed-f{fmax}-{index}")
+def parse_case(text):
+    fmax, _, ranks = text.partition(":")
+    return float(fmax), int(ranks or 1)
+
+
+def run_case(binary, case, threads, workdir, index):
+    fmax, ranks = case
+    prefix = os.path.join(workdir, f"seed-f{fmax:g}-n{ranks}-{index}")
     cmd = [binary, "mesh", "builtin:seed", "-o", prefix, "--fmax", str(fmax), "--epw", "4",
            "--threads", str(threads)]
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    if ranks > 1:
+        mpiexec = shutil.which("mpiexec") or "mpiexec"
+        # No core binding: rank 0 runs the surface stage on --threads threads.
+        cmd = [mpiexec, "--oversubscribe", "--bind-to", "none", "-n", str(ranks)] + cmd
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     with open(prefix + ".report.json") as f:
         report = json.load(f)
-    for suffix in (".vtu", ".report.json"):
-        os.remove(prefix + suffix)
+    for path in glob.glob(prefix + ".*"):
+        os.remove(path)
     return report
+
+
+def stage_seconds(report, name):
+    return sum(s["seconds"] for s in report["stages"] if s["stage"] == name)
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--binary", default="build/src/cli/seistet")
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--cases", default="5,8", help="comma-separated --fmax values")
-    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--cases", default="5,8", help="comma-separated FMAX or FMAX:RANKS")
+    parser.add_argument("--threads", type=int, default=2, help="threads of rank 0 (surfaces)")
     args = parser.parse_args()
-    cases = [float(c) for c in args.cases.split(",")]
+    cases = [parse_case(c) for c in args.cases.split(",")]
     reports = {c: [] for c in cases}
     with tempfile.TemporaryDirectory() as workdir:
         for i in range(args.repeats):  # interleaved: case A, case B, case A, ...
             for c in cases:
                 reports[c].append(run_case(args.binary, c, args.threads, workdir, i))
+    medians = {}
     for c in cases:
         runs = reports[c]
+        fmax, ranks = c
         tets = runs[0]["quality"]["tets"]
-        print(f"\nseed --fmax {c:g} --epw 4 --threads {args.threads}: {tets} tets, "
-              f"median of {len(runs)} runs")
+        print(f"\nseed --fmax {fmax:g} --epw 4 --threads {args.threads} on {ranks} rank(s): "
+              f"{tets} tets, {len(runs[0]['subdomains'])} subdomains, median of {len(runs)} runs")
         stages = [s["stage"] for s in runs[0]["stages"]]
-        for k, name in enumerate(stages):
-            secs = statistics.median(r["stages"][k]["seconds"] for r in runs)
-            peak = max(r["stages"][k]["peak_rss_mib"] for r in runs)
-            print(f"  {name:<14}{secs:8.2f} s   peak {peak:7.0f} MiB")
+        for name in stages:
+            secs = statistics.median(stage_seconds(r, name) for r in runs)
+            peak = max(s["peak_rss_mib"] for r in runs for s in r["stages"] if s["stage"] == name)
+            print(f"  {name:<14}{secs:8.2f} s   peak {peak:7.0f} MiB (rank 0)")
         total = statistics.median(r["total_seconds"] for r in runs)
+        volume = statistics.median(stage_seconds(r, "volume") for r in runs)
+        medians[c] = (total, volume)
         q = runs[0]["quality"]
         print(f"  {'total':<14}{total:8.2f} s   {tets / total:10.0f} tets/s")
+        for r in runs[0].get("ranks", []):
+            print(f"  rank {r['rank']}: {r['subdomains']} subdomains, {r['tets']} tets, "
+                  f"{r['seconds']:.1f} s meshing, peak {r['peak_rss_mib']:.0f} MiB")
         print(f"  min dihedral {q['dihedral_deg']['min']:.1f} deg, size ratio p50 "
               f"{q['size_ratio']['p50']:.2f} p99 {q['size_ratio']['p99']:.2f}, "
               f"CFL efficiency {q['cfl_efficiency']:.3f}")
+    for c in cases:
+        base = (c[0], 1)
+        if c[1] > 1 and base in medians:
+            print(f"\nfmax {c[0]:g}, {c[1]} ranks over 1: volume x{medians[base][1] / medians[c][1]:.2f}, "
+                  f"end to end x{medians[base][0] / medians[c][0]:.2f}")
     return 0
 
 

@@ -21,7 +21,7 @@ struct BlockOptions {
   double max_cost_fraction = 1.0 / 16;
   /// Blocks with fewer expected tets are never cut (automatic mode): meshing them takes about a
   /// second, and every cut adds surface work and constrains the volume mesh.
-  double min_block_tets = 1e6;
+  double min_block_tets = 5e5;
 };
 
 /// One planar cut, between two node layers.

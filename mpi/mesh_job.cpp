@@ -2,6 +2,7 @@
 #include "mpi/mesh_job.h"
 
 #include <fmt/format.h>
+#include <sched.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -70,6 +71,20 @@ void write_text(const std::string& path, const std::string& text) {
   if (!out) throw InputError("cannot write " + path);
 }
 
+/// mpirun binds each rank to one core by default, which leaves rank 0's surface threads sharing it.
+void warn_if_bound_below(int threads) {
+  cpu_set_t cpus;
+  CPU_ZERO(&cpus);
+  if (sched_getaffinity(0, sizeof cpus, &cpus) != 0) return;
+  const int usable = CPU_COUNT(&cpus);
+  if (usable < threads) {
+    std::fprintf(stderr,
+                 "warning: rank 0 is bound to %d core(s) but --threads is %d; run mpirun with "
+                 "--bind-to none (or give rank 0 more cores) for a faster surface stage\n",
+                 usable, threads);
+  }
+}
+
 /// A test hook: SEISTET_INJECT_FAILURE=<subdomain id> makes that subdomain's task fail, to
 /// exercise the failure path on whichever rank it lands.
 void maybe_inject_failure(std::uint32_t id) {
@@ -101,6 +116,7 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   std::string message;
   int code = 0;
   if (root) {
+    warn_if_bound_below(job.options.threads);
     code = attempt(
         [&] {
           log.begin("model");

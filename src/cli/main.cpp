@@ -115,6 +115,11 @@ int main(int argc, char** argv) {
                        "Cut regions into blocks: auto (no block above 1/16 of the expected tets) "
                        "or NX,NY,NZ")
       ->capture_default_str();
+  auto* block_fraction = mesh_cmd->add_option("--block-fraction", job.options.blocks.max_cost_fraction,
+                       "With --blocks auto: largest share of the expected tets one subdomain may "
+                       "carry (blocks below 500 k expected tets are never cut); ~1/(4 ranks) for "
+                       "large jobs")
+      ->capture_default_str();
   mesh_cmd->add_option("--format", mesh.formats,
                        "Outputs: h5 (SeisSol PUML + XDMF), vtu (gathered on rank 0: small meshes), "
                        "or h5,vtu")
@@ -142,6 +147,10 @@ int main(int argc, char** argv) {
 
   if (*mesh_cmd) {
     try {
+      if (mesh.blocks != "auto" && block_fraction->count() > 0) {
+        throw seistet::InputError("--block-fraction applies to --blocks auto only (got --blocks " +
+                                  mesh.blocks + ")");
+      }
       finish_options(mesh);
     } catch (const seistet::InputError& e) {
       if (root) std::fprintf(stderr, "error: %s\n", e.what());
