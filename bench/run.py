@@ -4,10 +4,11 @@
 
 Runs each case REPEATS times in one session, interleaved (side by side, so machine noise hits all
 cases alike), and prints the median per-stage seconds, the peak memory, tets per second and, for
-cases with more ranks, the speed-up over the one-rank case of the same --fmax. A case is FMAX or
-FMAX:RANKS. Usage:
+cases with more ranks, the speed-up over the one-rank case of the same --fmax. A case is FMAX,
+FMAX:RANKS or FMAX:RANKS:THREADS (threads of rank 0, default --threads). Usage:
     bench/run.py [--binary build/src/cli/seistet] [--repeats 3] [--cases 5,8] [--threads 2]
     bench/run.py --cases 8:1,8:2          # one rank against two, at ~5 M tets
+    bench/run.py --cases 8:1:1,8:2:2      # one core against two
 """
 import argparse
 import glob
@@ -20,14 +21,15 @@ import sys
 import tempfile
 
 
-def parse_case(text):
-    fmax, _, ranks = text.partition(":")
-    return float(fmax), int(ranks or 1)
+def parse_case(text, threads):
+    fields = text.split(":")
+    return (float(fields[0]), int(fields[1]) if len(fields) > 1 else 1,
+            int(fields[2]) if len(fields) > 2 else threads)
 
 
-def run_case(binary, case, threads, workdir, index):
-    fmax, ranks = case
-    prefix = os.path.join(workdir, f"seed-f{fmax:g}-n{ranks}-{index}")
+def run_case(binary, case, workdir, index, keep):
+    fmax, ranks, threads = case
+    prefix = os.path.join(workdir, f"seed-f{fmax:g}-n{ranks}-t{threads}-{index}")
     cmd = [binary, "mesh", "builtin:seed", "-o", prefix, "--fmax", str(fmax), "--epw", "4",
            "--threads", str(threads)]
     if ranks > 1:
@@ -38,6 +40,9 @@ def run_case(binary, case, threads, workdir, index):
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     with open(prefix + ".report.json") as f:
         report = json.load(f)
+    if keep:
+        os.makedirs(keep, exist_ok=True)
+        shutil.copy(prefix + ".report.json", keep)
     for path in glob.glob(prefix + ".*"):
         os.remove(path)
     return report
@@ -53,19 +58,20 @@ def main():
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--cases", default="5,8", help="comma-separated FMAX or FMAX:RANKS")
     parser.add_argument("--threads", type=int, default=2, help="threads of rank 0 (surfaces)")
+    parser.add_argument("--keep", metavar="DIR", help="copy every run's report.json into DIR")
     args = parser.parse_args()
-    cases = [parse_case(c) for c in args.cases.split(",")]
+    cases = [parse_case(c, args.threads) for c in args.cases.split(",")]
     reports = {c: [] for c in cases}
     with tempfile.TemporaryDirectory() as workdir:
         for i in range(args.repeats):  # interleaved: case A, case B, case A, ...
             for c in cases:
-                reports[c].append(run_case(args.binary, c, args.threads, workdir, i))
+                reports[c].append(run_case(args.binary, c, workdir, i, args.keep))
     medians = {}
     for c in cases:
         runs = reports[c]
-        fmax, ranks = c
+        fmax, ranks, threads = c
         tets = runs[0]["quality"]["tets"]
-        print(f"\nseed --fmax {fmax:g} --epw 4 --threads {args.threads} on {ranks} rank(s): "
+        print(f"\nseed --fmax {fmax:g} --epw 4 --threads {threads} on {ranks} rank(s): "
               f"{tets} tets, {len(runs[0]['subdomains'])} subdomains, median of {len(runs)} runs")
         stages = [s["stage"] for s in runs[0]["stages"]]
         for name in stages:
@@ -84,10 +90,11 @@ def main():
               f"{q['size_ratio']['p50']:.2f} p99 {q['size_ratio']['p99']:.2f}, "
               f"CFL efficiency {q['cfl_efficiency']:.3f}")
     for c in cases:
-        base = (c[0], 1)
-        if c[1] > 1 and base in medians:
-            print(f"\nfmax {c[0]:g}, {c[1]} ranks over 1: volume x{medians[base][1] / medians[c][1]:.2f}, "
-                  f"end to end x{medians[base][0] / medians[c][0]:.2f}")
+        for base in cases:
+            if base[0] == c[0] and base[1] == 1 and c[1] > 1:
+                print(f"\nfmax {c[0]:g}: {c[1]} ranks x {c[2]} threads over 1 rank x {base[2]} "
+                      f"threads: volume x{medians[base][1] / medians[c][1]:.2f}, "
+                      f"end to end x{medians[base][0] / medians[c][0]:.2f}")
     return 0
 
 

@@ -92,19 +92,27 @@ Box bounding_box(const Grid& grid, const std::vector<std::int32_t>& label, std::
 
 /// Recursive bisection of every block heavier than `limit`.
 void bisect(const Grid& grid, const Segmentation& seg, const std::vector<double>& node_cost,
-            double limit, std::vector<std::int32_t>& label, std::vector<std::int32_t>& block_region,
-            std::vector<BlockCut>& cuts) {
-  std::vector<double> cost(block_region.size(), 0);
+            double limit, double min_cut_size_spacings, std::vector<std::int32_t>& label,
+            std::vector<std::int32_t>& block_region, std::vector<BlockCut>& cuts) {
+  std::vector<double> cost(block_region.size(), 0), nodes(block_region.size(), 0);
   for (std::size_t i = 0; i < label.size(); ++i) {
-    if (label[i] >= 0) cost[label[i]] += node_cost[i];
+    if (label[i] < 0) continue;
+    cost[label[i]] += node_cost[i];
+    nodes[label[i]] += 1;
   }
+  // The edge of the regular tet at a block's mean density: 6 sqrt(2) cell / h^3 tets per node.
+  const double cell = grid.dx * grid.dy * grid.dz;
+  const double min_size = min_cut_size_spacings * std::min({grid.dx, grid.dy, grid.dz});
+  const auto coarse_enough = [&](std::int32_t b) {
+    return cost[b] > 0 && std::cbrt(6 * std::sqrt(2.0) * cell * nodes[b] / cost[b]) >= min_size;
+  };
   std::deque<std::int32_t> pending;
   for (std::size_t b = 0; b < cost.size(); ++b) pending.push_back(static_cast<std::int32_t>(b));
   const double d[3] = {grid.dx, grid.dy, grid.dz};
   while (!pending.empty()) {
     const std::int32_t b = pending.front();
     pending.pop_front();
-    if (cost[b] <= limit) continue;
+    if (cost[b] <= limit || !coarse_enough(b)) continue;
     const Box box = bounding_box(grid, label, b);
     int axis = 0;
     for (int k = 1; k < 3; ++k) {
@@ -130,6 +138,7 @@ void bisect(const Grid& grid, const Segmentation& seg, const std::vector<double>
     const auto next = static_cast<std::int32_t>(block_region.size());
     block_region.push_back(block_region[b]);
     cost.push_back(0);
+    nodes.push_back(0);
     const Index split = box[axis][0] + cut;
     for (Index iy = box[1][0]; iy <= box[1][1]; ++iy) {
       for (Index ix = box[0][0]; ix <= box[0][1]; ++ix) {
@@ -140,6 +149,8 @@ void bisect(const Grid& grid, const Segmentation& seg, const std::vector<double>
           label[i] = next;
           cost[b] -= node_cost[i];
           cost[next] += node_cost[i];
+          nodes[b] -= 1;
+          nodes[next] += 1;
         }
       }
     }
@@ -231,7 +242,7 @@ Blocks split_into_blocks(const Grid& grid, const Segmentation& seg,
       if (label[i] >= 0) total += node_cost[i];
     }
     bisect(grid, seg, node_cost, std::max(options.max_cost_fraction * total, options.min_block_tets),
-           label, block_region, out.cuts);
+           options.min_cut_size_spacings, label, block_region, out.cuts);
   } else {
     divide(grid, seg, node_cost, options.counts, label, block_region, out.cuts);
   }

@@ -21,7 +21,12 @@ struct BlockOptions {
   double max_cost_fraction = 1.0 / 16;
   /// Blocks with fewer expected tets are never cut (automatic mode): meshing them takes about a
   /// second, and every cut adds surface work and constrains the volume mesh.
-  double min_block_tets = 5e5;
+  double min_block_tets = 2.5e5;
+  /// Nor are blocks whose elements are smaller than this many grid spacings (the size of a tet of
+  /// their mean expected density): where h is near the spacing, the curves a cut makes with the
+  /// interfaces are at element scale and leave poorly shaped tets (min dihedral 3.6 deg instead of
+  /// 7.5 on seed-small, where h ~ 1 spacing).
+  double min_cut_size_spacings = 2;
 };
 
 /// One planar cut, between two node layers.

@@ -62,6 +62,7 @@ TEST(Blocks, AutomaticCutsBalanceTheCostAndStayAwayFromAnInterface) {
   BlockOptions options;
   options.max_cost_fraction = 0.5;
   options.min_block_tets = 0;
+  options.min_cut_size_spacings = 0;
   const std::vector<double> cost(grid.node_count(), 1.0);
   const Blocks blocks = split_into_blocks(grid, seg, cost, options);
   const double total = static_cast<double>(grid.node_count());
@@ -92,6 +93,25 @@ TEST(Blocks, AutomaticCutsBalanceTheCostAndStayAwayFromAnInterface) {
   }
   // Deterministic.
   EXPECT_EQ(split_into_blocks(grid, seg, cost, options).label, blocks.label);
+}
+
+TEST(Blocks, ElementsNearTheGridSpacingAreNeverCut) {
+  const Grid grid = models::make_builtin_model("layers");
+  const Segmentation seg = segment(grid, SegmentationOptions{});
+  BlockOptions options;
+  options.min_block_tets = 0;
+  options.max_cost_fraction = 0.1;
+  // h of the regular tet at this density: cbrt(6 sqrt(2) cell / cost).
+  const double cell = grid.dx * grid.dy * grid.dz, spacing = std::min({grid.dx, grid.dy, grid.dz});
+  const auto cost_for = [&](double h) { return 6 * std::sqrt(2.0) * cell / (h * h * h); };
+  const Blocks fine = split_into_blocks(
+      grid, seg, std::vector<double>(grid.node_count(), cost_for(1.9 * spacing)), options);
+  EXPECT_EQ(fine.blocks.size(), seg.regions.size());
+  EXPECT_TRUE(fine.cuts.empty());
+  const Blocks coarse = split_into_blocks(
+      grid, seg, std::vector<double>(grid.node_count(), cost_for(2.1 * spacing)), options);
+  EXPECT_GT(coarse.blocks.size(), seg.regions.size());
+  EXPECT_EQ(coarse.cuts.size(), coarse.blocks.size() - seg.regions.size());
 }
 
 TEST(Blocks, RejectsBadCounts) {

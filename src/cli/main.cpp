@@ -117,7 +117,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   auto* block_fraction = mesh_cmd->add_option("--block-fraction", job.options.blocks.max_cost_fraction,
                        "With --blocks auto: largest share of the expected tets one subdomain may "
-                       "carry (blocks below 500 k expected tets are never cut); ~1/(4 ranks) for "
+                       "carry (blocks below 250 k expected tets, or with elements under 2 grid spacings, are never cut); ~1/(4 ranks) for "
                        "large jobs")
       ->capture_default_str();
   mesh_cmd->add_option("--format", mesh.formats,
