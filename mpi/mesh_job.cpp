@@ -145,13 +145,20 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
 
   // ---- volume: every rank, largest subdomains first.
   log.begin("volume");
-  const auto results = schedule(
+  std::vector<subdomain::SubdomainResult> results;
+  code = attempt([&] { results = schedule(
       comm, kRoot, model.order,
       [&](std::size_t s) { return make_task(grid, model, s); },
       [&](const subdomain::SubdomainTask& task) {
         maybe_inject_failure(task.id);
-        return subdomain::run_task(task, job.options.volume);
-      });
+        return subdomain::run_task_isolated(task, job.options.volume);
+      },
+      // Alone, rank 0 meshes on every thread it has; with other ranks it keeps one core for them.
+      ranks == 1 ? job.options.threads : 1); }, message);
+  if (code != 0) {  // only alone: with other ranks a failure has aborted the job
+    std::fprintf(stderr, "%s\n", message.c_str());
+    return code;
+  }
   std::uint64_t my_tets = 0;
   double my_seconds = 0;
   ByteWriter counts;

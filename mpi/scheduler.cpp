@@ -9,6 +9,7 @@
 #include <string>
 #include <thread>
 
+#include "core/errors.h"
 #include "mpi/runtime.h"
 
 namespace seistet::mpi {
@@ -18,8 +19,13 @@ enum Tag : int { kRequest = 101, kTask = 102, kDone = 103, kFailed = 104 };
 constexpr int kExitMeshingFailed = 3;
 
 std::string failure(int rank, std::size_t s, const std::string& what) {
-  return "meshing failed on rank " + std::to_string(rank) + ", subdomain " + std::to_string(s) +
-         ": " + what;
+  return "rank " + std::to_string(rank) + ", subdomain " + std::to_string(s) + ": " + what;
+}
+
+/// Ends the job: alone, by an exception the caller reports; with other ranks, at once for all.
+[[noreturn]] void fail(MPI_Comm comm, const std::string& failure) {
+  if (size(comm) == 1) throw MeshingError(failure);
+  abort_all(comm, "meshing failed on " + failure, kExitMeshingFailed);
 }
 
 /// Receives the message `status` announced (tag and source known), any length.
@@ -43,31 +49,44 @@ MPI_Status wait_for_message(MPI_Comm comm, int source) {
 }
 
 std::vector<subdomain::SubdomainResult> serve(MPI_Comm comm, const std::vector<std::size_t>& order,
-                                              const TaskMaker& make, const TaskRunner& run) {
+                                              const TaskMaker& make, const TaskRunner& run,
+                                              int root_workers) {
   const int me = rank(comm);
   std::atomic<std::size_t> next{0};
   std::vector<subdomain::SubdomainResult> mine;
-  std::mutex failure_mutex;
+  std::mutex mutex;  // guards mine and local_failure
   std::string local_failure;
-  std::atomic<bool> local_done{false};
-  // The root's own worker: MPI-free, so the main thread can keep answering requests.
-  std::thread worker([&] {
-    for (std::size_t k; (k = next.fetch_add(1)) < order.size();) {
-      try {
-        mine.push_back(run(make(order[k])));
-      } catch (const std::exception& e) {
-        std::lock_guard<std::mutex> lock(failure_mutex);
-        local_failure = failure(me, order[k], e.what());
-        break;
+  std::atomic<int> local_running{std::max(1, root_workers)};
+  // The root's own workers: MPI-free, so the main thread can keep answering requests.
+  std::vector<std::thread> workers;
+  for (int w = 0; w < std::max(1, root_workers); ++w) {
+    workers.emplace_back([&] {
+      for (std::size_t k; (k = next.fetch_add(1)) < order.size();) {
+        try {
+          subdomain::SubdomainResult result = run(make(order[k]));
+          std::lock_guard<std::mutex> lock(mutex);
+          mine.push_back(std::move(result));
+        } catch (const std::exception& e) {
+          std::lock_guard<std::mutex> lock(mutex);
+          if (local_failure.empty()) local_failure = failure(me, order[k], e.what());
+          break;
+        }
       }
-    }
-    local_done = true;
-  });
+      --local_running;
+    });
+  }
   int working = size(comm) - 1;
-  while (working > 0 || !local_done) {
+  while (working > 0 || local_running > 0) {
+    std::string failed;
     {
-      std::lock_guard<std::mutex> lock(failure_mutex);
-      if (!local_failure.empty()) abort_all(comm, local_failure, kExitMeshingFailed);
+      std::lock_guard<std::mutex> lock(mutex);
+      failed = local_failure;
+    }
+    if (!failed.empty()) {
+      if (size(comm) > 1) fail(comm, failed);
+      next = order.size();  // alone: no new task starts; the running ones end, then report
+      for (auto& w : workers) w.join();
+      fail(comm, failed);
     }
     int flag = 0;
     MPI_Status status;
@@ -78,7 +97,7 @@ std::vector<subdomain::SubdomainResult> serve(MPI_Comm comm, const std::vector<s
     }
     const std::vector<std::uint8_t> message = receive(comm, status);
     if (status.MPI_TAG == kFailed) {
-      abort_all(comm, std::string(message.begin(), message.end()), kExitMeshingFailed);
+      fail(comm, std::string(message.begin(), message.end()));
     }
     const std::size_t k = next.fetch_add(1);
     if (k >= order.size()) {
@@ -90,11 +109,11 @@ std::vector<subdomain::SubdomainResult> serve(MPI_Comm comm, const std::vector<s
     try {
       task = subdomain::encode(make(order[k]));
     } catch (const std::exception& e) {
-      abort_all(comm, failure(me, order[k], e.what()), kExitMeshingFailed);
+      fail(comm, failure(me, order[k], e.what()));
     }
     MPI_Send(task.data(), static_cast<int>(task.size()), MPI_BYTE, status.MPI_SOURCE, kTask, comm);
   }
-  worker.join();
+  for (auto& w : workers) w.join();
   return mine;
 }
 
@@ -124,9 +143,10 @@ std::vector<subdomain::SubdomainResult> work(MPI_Comm comm, int root, const Task
 
 std::vector<subdomain::SubdomainResult> schedule(MPI_Comm comm, int root,
                                                  const std::vector<std::size_t>& order,
-                                                 const TaskMaker& make, const TaskRunner& run) {
+                                                 const TaskMaker& make, const TaskRunner& run,
+                                                 int root_workers) {
   std::vector<subdomain::SubdomainResult> mine =
-      rank(comm) == root ? serve(comm, order, make, run) : work(comm, root, run);
+      rank(comm) == root ? serve(comm, order, make, run, root_workers) : work(comm, root, run);
   std::sort(mine.begin(), mine.end(),
             [](const auto& a, const auto& b) { return a.id < b.id; });
   return mine;

@@ -56,6 +56,11 @@ SubdomainResult oriented_result(const SubdomainInput& input, SubdomainMesh mesh)
 /// target size, boundary tags and quality.
 SubdomainResult run_task(const SubdomainTask& task, const VolumeOptions& options);
 
+/// run_task in a child process (fork): concurrent calls give the same meshes as serial ones, and
+/// a TetGen crash becomes a MeshingError naming the subdomain. Errors of the task are rethrown
+/// with their type (InputError, else MeshingError) and message.
+SubdomainResult run_task_isolated(const SubdomainTask& task, const VolumeOptions& options);
+
 std::vector<std::uint8_t> encode(const SubdomainTask& task);
 SubdomainTask decode_task(const std::vector<std::uint8_t>& bytes);
 std::vector<std::uint8_t> encode(const SubdomainResult& result);

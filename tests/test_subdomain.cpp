@@ -220,9 +220,10 @@ TEST(MeshSubdomain, IsDeterministic) {
   EXPECT_EQ(first.tets, second.tets);
 }
 
-// Self-intersecting input (a duplicated face, two overlapping cubes) is not tested here: TetGen
-// 1.5.0 crashes in its own cleanup (tetgenmesh::freememory) after detecting it, before
-// mesh_subdomain can turn the error into a MeshingError. The pipeline rejects such shells first
+// Self-intersecting input (a duplicated face, two overlapping cubes) is not given to
+// mesh_subdomain here: TetGen 1.5.0 crashes in its own cleanup (tetgenmesh::freememory) after
+// detecting it, before mesh_subdomain can turn the error into a MeshingError. The pipeline runs
+// TetGen in a child process (run_task_isolated, tested below) and rejects such shells first
 // (find_self_intersections).
 TEST(MeshSubdomain, OpenOrDegenerateBoundaryThrowsMeshingErrorNamingTheRegion) {
   SubdomainInput open = cube_surface(100, 1);
@@ -397,6 +398,27 @@ TEST(SubdomainTask, TasksAndResultsSurviveTheirByteEncoding) {
   std::vector<std::uint8_t> bytes = encode(task);
   bytes.resize(bytes.size() / 2);
   EXPECT_THROW(decode_task(bytes), std::runtime_error);
+}
+
+TEST(SubdomainTask, IsolatedRunsMatchAndATetGenCrashBecomesAMeshingError) {
+  const SubdomainTask task = cube_task(3);
+  const SubdomainResult here = run_task(task, VolumeOptions{});
+  const SubdomainResult isolated = run_task_isolated(task, VolumeOptions{});
+  EXPECT_EQ(isolated.tets, here.tets);
+  EXPECT_EQ(isolated.interior_points, here.interior_points);
+  EXPECT_EQ(isolated.boundary, here.boundary);
+  // A duplicated facet: TetGen 1.5.0 detects it and then crashes in its own cleanup, which in a
+  // child process ends only the child.
+  SubdomainTask broken = task;
+  broken.input.triangles.insert(broken.input.triangles.end(), task.input.triangles.begin(),
+                                task.input.triangles.begin() + 3);
+  broken.input.neighbour.push_back(broken.input.neighbour.front());
+  try {
+    run_task_isolated(broken, VolumeOptions{});
+    ADD_FAILURE() << "no MeshingError";
+  } catch (const MeshingError& e) {
+    EXPECT_NE(std::string(e.what()).find("subdomain 3"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

@@ -281,7 +281,7 @@ MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& lo
   log.begin("volume");
   std::vector<subdomain::SubdomainResult> results(model.inputs.size());
   run_parallel(model.order, options.threads, [&](std::size_t s) {
-    results[s] = subdomain::run_task(make_task(grid, model, s), options.volume);
+    results[s] = subdomain::run_task_isolated(make_task(grid, model, s), options.volume);
   });
   std::size_t tet_count = 0;
   for (const auto& r : results) tet_count += r.tet_count();

@@ -31,7 +31,7 @@ struct MeshOptions {
   interfaces::RemeshOptions remesh;
   interfaces::BlockOptions blocks;
   subdomain::VolumeOptions volume;
-  int threads = 2;     ///< worker threads for patches and subdomains (mesh independent of it)
+  int threads = 2;     ///< threads for patches, and subdomain processes at once (mesh independent of it)
   bool check = false;  ///< run the invariant checkers of every stage (slower)
   MeshOptions() { segmentation.min_region_volume = -1; }
 };
