@@ -146,12 +146,13 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   // ---- volume: every rank, largest subdomains first.
   log.begin("volume");
   std::vector<subdomain::SubdomainResult> results;
+  subdomain::IsolatedMeshers meshers(job.options.volume);
   code = attempt([&] { results = schedule(
       comm, kRoot, model.order,
       [&](std::size_t s) { return make_task(grid, model, s); },
       [&](const subdomain::SubdomainTask& task) {
         maybe_inject_failure(task.id);
-        return subdomain::run_task_isolated(task, job.options.volume);
+        return meshers.run(task);
       },
       // Alone, rank 0 meshes on every thread it has; with other ranks it keeps one core for them.
       ranks == 1 ? job.options.threads : 1); }, message);
@@ -212,8 +213,12 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
     for (const auto& r : result.ranks) total += r.tets;
     log.end(fmt::format("{} tets in {} subdomains on {} ranks", total, n, ranks));
     for (const auto& r : result.ranks) {
-      std::fprintf(stderr, "  rank %d: %d subdomains, %llu tets, %.1f s meshing\n", r.rank,
-                   r.subdomains, static_cast<unsigned long long>(r.tets), r.seconds);
+      std::string ids;
+      for (const auto& s : result.subdomains) {
+        if (s.rank == r.rank) ids += (ids.empty() ? "" : " ") + std::to_string(s.id);
+      }
+      std::fprintf(stderr, "  rank %d: %d subdomains (%s), %llu tets, %.1f s meshing\n", r.rank,
+                   r.subdomains, ids.c_str(), static_cast<unsigned long long>(r.tets), r.seconds);
     }
     log.begin("merge");
   }

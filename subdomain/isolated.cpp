@@ -1,17 +1,23 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
-// Running a task in a child process: TetGen 1.5 keeps process-wide state (concurrent calls in one
+// Running tasks in child processes: TetGen 1.5 keeps process-wide state (concurrent calls in one
 // process give different meshes) and crashes instead of throwing on some of its error paths, so
-// each call gets a fresh process; a crash becomes a MeshingError naming the subdomain.
+// TetGen runs in children, one call at a time each; a crash becomes a MeshingError naming the
+// subdomain. Children are kept for the next task: a child forked per task from a process that
+// holds the whole model meshed ~40 % slower (copy-on-write faults) and took ~0.2 s to fork and
+// tear down.
 
+#include <fcntl.h>
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
-#include <csignal>
 #include <cstring>
 #include <new>
 #include <string>
 
+#include "core/bytes.h"
 #include "core/errors.h"
 #include "subdomain/task.h"
 
@@ -31,75 +37,156 @@ bool write_all(int fd, const std::uint8_t* data, std::size_t n) {
   return true;
 }
 
-std::vector<std::uint8_t> read_all(int fd) {
-  std::vector<std::uint8_t> bytes;
-  std::uint8_t buffer[1 << 16];
-  for (;;) {
-    const ssize_t r = ::read(fd, buffer, sizeof buffer);
+bool read_exactly(int fd, std::uint8_t* data, std::size_t n) {
+  while (n > 0) {
+    const ssize_t r = ::read(fd, data, n);
     if (r < 0 && errno == EINTR) continue;
-    if (r <= 0) return bytes;
-    bytes.insert(bytes.end(), buffer, buffer + r);
+    if (r <= 0) return false;
+    data += r;
+    n -= static_cast<std::size_t>(r);
   }
+  return true;
 }
 
-/// The child: runs the task and writes the outcome byte and the result or message, then leaves
-/// without running the parent's exit handlers (MPI, static destructors).
-[[noreturn]] void child(int fd, const SubdomainTask& task, const VolumeOptions& options) {
-  std::vector<std::uint8_t> message;
-  Outcome outcome = Outcome::kResult;
-  try {
-    message = encode(run_task(task, options));
-  } catch (const InputError& e) {
-    outcome = Outcome::kInputError;
-    message.assign(e.what(), e.what() + std::strlen(e.what()));
-  } catch (const std::bad_alloc&) {
-    outcome = Outcome::kMeshingError;
-    const std::string text = "out of memory";
-    message.assign(text.begin(), text.end());
-  } catch (const std::exception& e) {
-    outcome = Outcome::kMeshingError;
-    message.assign(e.what(), e.what() + std::strlen(e.what()));
+/// A message: its length (8 bytes) and its bytes.
+bool send_message(int fd, const std::vector<std::uint8_t>& bytes) {
+  const std::uint64_t n = bytes.size();
+  return write_all(fd, reinterpret_cast<const std::uint8_t*>(&n), sizeof n) &&
+         write_all(fd, bytes.data(), bytes.size());
+}
+
+bool receive_message(int fd, std::vector<std::uint8_t>& bytes) {
+  std::uint64_t n = 0;
+  if (!read_exactly(fd, reinterpret_cast<std::uint8_t*>(&n), sizeof n)) return false;
+  bytes.resize(n);
+  return read_exactly(fd, bytes.data(), n);
+}
+
+/// The child: meshes the tasks it is sent until its input closes, answering each with an outcome
+/// byte and the encoded result or the error message. Leaves with _exit, so none of the parent's
+/// exit handlers (MPI, static destructors) run here.
+[[noreturn]] void serve_tasks(int in, int out, const VolumeOptions& options) {
+  std::vector<std::uint8_t> request;
+  while (receive_message(in, request)) {
+    std::vector<std::uint8_t> reply(1, static_cast<std::uint8_t>(Outcome::kResult));
+    std::string error;
+    try {
+      const std::vector<std::uint8_t> result = encode(run_task(decode_task(request), options));
+      reply.insert(reply.end(), result.begin(), result.end());
+    } catch (const InputError& e) {
+      reply[0] = static_cast<std::uint8_t>(Outcome::kInputError);
+      error = e.what();
+    } catch (const std::bad_alloc&) {
+      reply[0] = static_cast<std::uint8_t>(Outcome::kMeshingError);
+      error = "out of memory";
+    } catch (const std::exception& e) {
+      reply[0] = static_cast<std::uint8_t>(Outcome::kMeshingError);
+      error = e.what();
+    }
+    reply.insert(reply.end(), error.begin(), error.end());
+    if (!send_message(out, reply)) break;
   }
-  const auto code = static_cast<std::uint8_t>(outcome);
-  const bool ok = write_all(fd, &code, 1) && write_all(fd, message.data(), message.size());
-  ::close(fd);
-  ::_exit(ok ? 0 : 1);
+  ::_exit(0);
 }
 
 }  // namespace
 
-SubdomainResult run_task_isolated(const SubdomainTask& task, const VolumeOptions& options) {
-  const std::string name = "subdomain " + std::to_string(task.id) + " (region " +
-                           std::to_string(task.region) + ")";
-  int fds[2];
-  if (::pipe(fds) != 0) throw MeshingError("cannot start the mesher of " + name + ": pipe failed");
+struct IsolatedMeshers::Child {
+  pid_t pid = -1;
+  int to_child = -1, from_child = -1;
+};
+
+IsolatedMeshers::IsolatedMeshers(const VolumeOptions& options) : options_(options) {
+  // A child that died must not kill the parent when it writes the next task.
+  ::signal(SIGPIPE, SIG_IGN);
+}
+
+IsolatedMeshers::~IsolatedMeshers() {
+  for (Child& child : idle_) stop(child);
+}
+
+void IsolatedMeshers::stop(Child& child, int* status) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    open_fds_.erase(std::remove_if(open_fds_.begin(), open_fds_.end(),
+                                   [&](int fd) { return fd == child.to_child || fd == child.from_child; }),
+                    open_fds_.end());
+  }
+  ::close(child.to_child);  // end of input: the child leaves
+  ::close(child.from_child);
+  int ignored = 0;
+  while (::waitpid(child.pid, status ? status : &ignored, 0) < 0 && errno == EINTR) {
+  }
+}
+
+IsolatedMeshers::Child IsolatedMeshers::start_child() {
+  // Forking under the lock keeps the list of other children's pipe ends complete for the child.
+  std::lock_guard<std::mutex> lock(mutex_);
+  int down[2], up[2];
+  if (::pipe(down) != 0) throw MeshingError("cannot start a mesher process: pipe failed");
+  if (::pipe(up) != 0) {
+    ::close(down[0]);
+    ::close(down[1]);
+    throw MeshingError("cannot start a mesher process: pipe failed");
+  }
   const pid_t pid = ::fork();
   if (pid < 0) {
-    ::close(fds[0]);
-    ::close(fds[1]);
-    throw MeshingError("cannot start the mesher of " + name + ": " + std::strerror(errno));
+    for (int fd : {down[0], down[1], up[0], up[1]}) ::close(fd);
+    throw MeshingError(std::string("cannot start a mesher process: ") + std::strerror(errno));
   }
   if (pid == 0) {
-    ::close(fds[0]);
-    child(fds[1], task, options);
+    ::close(down[1]);
+    ::close(up[0]);
+    // The other children's pipe ends, inherited from the parent: held here, they would keep
+    // those children from ever seeing the end of their input.
+    for (const int fd : open_fds_) ::close(fd);
+    serve_tasks(down[0], up[1], options_);
   }
-  ::close(fds[1]);
-  const std::vector<std::uint8_t> bytes = read_all(fds[0]);
-  ::close(fds[0]);
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  ::close(down[0]);
+  ::close(up[1]);
+  // Tasks carry tens of MB (the model window): a 1 MiB pipe takes them in far fewer switches.
+  for (const int fd : {down[1], up[0]}) ::fcntl(fd, F_SETPIPE_SZ, 1 << 20);
+  open_fds_.push_back(down[1]);
+  open_fds_.push_back(up[0]);
+  return Child{pid, down[1], up[0]};
+}
+
+SubdomainResult IsolatedMeshers::run(const SubdomainTask& task) {
+  Child child;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!idle_.empty()) {
+      child = idle_.back();
+      idle_.pop_back();
+    }
   }
-  if (WIFSIGNALED(status)) {
-    throw MeshingError("TetGen crashed (" + std::string(strsignal(WTERMSIG(status))) + ") on " + name);
+  if (child.pid < 0) child = start_child();
+
+  const std::string name = "subdomain " + std::to_string(task.id) + " (region " +
+                           std::to_string(task.region) + ")";
+  std::vector<std::uint8_t> reply;
+  const bool answered = send_message(child.to_child, encode(task)) &&
+                        receive_message(child.from_child, reply) && !reply.empty();
+  if (!answered) {
+    int status = 0;
+    stop(child, &status);
+    if (WIFSIGNALED(status)) {
+      throw MeshingError("TetGen crashed (" + std::string(strsignal(WTERMSIG(status))) + ") on " +
+                         name);
+    }
+    throw MeshingError("the mesher process of " + name + " ended without a result");
   }
-  if (bytes.empty() || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-    throw MeshingError("the mesher of " + name + " ended without a result");
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    idle_.push_back(child);
   }
-  const auto outcome = static_cast<Outcome>(bytes[0]);
-  const std::string text(bytes.begin() + 1, bytes.end());
-  if (outcome == Outcome::kInputError) throw InputError(text);
-  if (outcome == Outcome::kMeshingError) throw MeshingError(text);
-  return decode_result(std::vector<std::uint8_t>(bytes.begin() + 1, bytes.end()));
+  const auto outcome = static_cast<Outcome>(reply[0]);
+  if (outcome == Outcome::kInputError) throw InputError(std::string(reply.begin() + 1, reply.end()));
+  if (outcome == Outcome::kMeshingError) {
+    throw MeshingError(std::string(reply.begin() + 1, reply.end()));
+  }
+  reply.erase(reply.begin());
+  return decode_result(reply);
 }
 
 }  // namespace seistet::subdomain

@@ -201,6 +201,9 @@ SubdomainResult run_task(const SubdomainTask& task, const VolumeOptions& options
 
 std::vector<std::uint8_t> encode(const SubdomainTask& task) {
   ByteWriter w;
+  const auto& in = task.input;
+  w.reserve(1024 + in.vertex_ids.size() * 8 + in.points.size() * 8 + in.triangles.size() * 4 +
+            in.neighbour.size() * 4 + in.holes.size() * 8 + task.window.node_count() * 9);
   w.put(task.id);
   w.put(task.region);
   put_input(w, task.input);
@@ -241,6 +244,9 @@ SubdomainTask decode_task(const std::vector<std::uint8_t>& bytes) {
 
 std::vector<std::uint8_t> encode(const SubdomainResult& result) {
   ByteWriter w;
+  w.reserve(1024 + result.boundary_ids.size() * 8 + result.interior_points.size() * 8 +
+            result.tets.size() * 4 + result.tet_count() * 12 +
+            result.quality.size_ratio_histogram.size() * 8);
   w.put(result.id);
   w.put(result.region);
   w.put_vector(result.boundary_ids);

@@ -4,6 +4,7 @@
 // tets out. A task runs on any rank or thread and gives the same result; both travel as bytes.
 
 #include <cstdint>
+#include <mutex>
 #include <vector>
 
 #include "interfaces/model_window.h"
@@ -56,10 +57,29 @@ SubdomainResult oriented_result(const SubdomainInput& input, SubdomainMesh mesh)
 /// target size, boundary tags and quality.
 SubdomainResult run_task(const SubdomainTask& task, const VolumeOptions& options);
 
-/// run_task in a child process (fork): concurrent calls give the same meshes as serial ones, and
-/// a TetGen crash becomes a MeshingError naming the subdomain. Errors of the task are rethrown
-/// with their type (InputError, else MeshingError) and message.
-SubdomainResult run_task_isolated(const SubdomainTask& task, const VolumeOptions& options);
+/// run_task in child processes (forked on demand, one task at a time each, kept for the next):
+/// concurrent calls give the same meshes as serial ones, and a TetGen crash becomes a
+/// MeshingError naming the subdomain. Errors of a task are rethrown with their type (InputError,
+/// else MeshingError) and message. Thread-safe; children end with the object.
+class IsolatedMeshers {
+ public:
+  explicit IsolatedMeshers(const VolumeOptions& options);
+  ~IsolatedMeshers();
+  IsolatedMeshers(const IsolatedMeshers&) = delete;
+  IsolatedMeshers& operator=(const IsolatedMeshers&) = delete;
+
+  SubdomainResult run(const SubdomainTask& task);
+
+ private:
+  struct Child;
+  Child start_child();
+  void stop(Child& child, int* status = nullptr);  // closes its pipes and waits for it
+
+  VolumeOptions options_;
+  std::mutex mutex_;           // guards idle_ and open_fds_
+  std::vector<Child> idle_;
+  std::vector<int> open_fds_;  // parent ends of every child's pipes
+};
 
 std::vector<std::uint8_t> encode(const SubdomainTask& task);
 SubdomainTask decode_task(const std::vector<std::uint8_t>& bytes);

@@ -24,7 +24,7 @@ thread_local const Sizing* active_sizing = nullptr;
 /// TetGen 1.5 keeps process-wide state (static pivot tables rebuilt by every mesher, the
 /// predicates' error bounds): two concurrent calls gave different meshes for the same input
 /// (seen with `mesh builtin:topo --threads 2 --check`). Calls are serialised; parallel volume
-/// meshing runs each call in a process of its own (run_task_isolated).
+/// meshing runs TetGen in child processes (IsolatedMeshers).
 std::mutex tetgen_mutex;
 
 class SizingScope {

@@ -223,7 +223,7 @@ TEST(MeshSubdomain, IsDeterministic) {
 // Self-intersecting input (a duplicated face, two overlapping cubes) is not given to
 // mesh_subdomain here: TetGen 1.5.0 crashes in its own cleanup (tetgenmesh::freememory) after
 // detecting it, before mesh_subdomain can turn the error into a MeshingError. The pipeline runs
-// TetGen in a child process (run_task_isolated, tested below) and rejects such shells first
+// TetGen in child processes (IsolatedMeshers, tested below) and rejects such shells first
 // (find_self_intersections).
 TEST(MeshSubdomain, OpenOrDegenerateBoundaryThrowsMeshingErrorNamingTheRegion) {
   SubdomainInput open = cube_surface(100, 1);
@@ -403,7 +403,9 @@ TEST(SubdomainTask, TasksAndResultsSurviveTheirByteEncoding) {
 TEST(SubdomainTask, IsolatedRunsMatchAndATetGenCrashBecomesAMeshingError) {
   const SubdomainTask task = cube_task(3);
   const SubdomainResult here = run_task(task, VolumeOptions{});
-  const SubdomainResult isolated = run_task_isolated(task, VolumeOptions{});
+  IsolatedMeshers meshers(VolumeOptions{});
+  const SubdomainResult isolated = meshers.run(task);
+  EXPECT_EQ(meshers.run(task).tets, here.tets);  // the same child again
   EXPECT_EQ(isolated.tets, here.tets);
   EXPECT_EQ(isolated.interior_points, here.interior_points);
   EXPECT_EQ(isolated.boundary, here.boundary);
@@ -414,11 +416,12 @@ TEST(SubdomainTask, IsolatedRunsMatchAndATetGenCrashBecomesAMeshingError) {
                                 task.input.triangles.begin() + 3);
   broken.input.neighbour.push_back(broken.input.neighbour.front());
   try {
-    run_task_isolated(broken, VolumeOptions{});
+    meshers.run(broken);
     ADD_FAILURE() << "no MeshingError";
   } catch (const MeshingError& e) {
     EXPECT_NE(std::string(e.what()).find("subdomain 3"), std::string::npos) << e.what();
   }
+  EXPECT_EQ(meshers.run(task).tets, here.tets);  // a new child replaces the crashed one
 }
 
 }  // namespace

@@ -14,6 +14,9 @@ namespace seistet {
 
 class ByteWriter {
  public:
+  /// Room for `n` more bytes: one allocation for a buffer whose size is known in advance.
+  void reserve(std::size_t n) { bytes_.reserve(bytes_.size() + n); }
+
   template <typename T>
   void put(const T& value) {
     static_assert(std::is_trivially_copyable_v<T>);

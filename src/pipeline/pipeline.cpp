@@ -280,8 +280,9 @@ MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& lo
 
   log.begin("volume");
   std::vector<subdomain::SubdomainResult> results(model.inputs.size());
+  subdomain::IsolatedMeshers meshers(options.volume);
   run_parallel(model.order, options.threads, [&](std::size_t s) {
-    results[s] = subdomain::run_task_isolated(make_task(grid, model, s), options.volume);
+    results[s] = meshers.run(make_task(grid, model, s));
   });
   std::size_t tet_count = 0;
   for (const auto& r : results) tet_count += r.tet_count();
