@@ -11,7 +11,8 @@ Fits, from PREFIX.report.json files of one-rank runs (bench/run.py --keep DIR):
 and predicts, for a job of TETS tets cut into 4 blocks per rank (--block-fraction 1/(4P)), the
 wall time and parallel efficiency E(P) = T_1(P) / (P T(P)) for P ranks (T_1: the same blocks on
 one rank), with
-  T(P) = S + max(LPT makespan of the blocks over P ranks, rank 0's task shipping) + W(P).
+  T(P) = S + max(LPT makespan of the blocks over P ranks, rank 0's task preparation and
+  shipping) + W(P).
 Two scenarios for the grid the job comes from: the grid of the fitted runs (the surfaces keep
 their cost), or a grid refined with the mesh (h / spacing as fitted: grid nodes grow with tets).
 Usage:
@@ -73,6 +74,10 @@ def main():
     sigma = serial / args.grid_nodes
     tets = statistics.median(r["quality"]["tets"] for r in reports)
     write = statistics.median(stage(r, "write") for r in reports)
+    # Rank 0's work per task besides meshing (cutting the window, encoding, shipping, decoding):
+    # the volume stage minus the subdomains' own seconds; it scales with the window nodes.
+    prepare = statistics.median(stage(r, "volume") - sum(s["seconds"] for s in r["subdomains"])
+                                for r in reports)
     written = tets * BYTES_PER_TET + tets * VERTICES_PER_TET * BYTES_PER_VERTEX
     print(f"fitted on {len(reports)} one-rank runs, {len(n)} subdomains of "
           f"{n.min():.0f} .. {n.max():.0f} tets ({tets:.0f} tets per run):")
@@ -80,6 +85,8 @@ def main():
           f"{b * 1e6:.3f} us * n, r^2 {r2:.3f}; {1 / b:.0f} tets/s per rank)")
     print(f"  serial   S = {serial:.1f} s on {args.grid_nodes:.3g} grid nodes "
           f"= {sigma * 1e9:.0f} ns per node")
+    print(f"  tasks    {prepare:.1f} s of rank-0 task preparation and transfer = "
+          f"{prepare / args.grid_nodes * 1e9:.0f} ns per grid node")
     print(f"  write    {written / write / 1e6:.0f} MB/s here (the model uses --fs-bandwidth "
           f"{args.fs_bandwidth / 1e9:g} GB/s)")
 
@@ -89,11 +96,12 @@ def main():
         S = sigma * grid_nodes
         W = (args.tets * BYTES_PER_TET + args.tets * VERTICES_PER_TET * BYTES_PER_VERTEX) / \
             args.fs_bandwidth
-        ship = grid_nodes * WINDOW_BYTES_PER_NODE / args.link_bandwidth
+        ship = max(grid_nodes * WINDOW_BYTES_PER_NODE / args.link_bandwidth,
+                   prepare / args.grid_nodes * grid_nodes)
         # One rank meshing the same blocks as P ranks would (the work does not depend on P only
         # through the block size): efficiency compares against the 8-rank blocks done serially.
         print(f"\n{args.tets:.3g} tets, {scenario} ({grid_nodes:.3g} nodes): serial rank-0 "
-              f"stages {S:.0f} s, write {W:.0f} s, task shipping {ship:.0f} s")
+              f"stages {S:.0f} s, write {W:.0f} s, rank-0 task preparation and shipping {ship:.0f} s")
         print(f"  {'ranks':>6} {'blocks':>7} {'tets/block':>11} {'volume s':>9} {'total s':>8} "
               f"{'efficiency':>10}")
         for ranks in (8, 16, 32, 64, 128, 256, 512, 1024):
