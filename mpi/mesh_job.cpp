@@ -5,7 +5,9 @@
 #include <sched.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -156,7 +158,8 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
       },
       // Alone, rank 0 meshes on every thread it has; with other ranks it keeps one core for them.
       ranks == 1 ? job.options.threads : 1); }, message);
-  if (code != 0) {  // only alone: with other ranks a failure has aborted the job
+  if (code != 0) {  // alone; with other ranks a task failure has aborted the job already
+    if (ranks > 1) abort_all(comm, message, code);  // anything else: do not leave them waiting
     std::fprintf(stderr, "%s\n", message.c_str());
     return code;
   }
@@ -352,8 +355,11 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
           if (job.write_h5) finals.insert(finals.end(), {h5, xdmf});
           if (job.write_vtu) finals.push_back(vtu);
           finals.push_back(report);  // last: a report means the mesh files are complete
+          std::remove(report.c_str());  // an old report must not vouch for new mesh files
           for (const auto& f : finals) {
-            if (std::rename((f + tmp).c_str(), f.c_str()) != 0) throw InputError("cannot write " + f);
+            if (std::rename((f + tmp).c_str(), f.c_str()) != 0) {
+              throw InputError("cannot rename " + f + tmp + " to " + f + ": " + std::strerror(errno));
+            }
           }
         },
         message);

@@ -42,7 +42,10 @@ void write_dataset(hid_t file, const std::string& path, const char* name, hid_t 
   const int rank = columns > 1 ? 2 : 1;
   const hsize_t dims[2] = {rows, columns};
   Handle file_space(H5Screate_simple(rank, dims, nullptr), H5Sclose, what);
-  Handle dataset(H5Dcreate2(file, name, type, file_space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+  // No modification times in the object headers: the file depends only on the mesh.
+  Handle creation(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, what);
+  check(H5Pset_obj_track_times(creation, 0), what);
+  Handle dataset(H5Dcreate2(file, name, type, file_space, H5P_DEFAULT, creation, H5P_DEFAULT),
                  H5Dclose, what);
   std::vector<T> local;
   check(H5Sselect_none(file_space), what);

@@ -2,6 +2,9 @@
 #include "mpi/runtime.h"
 
 #include <chrono>
+#include <cstdint>
+#include <cstdlib>
+#include <limits>
 #include <cstdio>
 #include <thread>
 
@@ -10,6 +13,10 @@ namespace seistet::mpi {
 Environment::Environment(int* argc, char*** argv) {
   int provided = 0;
   MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);
+  if (provided < MPI_THREAD_FUNNELED) {
+    std::fprintf(stderr, "warning: the MPI library does not allow threads beside MPI calls "
+                         "(MPI_THREAD_FUNNELED); seistet may misbehave\n");
+  }
 }
 
 Environment::~Environment() { MPI_Finalize(); }
@@ -48,6 +55,11 @@ std::vector<std::uint8_t> broadcast(MPI_Comm comm, int root, std::vector<std::ui
 std::vector<std::vector<std::uint8_t>> gather(MPI_Comm comm, int root,
                                               const std::vector<std::uint8_t>& bytes) {
   const int ranks = size(comm), me = rank(comm);
+  if (bytes.size() > static_cast<std::size_t>(std::numeric_limits<int>::max())) {
+    abort_all(comm, "error: rank " + std::to_string(me) + " would send " +
+                        std::to_string(bytes.size() >> 20) + " MiB in one message, above MPI's 2 GiB",
+              3);
+  }
   const int n = static_cast<int>(bytes.size());
   std::vector<int> counts(me == root ? ranks : 0), offsets(counts.size(), 0);
   MPI_Request request;
@@ -55,6 +67,13 @@ std::vector<std::vector<std::uint8_t>> gather(MPI_Comm comm, int root,
   wait_politely(request);
   std::vector<std::uint8_t> all;
   if (me == root) {
+    std::int64_t total = 0;
+    for (const int c : counts) total += c;
+    if (total > std::numeric_limits<int>::max()) {
+      abort_all(comm, "error: gathering " + std::to_string(total >> 20) +
+                          " MiB on rank 0 exceeds MPI's 2 GiB (--format vtu and --check are for "
+                          "small meshes)", 3);
+    }
     for (int r = 1; r < ranks; ++r) offsets[r] = offsets[r - 1] + counts[r - 1];
     all.resize(static_cast<std::size_t>(offsets.back()) + counts.back());
   }

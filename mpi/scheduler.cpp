@@ -5,6 +5,7 @@
 #include <atomic>
 #include <chrono>
 #include <exception>
+#include <limits>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -108,6 +109,11 @@ std::vector<subdomain::SubdomainResult> serve(MPI_Comm comm, const std::vector<s
     std::vector<std::uint8_t> task;
     try {
       task = subdomain::encode(make(order[k]));
+      if (task.size() > static_cast<std::size_t>(std::numeric_limits<int>::max())) {
+        throw MeshingError("its task is " + std::to_string(task.size() >> 20) +
+                           " MiB, above the 2 GiB of one MPI message: cut it into blocks "
+                           "(--block-fraction)");
+      }
     } catch (const std::exception& e) {
       fail(comm, failure(me, order[k], e.what()));
     }

@@ -8,6 +8,7 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -106,12 +107,6 @@ IsolatedMeshers::~IsolatedMeshers() {
 }
 
 void IsolatedMeshers::stop(Child& child, int* status) {
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    open_fds_.erase(std::remove_if(open_fds_.begin(), open_fds_.end(),
-                                   [&](int fd) { return fd == child.to_child || fd == child.from_child; }),
-                    open_fds_.end());
-  }
   ::close(child.to_child);  // end of input: the child leaves
   ::close(child.from_child);
   int ignored = 0;
@@ -120,8 +115,6 @@ void IsolatedMeshers::stop(Child& child, int* status) {
 }
 
 IsolatedMeshers::Child IsolatedMeshers::start_child() {
-  // Forking under the lock keeps the list of other children's pipe ends complete for the child.
-  std::lock_guard<std::mutex> lock(mutex_);
   int down[2], up[2];
   if (::pipe(down) != 0) throw MeshingError("cannot start a mesher process: pipe failed");
   if (::pipe(up) != 0) {
@@ -129,25 +122,29 @@ IsolatedMeshers::Child IsolatedMeshers::start_child() {
     ::close(down[1]);
     throw MeshingError("cannot start a mesher process: pipe failed");
   }
+  const pid_t parent = ::getpid();
   const pid_t pid = ::fork();
   if (pid < 0) {
     for (int fd : {down[0], down[1], up[0], up[1]}) ::close(fd);
     throw MeshingError(std::string("cannot start a mesher process: ") + std::strerror(errno));
   }
   if (pid == 0) {
-    ::close(down[1]);
-    ::close(up[0]);
-    // The other children's pipe ends, inherited from the parent: held here, they would keep
-    // those children from ever seeing the end of their input.
-    for (const int fd : open_fds_) ::close(fd);
-    serve_tasks(down[0], up[1], options_);
+    // Die with the parent (an aborted rank must not leave TetGen running), and hold no
+    // inherited descriptor but the two pipe ends: other children's pipes would keep them from
+    // seeing the end of their input, and MPI's sockets would keep mpirun waiting.
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (::getppid() != parent) ::_exit(1);
+    const int in = down[0], out = up[1];
+    const int low = std::min(in, out), high = std::max(in, out);
+    ::close_range(3, low - 1, 0);
+    ::close_range(low + 1, high - 1, 0);
+    ::close_range(high + 1, ~0U, 0);
+    serve_tasks(in, out, options_);
   }
   ::close(down[0]);
   ::close(up[1]);
   // Tasks carry tens of MB (the model window): a 1 MiB pipe takes them in far fewer switches.
   for (const int fd : {down[1], up[0]}) ::fcntl(fd, F_SETPIPE_SZ, 1 << 20);
-  open_fds_.push_back(down[1]);
-  open_fds_.push_back(up[0]);
   return Child{pid, down[1], up[0]};
 }
 
@@ -165,8 +162,14 @@ SubdomainResult IsolatedMeshers::run(const SubdomainTask& task) {
   const std::string name = "subdomain " + std::to_string(task.id) + " (region " +
                            std::to_string(task.region) + ")";
   std::vector<std::uint8_t> reply;
-  const bool answered = send_message(child.to_child, encode(task)) &&
-                        receive_message(child.from_child, reply) && !reply.empty();
+  bool answered = false;
+  try {
+    answered = send_message(child.to_child, encode(task)) &&
+               receive_message(child.from_child, reply) && !reply.empty();
+  } catch (...) {  // out of memory here: the child's state is unknown, end it
+    stop(child);
+    throw;
+  }
   if (!answered) {
     int status = 0;
     stop(child, &status);

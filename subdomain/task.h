@@ -28,7 +28,7 @@ struct SubdomainTask {
   std::uint32_t id = 0;     ///< canonical index of the subdomain
   std::int32_t region = 0;  ///< the model region its tets belong to (input.region is its label)
   SubdomainInput input;
-  interfaces::ModelWindow window;  ///< members: the nodes of input.region's label
+  interfaces::ModelWindow window;  ///< members: the nodes of `region`
 };
 
 /// A subdomain's tets. Local vertex numbering as SubdomainMesh: boundary vertex i is global
@@ -76,9 +76,8 @@ class IsolatedMeshers {
   void stop(Child& child, int* status = nullptr);  // closes its pipes and waits for it
 
   VolumeOptions options_;
-  std::mutex mutex_;           // guards idle_ and open_fds_
+  std::mutex mutex_;  // guards idle_
   std::vector<Child> idle_;
-  std::vector<int> open_fds_;  // parent ends of every child's pipes
 };
 
 std::vector<std::uint8_t> encode(const SubdomainTask& task);

@@ -5,6 +5,7 @@ clear failure when a worker's subdomain fails, and bad input ending every rank.
 
   test_mpi.py SEISTET MPIEXEC WORKDIR
 """
+import filecmp
 import os
 import shutil
 import subprocess
@@ -55,6 +56,8 @@ def main():
                                os.path.join(work, "serial.h5"), prefix + ".h5"],
                               capture_output=True, text=True)
         check(same.returncode == 0, f"{n} ranks: datasets differ from the serial run:\n{same.stdout}")
+        check(filecmp.cmp(os.path.join(work, "serial.h5"), prefix + ".h5", shallow=False),
+              f"{n} ranks: the .h5 file is not byte-identical to the serial run's")
     puml = subprocess.run(["/usr/bin/python3", CHECK_PUML, os.path.join(work, "l2"), "--box",
                            "--groups", "3"], capture_output=True, text=True)
     check(puml.returncode == 0, "layers PUML check:\n" + puml.stdout)

@@ -220,10 +220,11 @@ subdomain::SubdomainTask make_task(const Grid& grid, const PreparedModel& model,
     hi[i % 3] = std::max(hi[i % 3], task.input.points[i]);
   }
   // Three nodes of margin: velocity_at looks up to two cells beyond a point's own cell.
+  // Members are the region's nodes, not just the block's: a cut is no discontinuity.
   constexpr std::int64_t kMargin = 3;
-  task.window = interfaces::extract_window(grid, model.blocks.label, task.input.region,
-                                           model.blocks.blocks.at(s).v_mean, lo, hi, kMargin,
-                                           model.size.get());
+  task.window = interfaces::extract_window(grid, model.seg.label, task.region,
+                                           model.seg.regions.at(task.region).v_mean, lo, hi,
+                                           kMargin, model.size.get());
   return task;
 }
 
