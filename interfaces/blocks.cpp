@@ -77,17 +77,16 @@ Index best_cut(const Profile& p, Index lo, Index hi, double balance_weight) {
   return best;
 }
 
-Box bounding_box(const Grid& grid, const std::vector<std::int32_t>& label, std::int32_t which) {
-  Box box{{{grid.nx, -1}, {grid.ny, -1}, {grid.nz, -1}}};
-  for (std::size_t i = 0; i < label.size(); ++i) {
-    if (label[i] != which) continue;
-    const auto node = grid.node_of(i);
-    for (int k = 0; k < 3; ++k) {
-      box[k][0] = std::min(box[k][0], node[k]);
-      box[k][1] = std::max(box[k][1], node[k]);
-    }
+constexpr Box kEmptyBox{{{std::numeric_limits<Index>::max(), -1},
+                         {std::numeric_limits<Index>::max(), -1},
+                         {std::numeric_limits<Index>::max(), -1}}};
+
+void grow(Box& box, Index ix, Index iy, Index iz) {
+  const Index at[3] = {ix, iy, iz};
+  for (int k = 0; k < 3; ++k) {
+    box[k][0] = std::min(box[k][0], at[k]);
+    box[k][1] = std::max(box[k][1], at[k]);
   }
-  return box;
 }
 
 /// Recursive bisection of every block heavier than `limit`.
@@ -95,10 +94,13 @@ void bisect(const Grid& grid, const Segmentation& seg, const std::vector<double>
             double limit, double min_cut_size_spacings, std::vector<std::int32_t>& label,
             std::vector<std::int32_t>& block_region, std::vector<BlockCut>& cuts) {
   std::vector<double> cost(block_region.size(), 0), nodes(block_region.size(), 0);
+  std::vector<Box> boxes(block_region.size(), kEmptyBox);  // of each block's nodes
   for (std::size_t i = 0; i < label.size(); ++i) {
     if (label[i] < 0) continue;
     cost[label[i]] += node_cost[i];
     nodes[label[i]] += 1;
+    const auto n = grid.node_of(i);
+    grow(boxes[label[i]], n[0], n[1], n[2]);
   }
   // The edge of the regular tet at a block's mean density: 6 sqrt(2) cell / h^3 tets per node.
   const double cell = grid.dx * grid.dy * grid.dz;
@@ -113,7 +115,7 @@ void bisect(const Grid& grid, const Segmentation& seg, const std::vector<double>
     const std::int32_t b = pending.front();
     pending.pop_front();
     if (cost[b] <= limit || !coarse_enough(b)) continue;
-    const Box box = bounding_box(grid, label, b);
+    const Box box = boxes[b];
     int axis = 0;
     for (int k = 1; k < 3; ++k) {
       if ((box[k][1] - box[k][0]) * d[k] > (box[axis][1] - box[axis][0]) * d[axis]) axis = k;
@@ -131,21 +133,28 @@ void bisect(const Grid& grid, const Segmentation& seg, const std::vector<double>
       if (share <= 0.7) hi = c;
     }
     const Index cut = best_cut(p, lo, hi, 0.5);
-    if (cut < 0) continue;
+    if (cut < 0) continue;  // a single layer: cannot be cut along its longest axis
     cuts.push_back({block_region[b], axis, (box[axis][0] + cut - 0.5) * d[axis],
                     static_cast<double>(p.contact[cut - 1] + p.contact[cut]) /
-                        static_cast<double>(p.area[cut - 1] + p.area[cut])});  // a single layer: cannot be cut along its longest axis
+                        static_cast<double>(p.area[cut - 1] + p.area[cut])});
     const auto next = static_cast<std::int32_t>(block_region.size());
     block_region.push_back(block_region[b]);
     cost.push_back(0);
     nodes.push_back(0);
+    boxes[b] = kEmptyBox;
+    boxes.push_back(kEmptyBox);
     const Index split = box[axis][0] + cut;
     for (Index iy = box[1][0]; iy <= box[1][1]; ++iy) {
       for (Index ix = box[0][0]; ix <= box[0][1]; ++ix) {
         for (Index iz = box[2][0]; iz <= box[2][1]; ++iz) {
           const std::size_t i = grid.index(ix, iy, iz);
           const Index at[3] = {ix, iy, iz};
-          if (label[i] != b || at[axis] < split) continue;
+          if (label[i] != b) continue;
+          if (at[axis] < split) {
+            grow(boxes[b], ix, iy, iz);
+            continue;
+          }
+          grow(boxes[next], ix, iy, iz);
           label[i] = next;
           cost[b] -= node_cost[i];
           cost[next] += node_cost[i];
