@@ -6,6 +6,7 @@ clear failure when a worker's subdomain fails, and bad input ending every rank.
   test_mpi.py SEISTET MPIEXEC WORKDIR
 """
 import filecmp
+import json
 import os
 import shutil
 import subprocess
@@ -69,6 +70,17 @@ def main():
         puml = subprocess.run(["/usr/bin/python3", CHECK_PUML, topo, "--groups", "2"],
                               capture_output=True, text=True)
         check(puml.returncode == 0, "topo PUML check:\n" + puml.stdout)
+
+    # --check and VTU gather the mesh on rank 0: conforming, interfaces followed.
+    checked = os.path.join(work, "checked")
+    p, _ = run(mpi(2) + [seistet] + mesh + ["--check", "--format", "h5,vtu", "-o", checked])
+    if check(p.returncode == 0, "--check on 2 ranks: " + p.stderr):
+        report = json.load(open(checked + ".report.json"))
+        check(report["conformity"]["ok"], f"--check on 2 ranks: {report['conformity']}")
+        check(report["interfaces_followed"]["straddling_tets"] == 0, "--check: straddling tets")
+        check(os.path.getsize(checked + ".vtu") > 0, "--check: no VTU")
+        check(len(report["ranks"]) == 2 and all(r["peak_rss_mib"] > 0 for r in report["ranks"]),
+              "the report lacks the peak memory of each rank")
 
     # A failing subdomain on a worker ends every rank quickly, names rank and subdomain, and
     # leaves no output.
