@@ -187,9 +187,10 @@ void divide(const Grid& grid, const Segmentation& seg, const std::vector<double>
       if (cut > 0 && (cuts[axis].empty() || cut > cuts[axis].back())) {
         cuts[axis].push_back(cut);
         const double d[3] = {grid.dx, grid.dy, grid.dz};
-        planes.push_back({-1, axis, (cut - 0.5) * d[axis],
-                          static_cast<double>(p.contact[cut - 1] + p.contact[cut]) /
-                              std::max<double>(1, static_cast<double>(p.area[cut - 1] + p.area[cut]))});
+        planes.push_back(
+            {-1, axis, (cut - 0.5) * d[axis],
+             static_cast<double>(p.contact[cut - 1] + p.contact[cut]) /
+                 std::max<double>(1, static_cast<double>(p.area[cut - 1] + p.area[cut]))});
       }
     }
   }
@@ -203,8 +204,8 @@ void divide(const Grid& grid, const Segmentation& seg, const std::vector<double>
     const auto node = grid.node_of(i);
     std::int64_t key = label[i] * per_region;
     for (int axis = 0; axis < 3; ++axis) {
-      const auto division = std::upper_bound(cuts[axis].begin(), cuts[axis].end(), node[axis]) -
-                            cuts[axis].begin();
+      const auto division =
+          std::upper_bound(cuts[axis].begin(), cuts[axis].end(), node[axis]) - cuts[axis].begin();
       key += division * stride[axis];
     }
     node_key[i] = key;
@@ -218,8 +219,8 @@ void divide(const Grid& grid, const Segmentation& seg, const std::vector<double>
   }
   for (std::size_t i = 0; i < label.size(); ++i) {
     if (node_key[i] < 0) continue;
-    label[i] = static_cast<std::int32_t>(
-        std::lower_bound(keys.begin(), keys.end(), node_key[i]) - keys.begin());
+    label[i] = static_cast<std::int32_t>(std::lower_bound(keys.begin(), keys.end(), node_key[i]) -
+                                         keys.begin());
   }
 }
 
@@ -244,13 +245,15 @@ Blocks split_into_blocks(const Grid& grid, const Segmentation& seg,
   Blocks out;
   std::vector<std::int32_t> label = seg.label;
   std::vector<std::int32_t> block_region(seg.regions.size());
-  for (std::size_t r = 0; r < block_region.size(); ++r) block_region[r] = static_cast<std::int32_t>(r);
+  for (std::size_t r = 0; r < block_region.size(); ++r)
+    block_region[r] = static_cast<std::int32_t>(r);
   if (automatic) {
     double total = 0;
     for (std::size_t i = 0; i < label.size(); ++i) {
       if (label[i] >= 0) total += node_cost[i];
     }
-    bisect(grid, seg, node_cost, std::max(options.max_cost_fraction * total, options.min_block_tets),
+    bisect(grid, seg, node_cost,
+           std::max(options.max_cost_fraction * total, options.min_block_tets),
            options.min_cut_size_spacings, label, block_region, out.cuts);
   } else {
     divide(grid, seg, node_cost, options.counts, label, block_region, out.cuts);

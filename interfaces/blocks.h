@@ -31,10 +31,10 @@ struct BlockOptions {
 
 /// One planar cut, between two node layers.
 struct BlockCut {
-  std::int32_t region = 0;     ///< the region cut (-1: a plane of an NX x NY x NZ division)
-  int axis = 0;                ///< 0 x, 1 y, 2 z
-  double position = 0;         ///< local coordinate of the plane (midway between the layers), m
-  double near_interface = 0;   ///< share of the cut's nodes within 3 nodes of another region
+  std::int32_t region = 0;    ///< the region cut (-1: a plane of an NX x NY x NZ division)
+  int axis = 0;               ///< 0 x, 1 y, 2 z
+  double position = 0;        ///< local coordinate of the plane (midway between the layers), m
+  double near_interface = 0;  ///< share of the cut's nodes within 3 nodes of another region
 };
 
 /// Labels after cutting: blocks take the place of regions in the interface complex, so a cut is

@@ -27,7 +27,8 @@ double ModelWindow::size_at(const double* p) const {
   std::array<double, 3> f;
   for (int k = 0; k < 3; ++k) {
     locate(p[k], spacing[k], grid_count[k], cell[k], f[k]);
-    cell[k] = std::clamp<std::int64_t>(cell[k] - first[k], 0, std::max<std::int64_t>(count[k] - 2, 0));
+    cell[k] =
+        std::clamp<std::int64_t>(cell[k] - first[k], 0, std::max<std::int64_t>(count[k] - 2, 0));
   }
   // On a single-node axis the fraction is 0 and the second node is never weighted.
   const std::int64_t stride_x = count[2], stride_y = count[2] * count[0];

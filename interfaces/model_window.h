@@ -20,12 +20,14 @@ struct ModelWindow {
   std::array<std::int64_t, 3> count{0, 0, 0};       ///< window nodes, x y z
   std::array<double, 3> spacing{1, 1, 1};
   /// Per window node, in Grid::index order over the window (z fastest, then x, then y).
-  std::vector<float> size;            ///< graded target edge length, m
-  std::vector<float> velocity;        ///< model velocity, m/s
-  std::vector<std::uint8_t> member;   ///< 1 where the node belongs to the subdomain's label
-  double mean_velocity = 0;           ///< over the label's nodes: the last fallback of velocity_at
+  std::vector<float> size;           ///< graded target edge length, m
+  std::vector<float> velocity;       ///< model velocity, m/s
+  std::vector<std::uint8_t> member;  ///< 1 where the node belongs to the subdomain's label
+  double mean_velocity = 0;          ///< over the label's nodes: the last fallback of velocity_at
 
-  std::size_t node_count() const { return static_cast<std::size_t>(count[0] * count[1] * count[2]); }
+  std::size_t node_count() const {
+    return static_cast<std::size_t>(count[0] * count[1] * count[2]);
+  }
   std::size_t index(std::int64_t wx, std::int64_t wy, std::int64_t wz) const {
     return static_cast<std::size_t>(wz + count[2] * (wx + count[0] * wy));
   }

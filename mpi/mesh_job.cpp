@@ -7,8 +7,8 @@
 
 #include <cerrno>
 #include <cstdio>
-#include <cstring>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <new>
@@ -59,7 +59,8 @@ int agree(MPI_Comm comm, int code, const std::string& message) {
       ByteReader reader(messages[r]);
       const std::string text = reader.get_string();
       if (text.empty()) continue;
-      std::fprintf(stderr, "%s%s\n", r == 0 ? "" : fmt::format("rank {}: ", r).c_str(), text.c_str());
+      std::fprintf(stderr, "%s%s\n", r == 0 ? "" : fmt::format("rank {}: ", r).c_str(),
+                   text.c_str());
       break;
     }
   }
@@ -108,8 +109,8 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   const int me = rank(comm), ranks = size(comm);
   const bool root = me == kRoot;
   StageLog log(!root);
-  const std::string h5 = job.prefix + ".h5", xdmf = job.prefix + ".xdmf",
-                    vtu = job.prefix + ".vtu", report = job.prefix + ".report.json";
+  const std::string h5 = job.prefix + ".h5", xdmf = job.prefix + ".xdmf", vtu = job.prefix + ".vtu",
+                    report = job.prefix + ".report.json";
   const std::string suffix = ".tmp-" + std::to_string(::getpid());
 
   // ---- rank 0: model and surfaces; the others wait (politely) for the outcome.
@@ -149,15 +150,19 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   log.begin("volume");
   std::vector<subdomain::SubdomainResult> results;
   subdomain::IsolatedMeshers meshers(job.options.volume);
-  code = attempt([&] { results = schedule(
-      comm, kRoot, model.order,
-      [&](std::size_t s) { return make_task(grid, model, s); },
-      [&](const subdomain::SubdomainTask& task) {
-        maybe_inject_failure(task.id);
-        return meshers.run(task);
+  code = attempt(
+      [&] {
+        results = schedule(
+            comm, kRoot, model.order, [&](std::size_t s) { return make_task(grid, model, s); },
+            [&](const subdomain::SubdomainTask& task) {
+              maybe_inject_failure(task.id);
+              return meshers.run(task);
+            },
+            // Alone, rank 0 meshes on every thread it has; with other ranks it keeps one core for
+            // them.
+            ranks == 1 ? job.options.threads : 1);
       },
-      // Alone, rank 0 meshes on every thread it has; with other ranks it keeps one core for them.
-      ranks == 1 ? job.options.threads : 1); }, message);
+      message);
   if (code != 0) {  // alone; with other ranks a task failure has aborted the job already
     if (ranks > 1) abort_all(comm, message, code);  // anything else: do not leave them waiting
     std::fprintf(stderr, "%s\n", message.c_str());
@@ -237,7 +242,8 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   std::vector<VertexPiece> vertex_pieces;
   if (root) {
     VertexPiece boundary{0, model.sized.points};
-    for (std::size_t i = 0; i < boundary.geometry.size(); ++i) boundary.geometry[i] += origin[i % 3];
+    for (std::size_t i = 0; i < boundary.geometry.size(); ++i)
+      boundary.geometry[i] += origin[i % 3];
     vertex_pieces.push_back(std::move(boundary));
   }
   for (const auto& r : results) {
@@ -252,7 +258,8 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
     piece.velocity = r.velocity;
     tet_pieces.push_back(std::move(piece));
     VertexPiece vertices{place.first_vertex[r.id], r.interior_points};
-    for (std::size_t i = 0; i < vertices.geometry.size(); ++i) vertices.geometry[i] += origin[i % 3];
+    for (std::size_t i = 0; i < vertices.geometry.size(); ++i)
+      vertices.geometry[i] += origin[i % 3];
     vertex_pieces.push_back(std::move(vertices));
   }
 
@@ -331,9 +338,8 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
     code = attempt(
         [&] {
           if (job.write_h5) {
-            write_text(xdmf + tmp,
-                       puml_xdmf(std::filesystem::path(h5).filename().string(), place.tets,
-                                 place.vertices));
+            write_text(xdmf + tmp, puml_xdmf(std::filesystem::path(h5).filename().string(),
+                                             place.tets, place.vertices));
           }
           if (job.write_vtu) io::write_vtu(result.mesh, vtu + tmp);
         },
@@ -345,7 +351,8 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   rss.put(peak_rss_mb());
   const auto all_rss = gather(comm, kRoot, rss.take());
   if (root && code == 0) {
-    for (int r = 0; r < ranks; ++r) result.ranks[r].peak_rss_mb = ByteReader(all_rss[r]).get<double>();
+    for (int r = 0; r < ranks; ++r)
+      result.ranks[r].peak_rss_mb = ByteReader(all_rss[r]).get<double>();
     log.end(job.write_h5 ? h5 : vtu);
     result.stages = log.records();
     code = attempt(
@@ -354,11 +361,12 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
           std::vector<std::string> finals;
           if (job.write_h5) finals.insert(finals.end(), {h5, xdmf});
           if (job.write_vtu) finals.push_back(vtu);
-          finals.push_back(report);  // last: a report means the mesh files are complete
+          finals.push_back(report);     // last: a report means the mesh files are complete
           std::remove(report.c_str());  // an old report must not vouch for new mesh files
           for (const auto& f : finals) {
             if (std::rename((f + tmp).c_str(), f.c_str()) != 0) {
-              throw InputError("cannot rename " + f + tmp + " to " + f + ": " + std::strerror(errno));
+              throw InputError("cannot rename " + f + tmp + " to " + f + ": " +
+                               std::strerror(errno));
             }
           }
         },

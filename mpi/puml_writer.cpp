@@ -1,9 +1,8 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 #include "mpi/puml_writer.h"
 
-#include <hdf5.h>
-
 #include <fmt/format.h>
+#include <hdf5.h>
 
 #include <stdexcept>
 
@@ -99,8 +98,9 @@ void write_puml(MPI_Comm comm, const std::string& path, std::uint64_t total_tets
   Handle string_type(H5Tcopy(H5T_C_S1), H5Tclose, what);
   check(H5Tset_size(string_type, H5T_VARIABLE), what);
   Handle scalar(H5Screate(H5S_SCALAR), H5Sclose, what);
-  Handle attribute(H5Acreate2(file, "boundary-format", string_type, scalar, H5P_DEFAULT, H5P_DEFAULT),
-                   H5Aclose, what);
+  Handle attribute(
+      H5Acreate2(file, "boundary-format", string_type, scalar, H5P_DEFAULT, H5P_DEFAULT), H5Aclose,
+      what);
   const char* format = "i32";
   check(H5Awrite(attribute, string_type, &format), what);
 }

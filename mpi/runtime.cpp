@@ -3,9 +3,9 @@
 
 #include <chrono>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <limits>
-#include <cstdio>
 #include <thread>
 
 namespace seistet::mpi {
@@ -14,8 +14,9 @@ Environment::Environment(int* argc, char*** argv) {
   int provided = 0;
   MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);
   if (provided < MPI_THREAD_FUNNELED) {
-    std::fprintf(stderr, "warning: the MPI library does not allow threads beside MPI calls "
-                         "(MPI_THREAD_FUNNELED); seistet may misbehave\n");
+    std::fprintf(stderr,
+                 "warning: the MPI library does not allow threads beside MPI calls "
+                 "(MPI_THREAD_FUNNELED); seistet may misbehave\n");
   }
 }
 
@@ -56,8 +57,9 @@ std::vector<std::vector<std::uint8_t>> gather(MPI_Comm comm, int root,
                                               const std::vector<std::uint8_t>& bytes) {
   const int ranks = size(comm), me = rank(comm);
   if (bytes.size() > static_cast<std::size_t>(std::numeric_limits<int>::max())) {
-    abort_all(comm, "error: rank " + std::to_string(me) + " would send " +
-                        std::to_string(bytes.size() >> 20) + " MiB in one message, above MPI's 2 GiB",
+    abort_all(comm,
+              "error: rank " + std::to_string(me) + " would send " +
+                  std::to_string(bytes.size() >> 20) + " MiB in one message, above MPI's 2 GiB",
               3);
   }
   const int n = static_cast<int>(bytes.size());
@@ -70,15 +72,17 @@ std::vector<std::vector<std::uint8_t>> gather(MPI_Comm comm, int root,
     std::int64_t total = 0;
     for (const int c : counts) total += c;
     if (total > std::numeric_limits<int>::max()) {
-      abort_all(comm, "error: gathering " + std::to_string(total >> 20) +
-                          " MiB on rank 0 exceeds MPI's 2 GiB (--format vtu and --check are for "
-                          "small meshes)", 3);
+      abort_all(comm,
+                "error: gathering " + std::to_string(total >> 20) +
+                    " MiB on rank 0 exceeds MPI's 2 GiB (--format vtu and --check are for "
+                    "small meshes)",
+                3);
     }
     for (int r = 1; r < ranks; ++r) offsets[r] = offsets[r - 1] + counts[r - 1];
     all.resize(static_cast<std::size_t>(offsets.back()) + counts.back());
   }
-  MPI_Igatherv(bytes.data(), n, MPI_BYTE, all.data(), counts.data(), offsets.data(), MPI_BYTE,
-               root, comm, &request);
+  MPI_Igatherv(bytes.data(), n, MPI_BYTE, all.data(), counts.data(), offsets.data(), MPI_BYTE, root,
+               comm, &request);
   wait_politely(request);
   std::vector<std::vector<std::uint8_t>> out;
   for (int r = 0; r < static_cast<int>(counts.size()); ++r) {

@@ -153,8 +153,7 @@ std::vector<subdomain::SubdomainResult> schedule(MPI_Comm comm, int root,
                                                  int root_workers) {
   std::vector<subdomain::SubdomainResult> mine =
       rank(comm) == root ? serve(comm, order, make, run, root_workers) : work(comm, root, run);
-  std::sort(mine.begin(), mine.end(),
-            [](const auto& a, const auto& b) { return a.id < b.id; });
+  std::sort(mine.begin(), mine.end(), [](const auto& a, const auto& b) { return a.id < b.id; });
   return mine;
 }
 

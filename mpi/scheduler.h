@@ -20,8 +20,8 @@ using TaskRunner = std::function<subdomain::SubdomainResult(const subdomain::Sub
 
 /// Collective. The root hands out the subdomains of `order` (root only) one at a time: to
 /// `root_workers` threads of its own and to every other rank as each asks for work, so a rank
-/// busy with a large subdomain is not waited for. Each rank returns the results it made, sorted by id.
-/// A task that throws ends the whole job at once (abort_all, exit code 3) with one message
+/// busy with a large subdomain is not waited for. Each rank returns the results it made, sorted by
+/// id. A task that throws ends the whole job at once (abort_all, exit code 3) with one message
 /// naming the rank and the subdomain; nothing has been written by then. On a single rank the
 /// message is thrown as a MeshingError instead.
 std::vector<subdomain::SubdomainResult> schedule(MPI_Comm comm, int root,

@@ -159,8 +159,8 @@ SubdomainResult IsolatedMeshers::run(const SubdomainTask& task) {
   }
   if (child.pid < 0) child = start_child();
 
-  const std::string name = "subdomain " + std::to_string(task.id) + " (region " +
-                           std::to_string(task.region) + ")";
+  const std::string name =
+      "subdomain " + std::to_string(task.id) + " (region " + std::to_string(task.region) + ")";
   std::vector<std::uint8_t> reply;
   bool answered = false;
   try {
@@ -184,7 +184,8 @@ SubdomainResult IsolatedMeshers::run(const SubdomainTask& task) {
     idle_.push_back(child);
   }
   const auto outcome = static_cast<Outcome>(reply[0]);
-  if (outcome == Outcome::kInputError) throw InputError(std::string(reply.begin() + 1, reply.end()));
+  if (outcome == Outcome::kInputError)
+    throw InputError(std::string(reply.begin() + 1, reply.end()));
   if (outcome == Outcome::kMeshingError) {
     throw MeshingError(std::string(reply.begin() + 1, reply.end()));
   }

@@ -85,7 +85,8 @@ quality::QualityReport get_quality(ByteReader& r) {
   const auto regions = r.get_vector<std::int32_t>();
   const auto counts = r.get_vector<std::uint64_t>();
   if (regions.size() != counts.size()) throw std::runtime_error("quality buffer is inconsistent");
-  for (std::size_t i = 0; i < regions.size(); ++i) q.tets_per_region.emplace_back(regions[i], counts[i]);
+  for (std::size_t i = 0; i < regions.size(); ++i)
+    q.tets_per_region.emplace_back(regions[i], counts[i]);
   q.volume = r.get<double>();
   q.inverted_tets = r.get<std::uint64_t>();
   q.sliver_tets = r.get<std::uint64_t>();
@@ -167,7 +168,8 @@ SubdomainResult run_task(const SubdomainTask& task, const VolumeOptions& options
   result.boundary.assign(nt, 0);
   TetMesh local;  // for the quality report only
   local.coords = task.input.points;
-  local.coords.insert(local.coords.end(), result.interior_points.begin(), result.interior_points.end());
+  local.coords.insert(local.coords.end(), result.interior_points.begin(),
+                      result.interior_points.end());
   local.tets.assign(result.tets.begin(), result.tets.end());
   for (std::size_t t = 0; t < nt; ++t) {
     const std::uint32_t* v = &result.tets[4 * t];
@@ -184,7 +186,8 @@ SubdomainResult run_task(const SubdomainTask& task, const VolumeOptions& options
                           c2 = v[kPumlFaceVertices[f][2]];
       if (a >= nb || b >= nb || c2 >= nb) continue;
       const Face key = sorted_face(a, b, c2);
-      const auto it = std::lower_bound(tagged.begin(), tagged.end(), std::make_pair(key, std::uint8_t{0}));
+      const auto it =
+          std::lower_bound(tagged.begin(), tagged.end(), std::make_pair(key, std::uint8_t{0}));
       if (it != tagged.end() && it->first == key) {
         result.boundary[t] |= static_cast<std::int32_t>(it->second) << (8 * f);
       }

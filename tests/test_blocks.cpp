@@ -19,7 +19,8 @@ TEST(Blocks, ExplicitDivisionCutsEveryRegionAtTheSamePlanes) {
   ASSERT_EQ(seg.regions.size(), 3u);
   BlockOptions options;
   options.counts = {2, 1, 1};
-  const Blocks blocks = split_into_blocks(grid, seg, std::vector<double>(grid.node_count(), 1.0), options);
+  const Blocks blocks =
+      split_into_blocks(grid, seg, std::vector<double>(grid.node_count(), 1.0), options);
   ASSERT_EQ(blocks.blocks.size(), 6u);
   std::vector<double> volume(3, 0);
   std::vector<int> per_region(3, 0);
@@ -85,8 +86,10 @@ TEST(Blocks, AutomaticCutsBalanceTheCostAndStayAwayFromAnInterface) {
     for (std::int64_t iy = 0; iy < grid.ny; ++iy) {
       for (std::int64_t iz = 0; iz < grid.nz; ++iz) {
         if (seg.label[grid.index(ix, iy, iz)] != big) continue;
-        for (std::int64_t jx = std::max<std::int64_t>(0, ix - 3); jx <= std::min(grid.nx - 1, ix + 3); ++jx) {
-          EXPECT_EQ(seg.label[grid.index(jx, iy, iz)], big) << "cut node " << ix << "," << iy << "," << iz;
+        for (std::int64_t jx = std::max<std::int64_t>(0, ix - 3);
+             jx <= std::min(grid.nx - 1, ix + 3); ++jx) {
+          EXPECT_EQ(seg.label[grid.index(jx, iy, iz)], big)
+              << "cut node " << ix << "," << iy << "," << iz;
         }
       }
     }

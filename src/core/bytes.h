@@ -41,7 +41,8 @@ class ByteWriter {
 class ByteReader {
  public:
   ByteReader(const std::uint8_t* data, std::size_t size) : data_(data), size_(size) {}
-  explicit ByteReader(const std::vector<std::uint8_t>& bytes) : ByteReader(bytes.data(), bytes.size()) {}
+  explicit ByteReader(const std::vector<std::uint8_t>& bytes)
+      : ByteReader(bytes.data(), bytes.size()) {}
   explicit ByteReader(std::vector<std::uint8_t>&&) = delete;  // would read a destroyed buffer
 
   template <typename T>
