@@ -120,6 +120,8 @@ std::vector<subdomain::SubdomainResult> serve(MPI_Comm comm, const std::vector<s
     MPI_Send(task.data(), static_cast<int>(task.size()), MPI_BYTE, status.MPI_SOURCE, kTask, comm);
   }
   for (auto& w : workers) w.join();
+  // A worker may have failed after the loop's last look (its count reached zero just after).
+  if (!local_failure.empty()) fail(comm, local_failure);
   return mine;
 }
 

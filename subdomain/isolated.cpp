@@ -8,7 +8,6 @@
 
 #include <fcntl.h>
 #include <signal.h>
-#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -122,19 +121,19 @@ IsolatedMeshers::Child IsolatedMeshers::start_child() {
     ::close(down[1]);
     throw MeshingError("cannot start a mesher process: pipe failed");
   }
-  const pid_t parent = ::getpid();
   const pid_t pid = ::fork();
   if (pid < 0) {
     for (int fd : {down[0], down[1], up[0], up[1]}) ::close(fd);
     throw MeshingError(std::string("cannot start a mesher process: ") + std::strerror(errno));
   }
   if (pid == 0) {
-    // Die with the parent (an aborted rank must not leave TetGen running), and hold no
-    // inherited descriptor but the two pipe ends: other children's pipes would keep them from
-    // seeing the end of their input, and MPI's sockets would keep mpirun waiting.
-    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
-    if (::getppid() != parent) ::_exit(1);
+    // Hold no inherited descriptor but the two pipe ends: other children's pipes would keep
+    // them from seeing the end of their input, and MPI's sockets or the forwarded stdout and
+    // stderr would keep mpirun waiting for a child that outlives an aborted rank (it then ends
+    // after its task, when the reply finds the pipe closed). Errors travel in the reply.
     const int in = down[0], out = up[1];
+    const int null = ::open("/dev/null", O_RDWR);
+    for (const int fd : {0, 1, 2}) ::dup2(null, fd);
     const int low = std::min(in, out), high = std::max(in, out);
     ::close_range(3, low - 1, 0);
     ::close_range(low + 1, high - 1, 0);

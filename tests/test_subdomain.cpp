@@ -9,6 +9,7 @@
 #include <map>
 #include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "core/errors.h"
@@ -422,6 +423,14 @@ TEST(SubdomainTask, IsolatedRunsMatchAndATetGenCrashBecomesAMeshingError) {
     EXPECT_NE(std::string(e.what()).find("subdomain 3"), std::string::npos) << e.what();
   }
   EXPECT_EQ(meshers.run(task).tets, here.tets);  // a new child replaces the crashed one
+}
+
+TEST(SubdomainTask, AChildOutlivesTheThreadThatStartedIt) {
+  const SubdomainTask task = cube_task(2);
+  IsolatedMeshers meshers(VolumeOptions{});
+  std::vector<std::uint32_t> first;
+  std::thread([&] { first = meshers.run(task).tets; }).join();
+  EXPECT_EQ(meshers.run(task).tets, first);  // the idle child of the ended thread, reused
 }
 
 }  // namespace
