@@ -168,34 +168,34 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
     std::fprintf(stderr, "%s\n", message.c_str());
     return code;
   }
-  std::uint64_t my_tets = 0;
-  double my_seconds = 0;
-  ByteWriter counts;
+  // Per subdomain, for the numbering and the report: counts, seconds and the quality summary.
+  ByteWriter summaries;
   for (const auto& r : results) {
-    my_tets += r.tet_count();
-    my_seconds += r.seconds;
-    counts.put(r.id);
-    counts.put<std::uint64_t>(r.interior_count());
-    counts.put<std::uint64_t>(r.tet_count());
-    counts.put(r.seconds);
-    counts.put(r.quality.volume);
+    summaries.put(r.id);
+    summaries.put<std::uint64_t>(r.interior_count());
+    summaries.put<std::uint64_t>(r.tet_count());
+    summaries.put(r.seconds);
+    summaries.put_vector(subdomain::encode(r.quality));
   }
-  const auto all_counts = gather(comm, kRoot, counts.take());
+  const auto all_summaries = gather(comm, kRoot, summaries.take());
 
   // ---- merge: global numbering by exclusive scan in canonical order, placed on rank 0.
   MeshResult result;
+  std::vector<SubdomainSummary> subdomains;
+  std::vector<quality::QualityReport> reports;
   std::vector<std::uint8_t> placement_bytes;
   if (root) {
     const std::size_t n = model.inputs.size();
     std::vector<std::uint64_t> interior(n), tets(n);
-    result.subdomains.resize(n);
+    subdomains.resize(n);
+    reports.resize(n);
     result.ranks.resize(ranks);
     for (int r = 0; r < ranks; ++r) {
-      ByteReader reader(all_counts[r]);
+      ByteReader reader(all_summaries[r]);
       result.ranks[r].rank = r;
       while (!reader.at_end()) {
         const auto id = reader.get<std::uint32_t>();
-        SubdomainSummary& s = result.subdomains.at(id);
+        SubdomainSummary& s = subdomains.at(id);
         s.id = id;
         s.region = model.blocks.region[id];
         s.rank = r;
@@ -203,7 +203,8 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
         s.interior_vertices = interior[id] = reader.get<std::uint64_t>();
         s.tets = tets[id] = reader.get<std::uint64_t>();
         s.seconds = reader.get<double>();
-        s.volume = reader.get<double>();
+        reports[id] = subdomain::decode_quality(reader.get_vector<std::uint8_t>());
+        s.volume = reports[id].volume;
         ++result.ranks[r].subdomains;
         result.ranks[r].tets += s.tets;
         result.ranks[r].seconds += s.seconds;
@@ -217,12 +218,10 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
     w.put(model.sized.vertex_count() + total_interior);
     w.put(total_tets);
     placement_bytes = w.take();
-    std::uint64_t total = 0;
-    for (const auto& r : result.ranks) total += r.tets;
-    log.end(fmt::format("{} tets in {} subdomains on {} ranks", total, n, ranks));
+    log.end(fmt::format("{} tets in {} subdomains on {} ranks", total_tets, n, ranks));
     for (const auto& r : result.ranks) {
       std::string ids;
-      for (const auto& s : result.subdomains) {
+      for (const auto& s : subdomains) {
         if (s.rank == r.rank) ids += (ids.empty() ? "" : " ") + std::to_string(s.id);
       }
       std::fprintf(stderr, "  rank %d: %d subdomains (%s), %llu tets, %.1f s meshing\n", r.rank,
@@ -238,14 +237,14 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   place.vertices = placed.get<std::uint64_t>();
   place.tets = placed.get<std::uint64_t>();
 
+  // Rows of /geometry are in model coordinates.
+  const auto model_coordinates = [&](std::vector<double> local) {
+    for (std::size_t i = 0; i < local.size(); ++i) local[i] += origin[i % 3];
+    return local;
+  };
   std::vector<TetPiece> tet_pieces;
   std::vector<VertexPiece> vertex_pieces;
-  if (root) {
-    VertexPiece boundary{0, model.sized.points};
-    for (std::size_t i = 0; i < boundary.geometry.size(); ++i)
-      boundary.geometry[i] += origin[i % 3];
-    vertex_pieces.push_back(std::move(boundary));
-  }
+  if (root) vertex_pieces.push_back({0, model_coordinates(model.sized.points)});
   for (const auto& r : results) {
     TetPiece piece;
     piece.first_tet = place.first_tet[r.id];
@@ -257,20 +256,10 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
     piece.boundary = r.boundary;
     piece.velocity = r.velocity;
     tet_pieces.push_back(std::move(piece));
-    VertexPiece vertices{place.first_vertex[r.id], r.interior_points};
-    for (std::size_t i = 0; i < vertices.geometry.size(); ++i)
-      vertices.geometry[i] += origin[i % 3];
-    vertex_pieces.push_back(std::move(vertices));
+    vertex_pieces.push_back({place.first_vertex[r.id], model_coordinates(r.interior_points)});
   }
 
-  // Quality and the whole mesh (for VTU and --check only) are gathered on rank 0.
-  ByteWriter parts;
-  parts.put<std::uint64_t>(results.size());
-  for (const auto& r : results) {
-    parts.put(r.id);
-    parts.put_vector(subdomain::encode(r.quality));
-  }
-  const auto all_parts = gather(comm, kRoot, parts.take());
+  // The whole mesh (for VTU and --check only) is gathered on rank 0.
   const bool gather_mesh = job.write_vtu || job.options.check;
   std::vector<std::vector<std::uint8_t>> all_results;
   if (gather_mesh) {
@@ -282,18 +271,7 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   if (root) {
     code = attempt(
         [&] {
-          std::vector<quality::QualityReport> reports(model.inputs.size());
-          for (const auto& bytes : all_parts) {
-            ByteReader reader(bytes);
-            for (auto k = reader.get<std::uint64_t>(); k > 0; --k) {
-              const auto id = reader.get<std::uint32_t>();
-              reports.at(id) = subdomain::decode_quality(reader.get_vector<std::uint8_t>());
-            }
-          }
-          const auto subdomains = result.subdomains;
-          const auto rank_table = result.ranks;
           summarise(grid, model, subdomains, reports, place.vertices, result);
-          result.ranks = rank_table;
           if (gather_mesh) {
             std::vector<subdomain::SubdomainResult> every(model.inputs.size());
             for (const auto& bytes : all_results) {

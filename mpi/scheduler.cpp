@@ -86,8 +86,7 @@ std::vector<subdomain::SubdomainResult> serve(MPI_Comm comm, const std::vector<s
     if (!failed.empty()) {
       if (size(comm) > 1) fail(comm, failed);
       next = order.size();  // alone: no new task starts; the running ones end, then report
-      for (auto& w : workers) w.join();
-      fail(comm, failed);
+      break;
     }
     int flag = 0;
     MPI_Status status;
@@ -120,7 +119,7 @@ std::vector<subdomain::SubdomainResult> serve(MPI_Comm comm, const std::vector<s
     MPI_Send(task.data(), static_cast<int>(task.size()), MPI_BYTE, status.MPI_SOURCE, kTask, comm);
   }
   for (auto& w : workers) w.join();
-  // A worker may have failed after the loop's last look (its count reached zero just after).
+  // Also a failure after the loop's last look (the worker's count reached zero just after).
   if (!local_failure.empty()) fail(comm, local_failure);
   return mine;
 }

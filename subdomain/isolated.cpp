@@ -3,8 +3,8 @@
 // process give different meshes) and crashes instead of throwing on some of its error paths, so
 // TetGen runs in children, one call at a time each; a crash becomes a MeshingError naming the
 // subdomain. Children are kept for the next task: a child forked per task from a process that
-// holds the whole model meshed ~40 % slower (copy-on-write faults) and took ~0.2 s to fork and
-// tear down.
+// holds the whole model meshed slower (copy-on-write faults; 3.0 s instead of 2.2 s for the
+// largest seed task at 8 Hz) and took ~0.2 s more to fork and tear down.
 
 #include <fcntl.h>
 #include <signal.h>
