@@ -149,18 +149,25 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   // ---- volume: every rank, largest subdomains first.
   log.begin("volume");
   std::vector<subdomain::SubdomainResult> results;
-  subdomain::IsolatedMeshers meshers(job.options.volume);
+  // The root's children build its own tasks from their view of the prepared model.
+  subdomain::IsolatedMeshers meshers(job.options.volume,
+                                     [&](std::size_t s) { return make_task(grid, model, s); });
+  TaskHandlers tasks;
+  tasks.encode = [&](std::size_t s) { return subdomain::encode(make_task(grid, model, s)); };
+  tasks.run_local = [&](std::size_t s) {
+    maybe_inject_failure(static_cast<std::uint32_t>(s));
+    return meshers.run_local(s, model.blocks.region.at(s));
+  };
+  tasks.run_encoded = [&](const std::vector<std::uint8_t>& task) {
+    maybe_inject_failure(subdomain::encoded_task_header(task).first);
+    return meshers.run_encoded(task);
+  };
   code = attempt(
       [&] {
-        results = schedule(
-            comm, kRoot, model.order, [&](std::size_t s) { return make_task(grid, model, s); },
-            [&](const subdomain::SubdomainTask& task) {
-              maybe_inject_failure(task.id);
-              return meshers.run(task);
-            },
-            // Alone, rank 0 meshes on every thread it has; with other ranks it keeps one core for
-            // them.
-            ranks == 1 ? job.options.threads : 1);
+        results = schedule(comm, kRoot, model.order, tasks,
+                           // Alone, rank 0 meshes on every thread it has; with other ranks it keeps
+                           // one core for them.
+                           ranks == 1 ? job.options.threads : 1);
       },
       message);
   if (code != 0) {  // alone; with other ranks a task failure has aborted the job already

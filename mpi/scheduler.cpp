@@ -50,8 +50,7 @@ MPI_Status wait_for_message(MPI_Comm comm, int source) {
 }
 
 std::vector<subdomain::SubdomainResult> serve(MPI_Comm comm, const std::vector<std::size_t>& order,
-                                              const TaskMaker& make, const TaskRunner& run,
-                                              int root_workers) {
+                                              const TaskHandlers& tasks, int root_workers) {
   const int me = rank(comm);
   std::atomic<std::size_t> next{0};
   std::vector<subdomain::SubdomainResult> mine;
@@ -64,7 +63,7 @@ std::vector<subdomain::SubdomainResult> serve(MPI_Comm comm, const std::vector<s
     workers.emplace_back([&] {
       for (std::size_t k; (k = next.fetch_add(1)) < order.size();) {
         try {
-          subdomain::SubdomainResult result = run(make(order[k]));
+          subdomain::SubdomainResult result = tasks.run_local(order[k]);
           std::lock_guard<std::mutex> lock(mutex);
           mine.push_back(std::move(result));
         } catch (const std::exception& e) {
@@ -107,7 +106,7 @@ std::vector<subdomain::SubdomainResult> serve(MPI_Comm comm, const std::vector<s
     }
     std::vector<std::uint8_t> task;
     try {
-      task = subdomain::encode(make(order[k]));
+      task = tasks.encode(order[k]);
       if (task.size() > static_cast<std::size_t>(std::numeric_limits<int>::max())) {
         throw MeshingError("its task is " + std::to_string(task.size() >> 20) +
                            " MiB, above the 2 GiB of one MPI message: cut it into blocks "
@@ -124,7 +123,7 @@ std::vector<subdomain::SubdomainResult> serve(MPI_Comm comm, const std::vector<s
   return mine;
 }
 
-std::vector<subdomain::SubdomainResult> work(MPI_Comm comm, int root, const TaskRunner& run) {
+std::vector<subdomain::SubdomainResult> work(MPI_Comm comm, int root, const TaskHandlers& tasks) {
   const int me = rank(comm);
   std::vector<subdomain::SubdomainResult> mine;
   for (;;) {
@@ -134,9 +133,8 @@ std::vector<subdomain::SubdomainResult> work(MPI_Comm comm, int root, const Task
     if (status.MPI_TAG == kDone) return mine;
     std::size_t id = 0;
     try {
-      const subdomain::SubdomainTask task = subdomain::decode_task(bytes);
-      id = task.id;
-      mine.push_back(run(task));
+      id = subdomain::encoded_task_header(bytes).first;
+      mine.push_back(tasks.run_encoded(bytes));
     } catch (const std::exception& e) {
       const std::string text = failure(me, id, e.what());
       MPI_Send(text.data(), static_cast<int>(text.size()), MPI_BYTE, root, kFailed, comm);
@@ -150,10 +148,9 @@ std::vector<subdomain::SubdomainResult> work(MPI_Comm comm, int root, const Task
 
 std::vector<subdomain::SubdomainResult> schedule(MPI_Comm comm, int root,
                                                  const std::vector<std::size_t>& order,
-                                                 const TaskMaker& make, const TaskRunner& run,
-                                                 int root_workers) {
+                                                 const TaskHandlers& tasks, int root_workers) {
   std::vector<subdomain::SubdomainResult> mine =
-      rank(comm) == root ? serve(comm, order, make, run, root_workers) : work(comm, root, run);
+      rank(comm) == root ? serve(comm, order, tasks, root_workers) : work(comm, root, tasks);
   std::sort(mine.begin(), mine.end(), [](const auto& a, const auto& b) { return a.id < b.id; });
   return mine;
 }

@@ -12,11 +12,16 @@
 
 namespace seistet::mpi {
 
-/// Builds task s (root only; called from the root's main thread and its worker thread at once,
-/// so it must be thread-safe).
-using TaskMaker = std::function<subdomain::SubdomainTask(std::size_t s)>;
-/// Runs a task where it landed.
-using TaskRunner = std::function<subdomain::SubdomainResult(const subdomain::SubdomainTask&)>;
+/// How tasks are made and run. The root calls `encode` from its main thread while its own
+/// workers call `run_local`, so both must be thread-safe.
+struct TaskHandlers {
+  /// Root: task s as bytes for another rank (subdomain::encode of the task).
+  std::function<std::vector<std::uint8_t>(std::size_t s)> encode;
+  /// Root: meshes task s itself.
+  std::function<subdomain::SubdomainResult(std::size_t s)> run_local;
+  /// Other ranks: meshes a task as it arrived.
+  std::function<subdomain::SubdomainResult(const std::vector<std::uint8_t>& task)> run_encoded;
+};
 
 /// Collective. The root hands out the subdomains of `order` (root only) one at a time: to
 /// `root_workers` threads of its own and to every other rank as each asks for work, so a rank
@@ -26,7 +31,6 @@ using TaskRunner = std::function<subdomain::SubdomainResult(const subdomain::Sub
 /// message is thrown as a MeshingError instead.
 std::vector<subdomain::SubdomainResult> schedule(MPI_Comm comm, int root,
                                                  const std::vector<std::size_t>& order,
-                                                 const TaskMaker& make, const TaskRunner& run,
-                                                 int root_workers);
+                                                 const TaskHandlers& tasks, int root_workers);
 
 }  // namespace seistet::mpi

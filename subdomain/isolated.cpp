@@ -15,7 +15,9 @@
 #include <cerrno>
 #include <cstring>
 #include <new>
+#include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "core/bytes.h"
 #include "core/errors.h"
@@ -24,6 +26,8 @@
 namespace seistet::subdomain {
 namespace {
 
+/// What a request holds: an encoded task, or the index of a task the child builds itself.
+enum class Request : std::uint8_t { kEncodedTask = 0, kLocalTask = 1 };
 enum class Outcome : std::uint8_t { kResult = 0, kMeshingError = 1, kInputError = 2 };
 
 bool write_all(int fd, const std::uint8_t* data, std::size_t n) {
@@ -48,43 +52,54 @@ bool read_exactly(int fd, std::uint8_t* data, std::size_t n) {
   return true;
 }
 
-/// A message: its length (8 bytes) and its bytes.
-bool send_message(int fd, const std::vector<std::uint8_t>& bytes) {
-  const std::uint64_t n = bytes.size();
+/// A message: the length of its body (8 bytes), its kind (what the body is) and its body.
+bool send_message(int fd, std::uint8_t kind, const std::vector<std::uint8_t>& body) {
+  const std::uint64_t n = body.size();
   return write_all(fd, reinterpret_cast<const std::uint8_t*>(&n), sizeof n) &&
-         write_all(fd, bytes.data(), bytes.size());
+         write_all(fd, &kind, 1) && write_all(fd, body.data(), body.size());
 }
 
-bool receive_message(int fd, std::vector<std::uint8_t>& bytes) {
+bool receive_message(int fd, std::uint8_t& kind, std::vector<std::uint8_t>& body) {
   std::uint64_t n = 0;
   if (!read_exactly(fd, reinterpret_cast<std::uint8_t*>(&n), sizeof n)) return false;
-  bytes.resize(n);
-  return read_exactly(fd, bytes.data(), n);
+  if (!read_exactly(fd, &kind, 1)) return false;
+  body.resize(n);
+  return read_exactly(fd, body.data(), n);
+}
+
+/// The task a request stands for.
+SubdomainTask requested_task(Request kind, const std::vector<std::uint8_t>& body,
+                             const TaskSource& local) {
+  if (kind == Request::kEncodedTask) return decode_task(body);
+  ByteReader r(body);
+  return local(r.get<std::uint64_t>());
 }
 
 /// The child: meshes the tasks it is sent until its input closes, answering each with an outcome
 /// byte and the encoded result or the error message. Leaves with _exit, so none of the parent's
 /// exit handlers (MPI, static destructors) run here.
-[[noreturn]] void serve_tasks(int in, int out, const VolumeOptions& options) {
+[[noreturn]] void serve_tasks(int in, int out, const VolumeOptions& options,
+                              const TaskSource& local) {
+  std::uint8_t kind = 0;
   std::vector<std::uint8_t> request;
-  while (receive_message(in, request)) {
-    std::vector<std::uint8_t> reply(1, static_cast<std::uint8_t>(Outcome::kResult));
+  while (receive_message(in, kind, request)) {
+    Outcome outcome = Outcome::kResult;
+    std::vector<std::uint8_t> reply;
     std::string error;
     try {
-      const std::vector<std::uint8_t> result = encode(run_task(decode_task(request), options));
-      reply.insert(reply.end(), result.begin(), result.end());
+      reply = encode(run_task(requested_task(static_cast<Request>(kind), request, local), options));
     } catch (const InputError& e) {
-      reply[0] = static_cast<std::uint8_t>(Outcome::kInputError);
+      outcome = Outcome::kInputError;
       error = e.what();
     } catch (const std::bad_alloc&) {
-      reply[0] = static_cast<std::uint8_t>(Outcome::kMeshingError);
+      outcome = Outcome::kMeshingError;
       error = "out of memory";
     } catch (const std::exception& e) {
-      reply[0] = static_cast<std::uint8_t>(Outcome::kMeshingError);
+      outcome = Outcome::kMeshingError;
       error = e.what();
     }
-    reply.insert(reply.end(), error.begin(), error.end());
-    if (!send_message(out, reply)) break;
+    if (outcome != Outcome::kResult) reply.assign(error.begin(), error.end());
+    if (!send_message(out, static_cast<std::uint8_t>(outcome), reply)) break;
   }
   ::_exit(0);
 }
@@ -96,7 +111,8 @@ struct IsolatedMeshers::Child {
   int to_child = -1, from_child = -1;
 };
 
-IsolatedMeshers::IsolatedMeshers(const VolumeOptions& options) : options_(options) {
+IsolatedMeshers::IsolatedMeshers(const VolumeOptions& options, TaskSource local_tasks)
+    : options_(options), local_tasks_(std::move(local_tasks)) {
   // A child that died must not kill the parent when it writes the next task.
   ::signal(SIGPIPE, SIG_IGN);
 }
@@ -138,7 +154,7 @@ IsolatedMeshers::Child IsolatedMeshers::start_child() {
     ::close_range(3, low - 1, 0);
     ::close_range(low + 1, high - 1, 0);
     ::close_range(high + 1, ~0U, 0);
-    serve_tasks(in, out, options_);
+    serve_tasks(in, out, options_, local_tasks_);
   }
   ::close(down[0]);
   ::close(up[1]);
@@ -147,7 +163,24 @@ IsolatedMeshers::Child IsolatedMeshers::start_child() {
   return Child{pid, down[1], up[0]};
 }
 
-SubdomainResult IsolatedMeshers::run(const SubdomainTask& task) {
+SubdomainResult IsolatedMeshers::run_encoded(const std::vector<std::uint8_t>& task) {
+  const auto [id, region] = encoded_task_header(task);
+  return run_message(
+      static_cast<std::uint8_t>(Request::kEncodedTask), task,
+      "subdomain " + std::to_string(id) + " (region " + std::to_string(region) + ")");
+}
+
+SubdomainResult IsolatedMeshers::run_local(std::size_t s, std::int32_t region) {
+  if (!local_tasks_) throw std::logic_error("IsolatedMeshers::run_local without a task source");
+  ByteWriter index;
+  index.put<std::uint64_t>(s);
+  return run_message(static_cast<std::uint8_t>(Request::kLocalTask), index.take(),
+                     "subdomain " + std::to_string(s) + " (region " + std::to_string(region) + ")");
+}
+
+SubdomainResult IsolatedMeshers::run_message(std::uint8_t kind,
+                                             const std::vector<std::uint8_t>& body,
+                                             const std::string& name) {
   Child child;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -158,13 +191,12 @@ SubdomainResult IsolatedMeshers::run(const SubdomainTask& task) {
   }
   if (child.pid < 0) child = start_child();
 
-  const std::string name =
-      "subdomain " + std::to_string(task.id) + " (region " + std::to_string(task.region) + ")";
+  std::uint8_t outcome = 0;
   std::vector<std::uint8_t> reply;
   bool answered = false;
   try {
-    answered = send_message(child.to_child, encode(task)) &&
-               receive_message(child.from_child, reply) && !reply.empty();
+    answered = send_message(child.to_child, kind, body) &&
+               receive_message(child.from_child, outcome, reply);
   } catch (...) {  // out of memory here: the child's state is unknown, end it
     stop(child);
     throw;
@@ -182,13 +214,12 @@ SubdomainResult IsolatedMeshers::run(const SubdomainTask& task) {
     std::lock_guard<std::mutex> lock(mutex_);
     idle_.push_back(child);
   }
-  const auto outcome = static_cast<Outcome>(reply[0]);
-  if (outcome == Outcome::kInputError)
-    throw InputError(std::string(reply.begin() + 1, reply.end()));
-  if (outcome == Outcome::kMeshingError) {
-    throw MeshingError(std::string(reply.begin() + 1, reply.end()));
+  if (outcome == static_cast<std::uint8_t>(Outcome::kInputError)) {
+    throw InputError(std::string(reply.begin(), reply.end()));
   }
-  reply.erase(reply.begin());
+  if (outcome == static_cast<std::uint8_t>(Outcome::kMeshingError)) {
+    throw MeshingError(std::string(reply.begin(), reply.end()));
+  }
   return decode_result(reply);
 }
 

@@ -222,6 +222,12 @@ std::vector<std::uint8_t> encode(const SubdomainTask& task) {
   return w.take();
 }
 
+std::pair<std::uint32_t, std::int32_t> encoded_task_header(const std::vector<std::uint8_t>& bytes) {
+  ByteReader r(bytes);
+  const auto id = r.get<std::uint32_t>();
+  return {id, r.get<std::int32_t>()};
+}
+
 SubdomainTask decode_task(const std::vector<std::uint8_t>& bytes) {
   ByteReader r(bytes);
   SubdomainTask task;

@@ -13,10 +13,10 @@
 #include <vector>
 
 #include "core/errors.h"
+#include "cube_lattice.h"
 #include "interfaces/feature_curves.h"
 #include "interfaces/surface_remesh.h"
 #include "models/builtin_models.h"
-#include "cube_lattice.h"
 #include "subdomain/subdomain.h"
 #include "subdomain/task.h"
 
@@ -318,7 +318,8 @@ SubdomainTask cube_task(int n) {
   task.input = cube_surface(100, n);
   for (std::size_t f = 0; f < task.input.triangles.size() / 3; ++f) {
     bool top = true;
-    for (int k = 0; k < 3; ++k) top = top && task.input.points[3 * task.input.triangles[3 * f + k] + 2] == 0;
+    for (int k = 0; k < 3; ++k)
+      top = top && task.input.points[3 * task.input.triangles[3 * f + k] + 2] == 0;
     task.input.neighbour.push_back(top ? interfaces::kBoxZMin : interfaces::kBoxXMax);
   }
   Grid grid;
@@ -340,7 +341,8 @@ TEST(SubdomainTask, TagsEveryHullFaceInPumlOrderAndSamplesTheWindow) {
   EXPECT_EQ(r.boundary_ids, task.input.vertex_ids);
   EXPECT_EQ(r.quality.tets, r.tet_count());
   EXPECT_NEAR(r.quality.volume, 1e6, 1e-6);
-  const auto p = all_points(task.input, SubdomainMesh{5, r.boundary_ids.size(), r.interior_points, r.tets, 0});
+  const auto p =
+      all_points(task.input, SubdomainMesh{5, r.boundary_ids.size(), r.interior_points, r.tets, 0});
   std::map<Triple, int> uses;
   for (std::size_t t = 0; t < r.tet_count(); ++t) {
     EXPECT_GT(signed_volume(p, &r.tets[4 * t]), 0) << "tet " << t;
@@ -423,6 +425,28 @@ TEST(SubdomainTask, IsolatedRunsMatchAndATetGenCrashBecomesAMeshingError) {
     EXPECT_NE(std::string(e.what()).find("subdomain 3"), std::string::npos) << e.what();
   }
   EXPECT_EQ(meshers.run(task).tets, here.tets);  // a new child replaces the crashed one
+}
+
+TEST(SubdomainTask, ALocalTaskIsBuiltInTheChildAndMeshesLikeAnEncodedOne) {
+  const SubdomainTask task = cube_task(4);
+  SubdomainTask broken = task;  // a duplicated facet: TetGen crashes (see above)
+  broken.input.triangles.insert(broken.input.triangles.end(), task.input.triangles.begin(),
+                                task.input.triangles.begin() + 3);
+  broken.input.neighbour.push_back(broken.input.neighbour.front());
+  IsolatedMeshers meshers(VolumeOptions{}, [&](std::size_t s) { return s == 0 ? task : broken; });
+  const SubdomainResult local = meshers.run_local(0, task.region);
+  const SubdomainResult encoded = meshers.run_encoded(encode(task));
+  EXPECT_EQ(local.id, task.id);
+  EXPECT_EQ(local.tets, encoded.tets);
+  EXPECT_EQ(local.interior_points, encoded.interior_points);
+  EXPECT_EQ(local.boundary, encoded.boundary);
+  try {
+    meshers.run_local(1, 7);
+    ADD_FAILURE() << "no MeshingError";
+  } catch (const MeshingError& e) {
+    EXPECT_NE(std::string(e.what()).find("subdomain 1 (region 7)"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(IsolatedMeshers(VolumeOptions{}).run_local(0, 0), std::logic_error);
 }
 
 TEST(SubdomainTask, AChildOutlivesTheThreadThatStartedIt) {

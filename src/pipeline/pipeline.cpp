@@ -22,7 +22,8 @@ std::vector<double> expected_tets_per_node(const Grid& grid, const interfaces::S
   const double cell = grid.dx * grid.dy * grid.dz;
   const auto& h = size.node_sizes();
   std::vector<double> cost(h.size());
-  for (std::size_t i = 0; i < h.size(); ++i) cost[i] = 6 * std::sqrt(2.0) * cell / std::pow(h[i], 3.0);
+  for (std::size_t i = 0; i < h.size(); ++i)
+    cost[i] = 6 * std::sqrt(2.0) * cell / std::pow(h[i], 3.0);
   return cost;
 }
 
@@ -47,7 +48,8 @@ Straddling count_straddling(const TetMesh& mesh, const Grid& grid,
     for (int k = 0; k < 3; ++k) lo[k] = 1e300, hi[k] = -1e300;
     for (int c = 0; c < 4; ++c) {
       p[c] = &mesh.coords[3 * mesh.tets[4 * t + c]];
-      for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], p[c][k]), hi[k] = std::max(hi[k], p[c][k]);
+      for (int k = 0; k < 3; ++k)
+        lo[k] = std::min(lo[k], p[c][k]), hi[k] = std::max(hi[k], p[c][k]);
     }
     // Barycentric coordinates by the inverse of [p1-p0, p2-p0, p3-p0].
     double m[3][3];
@@ -85,8 +87,8 @@ Straddling count_straddling(const TetMesh& mesh, const Grid& grid,
           if (std::min({b[0], b[1], b[2], b[3]}) <= kMargin) continue;
           if (label[grid.index(ix, iy, iz)] == mesh.region[t]) continue;
           bool next_to_region = false;
-          constexpr int kSteps[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0},
-                                        {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+          constexpr int kSteps[6][3] = {{1, 0, 0},  {-1, 0, 0}, {0, 1, 0},
+                                        {0, -1, 0}, {0, 0, 1},  {0, 0, -1}};
           for (const auto& st : kSteps) {
             const std::int64_t jx = ix + st[0], jy = iy + st[1], jz = iz + st[2];
             if (jx < 0 || jy < 0 || jz < 0 || jx >= n[0] || jy >= n[1] || jz >= n[2]) continue;
@@ -235,7 +237,8 @@ void summarise(const Grid& grid, const PreparedModel& model,
   result.subdomains = subdomains;
   result.block_cuts = model.blocks.cuts;
   const double origin_of_axis[3] = {grid.ox, grid.oy, grid.oz};
-  for (auto& cut : result.block_cuts) cut.position += origin_of_axis[cut.axis];  // model coordinates
+  for (auto& cut : result.block_cuts)
+    cut.position += origin_of_axis[cut.axis];  // model coordinates
   result.surface = model.surface;
   result.fine_triangles = model.fine_triangles;
   result.sized_triangles = model.sized.triangle_count();
@@ -281,10 +284,10 @@ MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& lo
 
   log.begin("volume");
   std::vector<subdomain::SubdomainResult> results(model.inputs.size());
-  subdomain::IsolatedMeshers meshers(options.volume);
-  run_parallel(model.order, options.threads, [&](std::size_t s) {
-    results[s] = meshers.run(make_task(grid, model, s));
-  });
+  subdomain::IsolatedMeshers meshers(options.volume,
+                                     [&](std::size_t s) { return make_task(grid, model, s); });
+  run_parallel(model.order, options.threads,
+               [&](std::size_t s) { results[s] = meshers.run_local(s, model.blocks.region[s]); });
   std::size_t tet_count = 0;
   for (const auto& r : results) tet_count += r.tet_count();
   log.end(fmt::format("{} tets in {} subdomains", tet_count, results.size()));
@@ -313,16 +316,16 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
   using nlohmann::json;
   json j;
   j["model"] = model;
-  j["options"] = {{"fmax", o.size.fmax},
-                  {"epw", o.size.epw},
-                  {"hmin", o.size.hmin},
-                  {"hmax", std::isfinite(o.size.hmax) ? json(o.size.hmax) : json(nullptr)},
-                  {"grading", o.size.grading},
-                  {"jump", o.segmentation.jump},
-                  {"threads", o.threads},
-                  {"blocks", o.blocks.counts == std::array<int, 3>{0, 0, 0}
-                                 ? json("auto")
-                                 : json(o.blocks.counts)}};
+  j["options"] = {
+      {"fmax", o.size.fmax},
+      {"epw", o.size.epw},
+      {"hmin", o.size.hmin},
+      {"hmax", std::isfinite(o.size.hmax) ? json(o.size.hmax) : json(nullptr)},
+      {"grading", o.size.grading},
+      {"jump", o.segmentation.jump},
+      {"threads", o.threads},
+      {"blocks",
+       o.blocks.counts == std::array<int, 3>{0, 0, 0} ? json("auto") : json(o.blocks.counts)}};
   j["quality"] = json::parse(quality::to_json(r.quality));
   j["surfaces"] = {{"fine_triangles", r.fine_triangles},
                    {"sized_triangles", r.sized_triangles},
@@ -338,12 +341,12 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
                    {"edge_over_target_p95", r.surface.edge_ratio_p95}};
   if (o.check) {
     j["conformity"] = {{"ok", r.conformity.ok()},
-                     {"non_positive_tets", r.conformity.non_positive_tets},
-                     {"overshared_faces", r.conformity.overshared_faces},
-                     {"hull_faces", r.conformity.hull_faces},
-                     {"open_hull_edges", r.conformity.open_hull_edges},
-                     {"duplicate_vertices", r.conformity.duplicate_vertices},
-                     {"volume_m3", r.conformity.volume}};
+                       {"non_positive_tets", r.conformity.non_positive_tets},
+                       {"overshared_faces", r.conformity.overshared_faces},
+                       {"hull_faces", r.conformity.hull_faces},
+                       {"open_hull_edges", r.conformity.open_hull_edges},
+                       {"duplicate_vertices", r.conformity.duplicate_vertices},
+                       {"volume_m3", r.conformity.volume}};
   }
   if (r.straddling_tets >= 0) {
     j["interfaces_followed"] = {{"straddling_tets", r.straddling_tets},
