@@ -4,8 +4,8 @@
 // at target size (sized). Plain arrays with documented shapes.
 
 #include <array>
-#include <string>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "core/grid.h"
@@ -42,6 +42,7 @@ struct SurfaceNetsOptions {
   /// Taubin smoothing rounds (a shrinking and an inflating step each) of the dual vertices,
   /// each kept inside its grid cell.
   int smoothing_iterations = 8;
+  int threads = 1;  ///< threads for the grid passes (the complex does not depend on it)
 };
 
 /// Multi-label surface nets (Frisken 2022) on the labels padded by the box-face labels: one

@@ -4,12 +4,14 @@
 #include <cmath>
 #include <cstdint>
 #include <map>
+#include <numeric>
 #include <sstream>
 #include <string>
 #include <tuple>
 #include <vector>
 
 #include "core/errors.h"
+#include "core/parallel.h"
 #include "interfaces/interface_complex.h"
 
 namespace seistet::interfaces {
@@ -53,34 +55,59 @@ double crossing_fraction(std::int32_t a, std::int32_t b) {
   return 0.5;
 }
 
+/// Runs slab(iy) for iy = -1 .. ny-1 (a cell or node layer at y = iy) on `threads` threads and
+/// returns the results in iy order, so the outcome does not depend on the thread count.
+template <typename Slab>
+auto by_y_slab(std::int64_t ny, int threads, Slab slab) {
+  std::vector<decltype(slab(std::int64_t{0}))> results(static_cast<std::size_t>(ny + 1));
+  std::vector<std::size_t> order(results.size());
+  std::iota(order.begin(), order.end(), 0);
+  run_parallel(order, threads,
+               [&](std::size_t k) { results[k] = slab(static_cast<std::int64_t>(k) - 1); });
+  return results;
+}
+
 }  // namespace
 
 SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int32_t>& label,
                                     const SurfaceNetsOptions& options) {
   const PaddedLabels labels(grid, label);
-  // Cells are indexed by their lowest corner, -1 .. n-1 per axis.
-  const std::int64_t cx = grid.nx + 1, cy = grid.ny + 1, cz = grid.nz + 1;
-  auto cell_index = [&](std::int64_t ix, std::int64_t iy, std::int64_t iz) {
-    return static_cast<std::size_t>((iz + 1) + cz * ((ix + 1) + cx * (iy + 1)));
-  };
+  // Cells are named by their lowest corner, -1 .. n-1 per axis.
+  const std::int64_t cx = grid.nx + 1, cz = grid.nz + 1;
   const std::array<double, 3> spacing{grid.dx, grid.dy, grid.dz};
   const std::array<double, 3> extent = grid.extent();
-
-  SurfaceComplex out;
-  std::vector<std::uint32_t> cell_vertex(static_cast<std::size_t>(cx * cy * cz), kNoVertex);
-  std::vector<std::array<std::int64_t, 3>> vertex_cell;
+  // Corner c of a cell is node (ix + (c & 1), iy + (c >> 1 & 1), iz + (c >> 2 & 1)).
+  const std::int64_t stride_x = grid.nz, stride_y = grid.nz * grid.nx;
+  const std::array<std::int64_t, 8> corner_offset{
+      0, stride_x,     stride_y,     stride_x + stride_y,
+      1, 1 + stride_x, 1 + stride_y, 1 + stride_x + stride_y};
+  auto cell_corners = [&](std::int64_t ix, std::int64_t iy, std::int64_t iz,
+                          std::array<std::int32_t, 8>& corner) {
+    if (ix >= 0 && iy >= 0 && iz >= 0 && ix + 1 < grid.nx && iy + 1 < grid.ny &&
+        iz + 1 < grid.nz) {  // all corners inside: no padding
+      const std::int32_t* base = label.data() + grid.index(ix, iy, iz);
+      for (int c = 0; c < 8; ++c) corner[c] = base[corner_offset[c]];
+    } else {
+      for (int c = 0; c < 8; ++c) {
+        corner[c] = labels.at(ix + (c & 1), iy + ((c >> 1) & 1), iz + ((c >> 2) & 1));
+      }
+    }
+  };
 
   // Pass 1: a vertex in every cell with a surface-making label pair on one of its edges, placed at
   // the mean of those crossings.
-  for (std::int64_t iy = -1; iy < grid.ny; ++iy) {
+  struct CellVertex {
+    std::array<std::int64_t, 3> cell;
+    std::array<double, 3> at;
+  };
+  const auto vertex_slabs = by_y_slab(grid.ny, options.threads, [&](std::int64_t iy) {
+    std::vector<CellVertex> found;
+    std::array<std::int32_t, 8> corner;
     for (std::int64_t ix = -1; ix < grid.nx; ++ix) {
       for (std::int64_t iz = -1; iz < grid.nz; ++iz) {
-        std::array<std::int32_t, 8> corner;
+        cell_corners(ix, iy, iz, corner);
         bool uniform = true;
-        for (int c = 0; c < 8; ++c) {
-          corner[c] = labels.at(ix + (c & 1), iy + ((c >> 1) & 1), iz + ((c >> 2) & 1));
-          uniform = uniform && corner[c] == corner[0];
-        }
+        for (int c = 1; c < 8; ++c) uniform = uniform && corner[c] == corner[0];
         if (uniform) continue;
         std::array<double, 3> sum{0, 0, 0};
         int crossings = 0;
@@ -99,23 +126,62 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
           }
         }
         if (crossings == 0) continue;
-        cell_vertex[cell_index(ix, iy, iz)] = static_cast<std::uint32_t>(vertex_cell.size());
-        vertex_cell.push_back({ix, iy, iz});
-        for (int k = 0; k < 3; ++k) {
-          out.points.push_back(std::clamp(sum[k] / crossings, 0.0, extent[k]));
-        }
+        CellVertex v{{ix, iy, iz}, {}};
+        for (int k = 0; k < 3; ++k) v.at[k] = std::clamp(sum[k] / crossings, 0.0, extent[k]);
+        found.push_back(v);
       }
     }
+    return found;
+  });
+  SurfaceComplex out;
+  std::vector<std::array<std::int64_t, 3>> vertex_cell;
+  std::vector<std::uint32_t> first_vertex_of_slab;  // vertex ids run in cell order
+  std::size_t vertex_count = 0;
+  for (const auto& slab : vertex_slabs) {
+    first_vertex_of_slab.push_back(static_cast<std::uint32_t>(vertex_count));
+    vertex_count += slab.size();
   }
-  if (vertex_cell.size() >= kNoVertex) throw MeshingError("interface complex: too many vertices");
+  if (vertex_count >= kNoVertex) throw MeshingError("interface complex: too many vertices");
+  out.points.reserve(3 * vertex_count);
+  vertex_cell.reserve(vertex_count);
+  for (const auto& slab : vertex_slabs) {
+    for (const CellVertex& v : slab) {
+      vertex_cell.push_back(v.cell);
+      out.points.insert(out.points.end(), v.at.begin(), v.at.end());
+    }
+  }
+  // The vertex of each cell (x, z) of the cell layer at y = iy, kNoVertex where none.
+  auto layer_vertices = [&](std::int64_t iy) {
+    std::vector<std::uint32_t> map(static_cast<std::size_t>(cx * cz), kNoVertex);
+    const std::size_t k = static_cast<std::size_t>(iy + 1);
+    for (std::size_t j = 0; j < vertex_slabs[k].size(); ++j) {
+      const auto& cell = vertex_slabs[k][j].cell;
+      map[static_cast<std::size_t>((cell[2] + 1) + cz * (cell[0] + 1))] =
+          first_vertex_of_slab[k] + static_cast<std::uint32_t>(j);
+    }
+    return map;
+  };
 
   // Pass 2: one quad per node edge with a surface-making label change, counter-clockwise about
   // the edge direction, then flipped so that its normal points from `below` into `above`.
-  for (std::int64_t iy = -1; iy < grid.ny; ++iy) {
+  struct Triangles {
+    std::vector<std::uint32_t> corners;
+    std::vector<SidePair> sides;
+  };
+  const auto triangle_slabs = by_y_slab(grid.ny, options.threads, [&](std::int64_t iy) {
+    Triangles found;
+    // The quads around node edges at y = iy use the cells of layers iy - 1 and iy.
+    const std::vector<std::uint32_t> layer_below =
+        iy >= 0 ? layer_vertices(iy - 1) : std::vector<std::uint32_t>();
+    const std::vector<std::uint32_t> layer = layer_vertices(iy);
     for (std::int64_t ix = -1; ix < grid.nx; ++ix) {
       for (std::int64_t iz = -1; iz < grid.nz; ++iz) {
         const std::array<std::int64_t, 3> p{ix, iy, iz};
-        const std::int32_t lp = labels.at(ix, iy, iz);
+        // A node with all three next nodes inside reads them without padding.
+        const bool interior = ix >= 0 && iy >= 0 && iz >= 0 && ix + 1 < grid.nx &&
+                              iy + 1 < grid.ny && iz + 1 < grid.nz;
+        const std::int32_t* node_label = interior ? label.data() + grid.index(ix, iy, iz) : nullptr;
+        const std::int32_t lp = interior ? *node_label : labels.at(ix, iy, iz);
         for (int axis = 0; axis < 3; ++axis) {
           const int ia = (axis + 1) % 3, ja = (axis + 2) % 3;
           // The four cells around the edge must exist: the other coordinates inside the grid.
@@ -124,7 +190,8 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
           std::array<std::int64_t, 3> q = p;
           ++q[axis];
           if (q[axis] > n[axis]) continue;
-          const std::int32_t lq = labels.at(q[0], q[1], q[2]);
+          const std::int32_t lq =
+              interior ? node_label[corner_offset[1 << axis]] : labels.at(q[0], q[1], q[2]);
           if (!makes_surface(lp, lq)) continue;
           std::array<std::uint32_t, 4> quad;
           constexpr int kOffsets[4][2] = {{-1, -1}, {0, -1}, {0, 0}, {-1, 0}};
@@ -132,7 +199,8 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
             std::array<std::int64_t, 3> c = p;
             c[ia] += kOffsets[k][0];
             c[ja] += kOffsets[k][1];
-            quad[k] = cell_vertex[cell_index(c[0], c[1], c[2])];
+            const auto& map = c[1] == iy ? layer : layer_below;
+            quad[k] = map[static_cast<std::size_t>((c[2] + 1) + cz * (c[0] + 1))];
           }
           SidePair sides{std::min(lp, lq), std::max(lp, lq)};
           if (lp != sides.below) std::swap(quad[1], quad[3]);
@@ -146,82 +214,130 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
             return s;
           };
           if (dist2(quad[0], quad[2]) <= dist2(quad[1], quad[3])) {
-            out.triangles.insert(out.triangles.end(), {quad[0], quad[1], quad[2]});
-            out.triangles.insert(out.triangles.end(), {quad[0], quad[2], quad[3]});
+            found.corners.insert(found.corners.end(), {quad[0], quad[1], quad[2]});
+            found.corners.insert(found.corners.end(), {quad[0], quad[2], quad[3]});
           } else {
-            out.triangles.insert(out.triangles.end(), {quad[0], quad[1], quad[3]});
-            out.triangles.insert(out.triangles.end(), {quad[1], quad[2], quad[3]});
+            found.corners.insert(found.corners.end(), {quad[0], quad[1], quad[3]});
+            found.corners.insert(found.corners.end(), {quad[1], quad[2], quad[3]});
           }
-          out.sides.push_back(sides);
-          out.sides.push_back(sides);
+          found.sides.insert(found.sides.end(), {sides, sides});
         }
       }
     }
+    return found;
+  });
+  for (const Triangles& slab : triangle_slabs) {
+    out.triangles.insert(out.triangles.end(), slab.corners.begin(), slab.corners.end());
+    out.sides.insert(out.sides.end(), slab.sides.begin(), slab.sides.end());
   }
-  cell_vertex = {};
 
   // Relaxation. A vertex on one SidePair moves toward the mean of its neighbours; a vertex on a
   // feature curve (exactly two feature neighbours) toward the mean of those; others stay. Each
   // stays inside its cell (which also keeps box-face vertices on their face).
   const std::size_t nv = vertex_cell.size();
   const auto features = feature_edges(out);
-  std::vector<std::vector<std::uint32_t>> feature_nbrs(nv);
+  std::vector<std::uint8_t> feature_degree(nv, 0);
   for (const auto& e : features) {
-    feature_nbrs[e[0]].push_back(e[1]);
-    feature_nbrs[e[1]].push_back(e[0]);
+    for (const std::uint32_t v : e) feature_degree[v] = std::min(feature_degree[v] + 1, 3);
   }
-  std::vector<std::vector<std::uint32_t>> surface_nbrs(nv);
-  for (std::size_t t = 0; t < out.triangle_count(); ++t) {
-    for (int k = 0; k < 3; ++k) {
-      const std::uint32_t a = out.triangles[3 * t + k], b = out.triangles[3 * t + (k + 1) % 3];
-      surface_nbrs[a].push_back(b);
-      surface_nbrs[b].push_back(a);
+  // Each vertex's smoothing neighbours (compressed rows, sorted, unique): its curve neighbours
+  // when it is on a curve, else its surface neighbours.
+  std::vector<std::size_t> first_link(nv + 1, 0);  // v's neighbours: [first[v], first[v + 1])
+  std::vector<std::uint32_t> links;
+  auto for_each_link = [&](auto emit) {
+    for (const auto& e : features) {
+      emit(e[0], e[1]);
+      emit(e[1], e[0]);
+    }
+    for (std::size_t t = 0; t < out.triangle_count(); ++t) {
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t a = out.triangles[3 * t + k], b = out.triangles[3 * t + (k + 1) % 3];
+        if (feature_degree[a] == 0) emit(a, b);
+        if (feature_degree[b] == 0) emit(b, a);
+      }
+    }
+  };
+  for_each_link([&](std::uint32_t from, std::uint32_t) { ++first_link[from + 1]; });
+  std::partial_sum(first_link.begin(), first_link.end(), first_link.begin());
+  links.resize(first_link[nv]);
+  {
+    std::vector<std::size_t> fill(first_link.begin(), first_link.end() - 1);
+    for_each_link([&](std::uint32_t from, std::uint32_t to) { links[fill[from]++] = to; });
+  }
+  std::size_t kept = 0;  // sort and deduplicate each row, compacting in place
+  for (std::size_t v = 0; v < nv; ++v) {
+    const auto row = links.begin() + static_cast<std::ptrdiff_t>(first_link[v]);
+    const auto row_end = links.begin() + static_cast<std::ptrdiff_t>(first_link[v + 1]);
+    std::sort(row, row_end);
+    first_link[v] = kept;
+    for (auto it = row; it != row_end; ++it) {
+      if (kept == first_link[v] || links[kept - 1] != *it) links[kept++] = *it;
     }
   }
-  for (auto& list : surface_nbrs) {
-    std::sort(list.begin(), list.end());
-    list.erase(std::unique(list.begin(), list.end()), list.end());
-  }
+  first_link[nv] = kept;
+  links.resize(kept);
   // Taubin's lambda/mu steps: smooth the staircase without shrinking curved interfaces.
   constexpr double kLambda = 0.6, kMu = -0.63;
+  constexpr std::size_t kChunk = 1 << 14;
+  std::vector<std::size_t> chunks((nv + kChunk - 1) / kChunk);
+  std::iota(chunks.begin(), chunks.end(), 0);
   std::vector<double> next(out.points.size());
   for (int it = 0; it < 2 * options.smoothing_iterations; ++it) {
     const double factor = it % 2 == 0 ? kLambda : kMu;
-    for (std::size_t v = 0; v < nv; ++v) {
-      const std::vector<std::uint32_t>* nbrs = nullptr;
-      if (feature_nbrs[v].empty()) {
-        nbrs = &surface_nbrs[v];
-      } else if (feature_nbrs[v].size() == 2) {
-        nbrs = &feature_nbrs[v];
-      }
-      for (int k = 0; k < 3; ++k) {
-        double target = out.points[3 * v + k];
-        if (nbrs && !nbrs->empty()) {
-          double s = 0;
-          for (std::uint32_t w : *nbrs) s += out.points[3 * w + k];
-          target += factor * (s / nbrs->size() - target);
+    run_parallel(chunks, options.threads, [&](std::size_t chunk) {
+      for (std::size_t v = chunk * kChunk; v < std::min(nv, (chunk + 1) * kChunk); ++v) {
+        // Corners (three or more curve neighbours, or one) stay.
+        const bool moves = feature_degree[v] == 0 || feature_degree[v] == 2;
+        for (int k = 0; k < 3; ++k) {
+          double target = out.points[3 * v + k];
+          if (moves && first_link[v + 1] > first_link[v]) {
+            double sum = 0;
+            for (std::size_t l = first_link[v]; l < first_link[v + 1]; ++l) {
+              sum += out.points[3 * links[l] + k];
+            }
+            target +=
+                factor * (sum / static_cast<double>(first_link[v + 1] - first_link[v]) - target);
+          }
+          const double lo = std::max(0.0, vertex_cell[v][k] * spacing[k]);
+          const double hi = std::min(extent[k], (vertex_cell[v][k] + 1) * spacing[k]);
+          next[3 * v + k] = std::clamp(target, lo, hi);
         }
-        const double lo = std::max(0.0, vertex_cell[v][k] * spacing[k]);
-        const double hi = std::min(extent[k], (vertex_cell[v][k] + 1) * spacing[k]);
-        next[3 * v + k] = std::clamp(target, lo, hi);
       }
-    }
+    });
     out.points.swap(next);
   }
   return out;
 }
 
 std::vector<FeatureEdge> classify_feature_edges(const SurfaceComplex& complex) {
-  // (edge, side pair) for every triangle edge; an edge is a feature when its records disagree.
+  // Both ends of a feature edge touch triangles of several SidePairs: only edges between such
+  // "mixed" vertices (a few percent) need sorting.
+  const std::size_t nv = complex.vertex_count();
+  enum : std::uint8_t { kUnseen, kOnePair, kMixed };
+  std::vector<std::uint8_t> state(nv, kUnseen);
+  std::vector<SidePair> first_pair(nv);
+  for (std::size_t t = 0; t < complex.triangle_count(); ++t) {
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t v = complex.triangles[3 * t + k];
+      if (state[v] == kUnseen) {
+        state[v] = kOnePair;
+        first_pair[v] = complex.sides[t];
+      } else if (state[v] == kOnePair && !(first_pair[v] == complex.sides[t])) {
+        state[v] = kMixed;
+      }
+    }
+  }
+  // (edge, side pair) for every such triangle edge; an edge is a feature when its records
+  // disagree.
   struct EdgeRecord {
     std::uint32_t a, b;
     SidePair sides;
   };
   std::vector<EdgeRecord> records;
-  records.reserve(complex.triangles.size());
   for (std::size_t t = 0; t < complex.triangle_count(); ++t) {
     for (int k = 0; k < 3; ++k) {
       std::uint32_t a = complex.triangles[3 * t + k], b = complex.triangles[3 * t + (k + 1) % 3];
+      if (state[a] != kMixed || state[b] != kMixed) continue;
       if (a > b) std::swap(a, b);
       records.push_back({a, b, complex.sides[t]});
     }
@@ -275,16 +391,16 @@ std::string check_region_shells(const SurfaceComplex& complex, std::int32_t regi
   for (std::size_t i = 0; i < directed.size(); ++i) {
     if (i + 1 < directed.size() && directed[i] == directed[i + 1]) {
       std::ostringstream msg;
-      msg << "region " << std::get<0>(directed[i]) << ": edge " << std::get<1>(directed[i])
-          << "->" << std::get<2>(directed[i]) << " used twice in one direction";
+      msg << "region " << std::get<0>(directed[i]) << ": edge " << std::get<1>(directed[i]) << "->"
+          << std::get<2>(directed[i]) << " used twice in one direction";
       return msg.str();
     }
-    const auto reverse =
-        std::make_tuple(std::get<0>(directed[i]), std::get<2>(directed[i]), std::get<1>(directed[i]));
+    const auto reverse = std::make_tuple(std::get<0>(directed[i]), std::get<2>(directed[i]),
+                                         std::get<1>(directed[i]));
     if (!std::binary_search(directed.begin(), directed.end(), reverse)) {
       std::ostringstream msg;
-      msg << "region " << std::get<0>(directed[i]) << ": edge " << std::get<1>(directed[i])
-          << "->" << std::get<2>(directed[i]) << " has no opposite (open shell)";
+      msg << "region " << std::get<0>(directed[i]) << ": edge " << std::get<1>(directed[i]) << "->"
+          << std::get<2>(directed[i]) << " has no opposite (open shell)";
       return msg.str();
     }
   }

@@ -34,8 +34,10 @@ using Primitive = CGAL::AABB_triangle_primitive<Kernel, TriangleList::const_iter
 using AabbTree = CGAL::AABB_tree<CGAL::AABB_traits<Kernel, Primitive>>;
 
 constexpr std::uint32_t kNoFineVertex = 0xffffffffu;
-/// Collapses and moves that would leave a triangle with a smaller angle are refused.
-constexpr double kMinCollapseAngleDeg = 12.0;
+/// Collapses and moves that would leave a triangle with a smaller angle (12 deg) are refused.
+const double kMinCollapseAngleCos = std::cos(12.0 * M_PI / 180.0);
+/// Valence flips may not make a triangle's smallest angle drop below 20 deg.
+const double kMinValenceFlipAngleCos = std::cos(20.0 * M_PI / 180.0);
 
 /// Everything a patch needs that is shared by all patches (read-only).
 struct SharedInput {
@@ -49,17 +51,21 @@ struct SharedInput {
   std::array<double, 3> box_extent;  ///< the domain box is [0, extent]
 };
 
-/// Smallest angle of triangle (a, b, c), degrees: the one opposite the shortest edge.
-double min_angle_deg(const Point& a, const Point& b, const Point& c) {
+/// Cosine of the smallest angle of triangle (a, b, c), the one opposite the shortest edge; 1
+/// for a degenerate triangle. Remeshing decisions compare these (a larger cosine is a smaller
+/// angle): an acos per candidate cost 15 % of the surface stage.
+double min_angle_cos(const Point& a, const Point& b, const Point& c) {
   const double ab = CGAL::squared_distance(a, b), bc = CGAL::squared_distance(b, c),
                ca = CGAL::squared_distance(c, a);
   double opposite = ab, s1 = bc, s2 = ca;
   if (bc < opposite) opposite = bc, s1 = ab, s2 = ca;
   if (ca < opposite) opposite = ca, s1 = ab, s2 = bc;
   const double denom = 2 * std::sqrt(s1 * s2);
-  if (!(denom > 0)) return 0;
-  return std::acos(std::clamp((s1 + s2 - opposite) / denom, -1.0, 1.0)) * (180.0 / M_PI);
+  if (!(denom > 0)) return 1;
+  return std::clamp((s1 + s2 - opposite) / denom, -1.0, 1.0);
 }
+
+double degrees_of(double cosine) { return std::acos(cosine) * (180.0 / M_PI); }
 
 /// The remeshed triangles of one patch. Each corner is (true, fine curve vertex) or (false,
 /// index into `points`, the patch's own vertices).
@@ -160,10 +166,12 @@ class PatchRemesher {
           int shared = 0;
           for (int a = 0; a < 3; ++a) {
             for (int b = 0; b < 3; ++b) {
-              shared += fine.triangles[3 * tris[list[i]] + a] == fine.triangles[3 * tris[list[j]] + b];
+              shared +=
+                  fine.triangles[3 * tris[list[i]] + a] == fine.triangles[3 * tris[list[j]] + b];
             }
           }
-          if (shared >= 2) parent[find(static_cast<std::uint32_t>(i))] = find(static_cast<std::uint32_t>(j));
+          if (shared >= 2)
+            parent[find(static_cast<std::uint32_t>(i))] = find(static_cast<std::uint32_t>(j));
         }
       }
       fan_vertex.clear();
@@ -190,9 +198,9 @@ class PatchRemesher {
     for (std::size_t t = 0; t < tris.size(); ++t) {
       const auto& c = corner_vertex[t];
       if (mesh_.add_face(c[0], c[1], c[2]) == Mesh::null_face()) {
-        throw MeshingError("surface remeshing: patch between " + std::to_string(fine.sides[tris[t]].below) +
-                           " and " + std::to_string(fine.sides[tris[t]].above) +
-                           " is not a manifold surface");
+        throw MeshingError(
+            "surface remeshing: patch between " + std::to_string(fine.sides[tris[t]].below) +
+            " and " + std::to_string(fine.sides[tris[t]].above) + " is not a manifold surface");
       }
     }
     // The fine patch, for projecting moved vertices back onto it.
@@ -260,13 +268,20 @@ class PatchRemesher {
   /// The box plane (axis * 2 + side) a box-face patch lies in, or -1.
   static int box_plane_of(SidePair sides) {
     switch (sides.below) {
-      case kBoxXMin: return 0;
-      case kBoxXMax: return 1;
-      case kBoxYMin: return 2;
-      case kBoxYMax: return 3;
-      case kBoxZMin: return 4;
-      case kBoxZMax: return 5;
-      default: return -1;
+      case kBoxXMin:
+        return 0;
+      case kBoxXMax:
+        return 1;
+      case kBoxYMin:
+        return 2;
+      case kBoxYMax:
+        return 3;
+      case kBoxZMin:
+        return 4;
+      case kBoxZMax:
+        return 5;
+      default:
+        return -1;
     }
   }
 
@@ -283,14 +298,12 @@ class PatchRemesher {
       }
     }
     using Entry = std::pair<std::uint32_t, std::uint32_t>;
-    const auto ra = std::equal_range(in_.vertex_curves.begin(), in_.vertex_curves.end(),
-                                     Entry{fine_id_[a], 0}, [](const Entry& x, const Entry& y) {
-                                       return x.first < y.first;
-                                     });
-    const auto rb = std::equal_range(in_.vertex_curves.begin(), in_.vertex_curves.end(),
-                                     Entry{fine_id_[b], 0}, [](const Entry& x, const Entry& y) {
-                                       return x.first < y.first;
-                                     });
+    const auto ra =
+        std::equal_range(in_.vertex_curves.begin(), in_.vertex_curves.end(), Entry{fine_id_[a], 0},
+                         [](const Entry& x, const Entry& y) { return x.first < y.first; });
+    const auto rb =
+        std::equal_range(in_.vertex_curves.begin(), in_.vertex_curves.end(), Entry{fine_id_[b], 0},
+                         [](const Entry& x, const Entry& y) { return x.first < y.first; });
     for (auto i = ra.first; i != ra.second; ++i) {
       for (auto j = rb.first; j != rb.second; ++j) {
         if (i->second == j->second) return true;
@@ -309,13 +322,13 @@ class PatchRemesher {
   }
 
   double length(EdgeIndex e) const {
-    return std::sqrt(CGAL::squared_distance(mesh_.point(mesh_.vertex(e, 0)),
-                                            mesh_.point(mesh_.vertex(e, 1))));
+    return std::sqrt(
+        CGAL::squared_distance(mesh_.point(mesh_.vertex(e, 0)), mesh_.point(mesh_.vertex(e, 1))));
   }
 
   double target(EdgeIndex e) const {
-    return target_at(in_.size, CGAL::midpoint(mesh_.point(mesh_.vertex(e, 0)),
-                                              mesh_.point(mesh_.vertex(e, 1))));
+    return target_at(
+        in_.size, CGAL::midpoint(mesh_.point(mesh_.vertex(e, 0)), mesh_.point(mesh_.vertex(e, 1))));
   }
 
   Vector face_normal(FaceIndex f, VertexIndex moved, const Point& at) const {
@@ -341,8 +354,9 @@ class PatchRemesher {
       if (!(la > 1e-12 * (lb + 1.0))) return false;
       if (before * after < cos_max_turn_ * la * lb) return false;
       if (guard_angles) {
-        const double angle_after = face_min_angle(f, v, to);
-        if (angle_after < kMinCollapseAngleDeg && angle_after < face_min_angle(f, v, mesh_.point(v))) {
+        const double cos_after = face_min_angle_cos(f, v, to);
+        if (cos_after > kMinCollapseAngleCos &&
+            cos_after > face_min_angle_cos(f, v, mesh_.point(v))) {
           return false;
         }
       }
@@ -350,13 +364,13 @@ class PatchRemesher {
     return true;
   }
 
-  double face_min_angle(FaceIndex f, VertexIndex moved, const Point& at) const {
+  double face_min_angle_cos(FaceIndex f, VertexIndex moved, const Point& at) const {
     Point p[3];
     int k = 0;
     for (VertexIndex v : mesh_.vertices_around_face(mesh_.halfedge(f))) {
       p[k++] = v == moved ? at : mesh_.point(v);
     }
-    return min_angle_deg(p[0], p[1], p[2]);
+    return min_angle_cos(p[0], p[1], p[2]);
   }
 
   /// Collapses edge (from -> to): `from` disappears, `to` keeps its position and properties.
@@ -368,23 +382,24 @@ class PatchRemesher {
     const Point target_point = mesh_.point(to);
     for (HalfedgeIndex out : CGAL::halfedges_around_source(from, mesh_)) {
       const VertexIndex w = mesh_.target(out);
-      if (w == to || is_constrained(mesh_.edge(out))) continue;  // constrained: becomes a curve edge
+      if (w == to || is_constrained(mesh_.edge(out)))
+        continue;  // constrained: becomes a curve edge
       if (!CGAL::halfedge(to, w, mesh_).second && is_bad_chord(to, w)) return false;
     }
     if (check_length) {
       // No sliver may appear: the triangles `from` leaves behind keep a decent smallest angle,
       // or at least the smallest angle there was around `from` before.
-      double angle_before = 180, angle_after = 180;
+      double cos_before = -1, cos_after = -1;  // of the smallest angles; -1: none yet
       for (HalfedgeIndex hh : CGAL::halfedges_around_target(from, mesh_)) {
         const FaceIndex f = mesh_.face(hh);
         if (f == Mesh::null_face()) continue;
         const Point& p1 = mesh_.point(mesh_.source(hh));
         const Point& p2 = mesh_.point(mesh_.target(mesh_.next(hh)));
-        angle_before = std::min(angle_before, min_angle_deg(mesh_.point(from), p2, p1));
+        cos_before = std::max(cos_before, min_angle_cos(mesh_.point(from), p2, p1));
         if (f == mesh_.face(h) || f == mesh_.face(mesh_.opposite(h))) continue;
-        angle_after = std::min(angle_after, min_angle_deg(target_point, p2, p1));
+        cos_after = std::max(cos_after, min_angle_cos(target_point, p2, p1));
       }
-      if (angle_after < std::min(angle_before, kMinCollapseAngleDeg)) return false;
+      if (cos_after > std::max(cos_before, kMinCollapseAngleCos)) return false;
       // No edge may come out too long, or too far off the fine surface.
       for (VertexIndex w : mesh_.vertices_around_target(mesh_.halfedge(from))) {
         if (w == to) continue;
@@ -424,7 +439,8 @@ class PatchRemesher {
     }
     std::size_t best = 1;
     for (std::size_t i = 2; i + 1 < stretch.size(); ++i) {
-      if (std::abs(along[i] - along.back() / 2) < std::abs(along[best] - along.back() / 2)) best = i;
+      if (std::abs(along[i] - along.back() / 2) < std::abs(along[best] - along.back() / 2))
+        best = i;
     }
     return stretch[best];
   }
@@ -546,8 +562,8 @@ class PatchRemesher {
       if (c == d || CGAL::halfedge(c, d, mesh_).second || is_bad_chord(c, d)) continue;
       const Point &pa = mesh_.point(a), &pb = mesh_.point(b), &pc = mesh_.point(c),
                   &pd = mesh_.point(d);
-      const double angle_before = std::min(min_angle_deg(pb, pa, pc), min_angle_deg(pa, pb, pd));
-      const double angle_after = std::min(min_angle_deg(pa, pc, pd), min_angle_deg(pc, pb, pd));
+      const double cos_before = std::max(min_angle_cos(pb, pa, pc), min_angle_cos(pa, pb, pd));
+      const double cos_after = std::max(min_angle_cos(pa, pc, pd), min_angle_cos(pc, pb, pd));
       if (goal == FlipGoal::kValence) {
         auto deviation = [&](VertexIndex v, int delta) {
           return std::abs(static_cast<int>(mesh_.degree(v)) + delta - valence_target(v));
@@ -555,13 +571,13 @@ class PatchRemesher {
         const int before = deviation(a, 0) + deviation(b, 0) + deviation(c, 0) + deviation(d, 0);
         const int after = deviation(a, -1) + deviation(b, -1) + deviation(c, 1) + deviation(d, 1);
         if (after >= before) continue;
-        if (angle_after < std::min(angle_before, 20.0)) continue;  // no valence for a sliver
-      } else if (!(angle_after > angle_before + 1e-6)) {
+        if (cos_after > std::max(cos_before, kMinValenceFlipAngleCos)) continue;  // no sliver
+      } else if (!(cos_after < cos_before - 1e-9)) {
         continue;
       }
       // The new triangles (a, c, d) and (c, b, d) must keep the old pair's orientation, unfolded.
-      const Vector n_old = CGAL::cross_product(pa - pb, pc - pb) +
-                           CGAL::cross_product(pb - pa, pd - pa);
+      const Vector n_old =
+          CGAL::cross_product(pa - pb, pc - pb) + CGAL::cross_product(pb - pa, pd - pa);
       const Vector n1 = CGAL::cross_product(pc - pa, pd - pa);
       const Vector n2 = CGAL::cross_product(pb - pc, pd - pc);
       const double l1 = std::sqrt(n1.squared_length()), l2 = std::sqrt(n2.squared_length());
@@ -654,7 +670,7 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
   std::map<SidePair, std::vector<std::uint32_t>> patch_map;
   for (std::uint32_t t = 0; t < fine.triangle_count(); ++t) patch_map[fine.sides[t]].push_back(t);
   std::vector<std::pair<SidePair, std::vector<std::uint32_t>>> patches(patch_map.begin(),
-                                                                        patch_map.end());
+                                                                       patch_map.end());
   patch_map.clear();
 
   std::vector<std::uint8_t> keep = resample_curves(fine, network, size, {});
@@ -685,8 +701,7 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
   std::vector<char> dirty(patches.size(), 1);
   int round = 0;
   for (;; ++round) {
-    const SharedInput in{fine, network, size, options, keep, vertex_curves,
-                         box_extent};
+    const SharedInput in{fine, network, size, options, keep, vertex_curves, box_extent};
     // Patches are independent: a shared counter hands the pending ones, largest first, to the
     // worker threads. Results land by patch index, so they do not depend on the schedule.
     std::vector<std::size_t> pending;
@@ -724,7 +739,8 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
   for (std::uint32_t v = 0; v < fine.vertex_count(); ++v) {
     if (!keep[v] || !network.on_curve[v]) continue;
     sized_id[v] = static_cast<std::uint32_t>(out.vertex_count());
-    out.points.insert(out.points.end(), fine.points.begin() + 3 * v, fine.points.begin() + 3 * v + 3);
+    out.points.insert(out.points.end(), fine.points.begin() + 3 * v,
+                      fine.points.begin() + 3 * v + 3);
     ++kept_count;
   }
   for (std::size_t p = 0; p < patches.size(); ++p) {
@@ -748,8 +764,9 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     for (std::size_t t = 0; t < out.triangle_count(); ++t) {
       const double* p[3];
       for (int k = 0; k < 3; ++k) p[k] = &out.points[3 * out.triangles[3 * t + k]];
-      const double a = min_angle_deg(Point(p[0][0], p[0][1], p[0][2]), Point(p[1][0], p[1][1], p[1][2]),
-                                     Point(p[2][0], p[2][1], p[2][2]));
+      const double a = degrees_of(min_angle_cos(Point(p[0][0], p[0][1], p[0][2]),
+                                                Point(p[1][0], p[1][1], p[1][2]),
+                                                Point(p[2][0], p[2][1], p[2][2])));
       if (a < min_angle) {
         min_angle = a;
         for (int j = 0; j < 3; ++j) stats->worst_triangle_at[j] = (p[0][j] + p[1][j] + p[2][j]) / 3;

@@ -15,10 +15,10 @@
 
 #include "interfaces/feature_curves.h"
 #include "interfaces/interface_complex.h"
+#include "interfaces/model_window.h"
 #include "interfaces/segmentation.h"
 #include "interfaces/size_field.h"
 #include "interfaces/surface_remesh.h"
-#include "interfaces/model_window.h"
 #include "models/builtin_models.h"
 
 namespace seistet::interfaces {
@@ -480,6 +480,16 @@ TEST_P(SmallModel, SizedShellVolumesMatchTheFineShells) {
   }
 }
 
+TEST_P(SmallModel, FineComplexIsIndependentOfTheThreadCount) {
+  const ModelComplex& m = model(GetParam());
+  SurfaceNetsOptions options;
+  options.threads = 3;
+  const SurfaceComplex parallel = extract_fine_complex(m.grid, m.seg.label, options);
+  EXPECT_EQ(parallel.points, m.fine.points);  // m.fine: one thread
+  EXPECT_EQ(parallel.triangles, m.fine.triangles);
+  EXPECT_EQ(parallel.sides, m.fine.sides);
+}
+
 TEST_P(SmallModel, RemeshingIsIndependentOfTheThreadCount) {
   const ModelComplex& m = model(GetParam());
   RemeshOptions options;
@@ -560,8 +570,10 @@ TEST(ModelWindow, NeverMixesInTheOtherSideOfAnInterface) {
   for (double x : {0.0, 333.0, 1000.0}) {
     for (double z : {451.0, 474.0, 476.0, 499.0}) {
       const double p[3] = {x, 517.0, z};
-      EXPECT_NEAR(whole_grid(m.grid, m.seg, top).velocity_at(p), 1500, 1e-9) << "x " << x << " z " << z;
-      EXPECT_NEAR(whole_grid(m.grid, m.seg, middle).velocity_at(p), 2500, 1e-9) << "x " << x << " z " << z;
+      EXPECT_NEAR(whole_grid(m.grid, m.seg, top).velocity_at(p), 1500, 1e-9)
+          << "x " << x << " z " << z;
+      EXPECT_NEAR(whole_grid(m.grid, m.seg, middle).velocity_at(p), 2500, 1e-9)
+          << "x " << x << " z " << z;
     }
   }
 }
@@ -592,11 +604,13 @@ TEST(ModelWindow, InterpolatesWithinARegionAndFallsBackToTheNearestNode) {
 TEST(ModelWindow, ASubWindowSamplesExactlyLikeTheWholeGrid) {
   const ModelComplex& m = model("topo");
   const SizeField size(m.grid, SizeOptions{});
-  const std::int32_t region = m.seg.label[m.grid.index(m.grid.nx / 2, m.grid.ny / 2, m.grid.nz - 1)];
-  const ModelWindow whole = extract_window(m.grid, m.seg.label, region, 0, {0, 0, 0},
-                                           m.grid.extent(), 0, &size);
+  const std::int32_t region =
+      m.seg.label[m.grid.index(m.grid.nx / 2, m.grid.ny / 2, m.grid.nz - 1)];
+  const ModelWindow whole =
+      extract_window(m.grid, m.seg.label, region, 0, {0, 0, 0}, m.grid.extent(), 0, &size);
   const auto e = m.grid.extent();
-  const std::array<double, 3> lo{0.3 * e[0], 0.2 * e[1], 0.4 * e[2]}, hi{0.6 * e[0], 0.5 * e[1], e[2]};
+  const std::array<double, 3> lo{0.3 * e[0], 0.2 * e[1], 0.4 * e[2]},
+      hi{0.6 * e[0], 0.5 * e[1], e[2]};
   const ModelWindow part = extract_window(m.grid, m.seg.label, region, 0, lo, hi, 3, &size);
   ASSERT_LT(part.node_count(), whole.node_count() / 4);
   for (int i = 0; i < 2000; ++i) {

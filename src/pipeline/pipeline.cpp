@@ -165,8 +165,10 @@ PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, S
                       total_cost > 0 ? 100 * largest / total_cost : 0.0));
 
   log.begin("interfaces");
+  interfaces::SurfaceNetsOptions nets_options = options.surface_nets;
+  nets_options.threads = options.threads;
   const interfaces::SurfaceComplex fine =
-      interfaces::extract_fine_complex(grid, model.blocks.label, options.surface_nets);
+      interfaces::extract_fine_complex(grid, model.blocks.label, nets_options);
   if (options.check) {
     const std::string problem = interfaces::check_region_shells(fine, block_count);
     if (!problem.empty()) throw MeshingError("interface complex: " + problem);
