@@ -95,12 +95,16 @@ void bisect(const Grid& grid, const Segmentation& seg, const std::vector<double>
             std::vector<std::int32_t>& block_region, std::vector<BlockCut>& cuts) {
   std::vector<double> cost(block_region.size(), 0), nodes(block_region.size(), 0);
   std::vector<Box> boxes(block_region.size(), kEmptyBox);  // of each block's nodes
-  for (std::size_t i = 0; i < label.size(); ++i) {
-    if (label[i] < 0) continue;
-    cost[label[i]] += node_cost[i];
-    nodes[label[i]] += 1;
-    const auto n = grid.node_of(i);
-    grow(boxes[label[i]], n[0], n[1], n[2]);
+  for (Index iy = 0; iy < grid.ny; ++iy) {
+    for (Index ix = 0; ix < grid.nx; ++ix) {
+      for (Index iz = 0; iz < grid.nz; ++iz) {
+        const std::size_t i = grid.index(ix, iy, iz);
+        if (label[i] < 0) continue;
+        cost[label[i]] += node_cost[i];
+        nodes[label[i]] += 1;
+        grow(boxes[label[i]], ix, iy, iz);
+      }
+    }
   }
   // The edge of the regular tet at a block's mean density: 6 sqrt(2) cell / h^3 tets per node.
   const double cell = grid.dx * grid.dy * grid.dz;

@@ -16,8 +16,9 @@ namespace seistet::interfaces {
 /// distance seeded half a spacing from each node that has a neighbour of another label (the
 /// interface lies midway); the box faces are not interfaces. Nodes of thick regions get a bound
 /// of at least `factor` * 2 * `radius`, so choose `radius` >= h_max / 2. Bounds are never below
-/// `floor`. Air nodes get +inf.
+/// `floor`. Air nodes get +inf. `threads` share the passes that allow it (same result).
 std::vector<float> thickness_size_bound(const Grid& grid, const std::vector<std::int32_t>& label,
-                                        double factor, double radius, double floor);
+                                        double factor, double radius, double floor,
+                                        int threads = 1);
 
 }  // namespace seistet::interfaces

@@ -53,6 +53,21 @@ TEST(ThicknessBound, ThickRegionsAreNotBoundedBelowTwiceTheRadius) {
   EXPECT_GE(bound[m.grid.index(10, 10, 30)], 2 * radius - 1e-3);
 }
 
+TEST(ThicknessBound, IsIndependentOfTheThreadCount) {
+  ThinLayer m;
+  // A tilted thin body, so the sweeps cross chunk and row boundaries in every direction.
+  for (std::int64_t iy = 0; iy < m.grid.ny; ++iy) {
+    for (std::int64_t ix = 0; ix < m.grid.nx; ++ix) {
+      for (std::int64_t iz = 0; iz < m.grid.nz; ++iz) {
+        if (std::abs(iz - 20 - (ix + iy) / 4) <= 1) m.label[m.grid.index(ix, iy, iz)] = 3;
+      }
+    }
+  }
+  const auto serial = thickness_size_bound(m.grid, m.label, 1.0, 80.0, 0.0, 1);
+  EXPECT_EQ(thickness_size_bound(m.grid, m.label, 1.0, 80.0, 0.0, 3), serial);
+  EXPECT_EQ(thickness_size_bound(m.grid, m.label, 1.0, 80.0, 0.0, 8), serial);
+}
+
 TEST(ThicknessBound, FloorAndFactorApply) {
   const ThinLayer m;
   const auto bound = thickness_size_bound(m.grid, m.label, 0.5, 100.0, 20.0);

@@ -22,8 +22,10 @@ std::vector<double> expected_tets_per_node(const Grid& grid, const interfaces::S
   const double cell = grid.dx * grid.dy * grid.dz;
   const auto& h = size.node_sizes();
   std::vector<double> cost(h.size());
-  for (std::size_t i = 0; i < h.size(); ++i)
-    cost[i] = 6 * std::sqrt(2.0) * cell / std::pow(h[i], 3.0);
+  for (std::size_t i = 0; i < h.size(); ++i) {
+    const double hi = h[i];
+    cost[i] = 6 * std::sqrt(2.0) * cell / (hi * hi * hi);  // std::pow took 0.8 s on seed
+  }
   return cost;
 }
 
@@ -138,7 +140,8 @@ PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, S
     const double radius =
         std::min(size.max_size() / (2 * options.size.thickness_factor), 16 * spacing);
     size.limit(interfaces::thickness_size_bound(grid, seg.label, options.size.thickness_factor,
-                                                radius, std::max(options.size.hmin, 2 * spacing)));
+                                                radius, std::max(options.size.hmin, 2 * spacing),
+                                                options.threads));
   }
   log.end(fmt::format("h from {:.1f} to {:.1f} m with the thickness bound", size.min_size(),
                       size.max_size()));
