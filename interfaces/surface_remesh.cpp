@@ -87,6 +87,14 @@ Vector unit(const Vector& v) {
   return l > 0 ? v / l : v;
 }
 
+/// A point of the fine patch near a sized vertex and the local fine triangle it lies on: the
+/// start of that vertex's closest-point queries (tighter than the AABB tree's kd-tree hint,
+/// and no kd-tree to build or search).
+struct Anchor {
+  Point point;
+  std::uint32_t triangle = 0;
+};
+
 class PatchRemesher {
  public:
   PatchRemesher(const SharedInput& in, SidePair sides,
@@ -94,7 +102,8 @@ class PatchRemesher {
       : in_(in),
         own_plane_(box_plane_of(sides)),
         fine_id_(mesh_.add_property_map<VertexIndex, std::uint32_t>("v:fine", kNoFineVertex).first),
-        fixed_(mesh_.add_property_map<VertexIndex, bool>("v:fixed", false).first) {
+        fixed_(mesh_.add_property_map<VertexIndex, bool>("v:fixed", false).first),
+        anchor_(mesh_.add_property_map<VertexIndex, Anchor>("v:anchor", Anchor{}).first) {
     build(patch_triangles);
     cos_max_turn_ = std::cos(in.options.max_normal_turn_deg * M_PI / 180.0);
   }
@@ -189,6 +198,7 @@ class PatchRemesher {
           fan_vertex.emplace_back(root, mv);
           it = fan_vertex.end() - 1;
         }
+        anchor_[it->second] = {p, list[i]};  // a corner of this local triangle
         const std::uint32_t t = tris[list[i]];
         for (int k = 0; k < 3; ++k) {
           if (fine.triangles[3 * t + k] == v) corner_vertex[list[i]][k] = it->second;
@@ -213,8 +223,9 @@ class PatchRemesher {
       }
       surface_.emplace_back(q[0], q[1], q[2]);
     }
+    // No internal kd-tree: every query starts from a nearby vertex's anchor instead.
     tree_.insert(surface_.begin(), surface_.end());
-    tree_.accelerate_distance_queries();
+    tree_.build();
     // Edges used by one patch triangle only are the patch boundary (its curves).
     std::vector<std::pair<std::uint32_t, std::uint32_t>> edges;
     edges.reserve(3 * tris.size());
@@ -238,10 +249,12 @@ class PatchRemesher {
   /// Closest point of the fine patch to `p`, or nothing when that point lies on the patch
   /// boundary: a vertex there would sit on a curve between its sized vertices and touch the
   /// neighbouring patch.
-  std::optional<Point> project_inside(const Point& p) const {
-    const auto [q, primitive] = tree_.closest_point_and_primitive(p);
-    const std::size_t t = static_cast<std::size_t>(primitive - surface_.begin());
-    if (boundary_edges_[t] == 0) return q;
+  std::optional<Anchor> project_inside(const Point& p, VertexIndex near) const {
+    const Anchor& hint = anchor_[near];
+    const auto [q, primitive] =
+        tree_.closest_point_and_primitive(p, {hint.point, surface_.begin() + hint.triangle});
+    const auto t = static_cast<std::uint32_t>(primitive - surface_.begin());
+    if (boundary_edges_[t] == 0) return Anchor{q, t};
     const Triangle& tri = surface_[t];
     const Vector n = CGAL::cross_product(tri[1] - tri[0], tri[2] - tri[0]);
     const double area2 = n * n;
@@ -252,7 +265,7 @@ class PatchRemesher {
       const Vector sub = CGAL::cross_product(tri[(k + 1) % 3] - tri[k], q - tri[k]);
       if ((sub * n) / area2 < 1e-6) return std::nullopt;
     }
-    return q;
+    return Anchor{q, t};
   }
 
   // --- predicates -------------------------------------------------------------------------
@@ -315,10 +328,10 @@ class PatchRemesher {
   /// True when an edge of length `len` with midpoint `mid` lies farther from the fine surface
   /// than the allowed deviation: such chords cut thin or strongly curved parts of a region
   /// (a salt body's rim). Short edges are not tested: they cannot deviate that much.
-  bool deviates(const Point& mid, double len) const {
+  bool deviates(const Point& mid, double len, VertexIndex near) const {
     const double tol = in_.options.max_deviation;
     if (!bound_deviation_ || !(tol > 0) || len < 4 * tol) return false;
-    return CGAL::squared_distance(mid, tree_.closest_point(mid)) > tol * tol;
+    return CGAL::squared_distance(mid, tree_.closest_point(mid, anchor_[near].point)) > tol * tol;
   }
 
   double length(EdgeIndex e) const {
@@ -407,7 +420,7 @@ class PatchRemesher {
         const Point mid = CGAL::midpoint(pw, target_point);
         const double len = std::sqrt(CGAL::squared_distance(pw, target_point));
         if (len > in_.options.split_above * target_at(in_.size, mid)) return false;
-        if (deviates(mid, len)) return false;
+        if (deviates(mid, len, to)) return false;
       }
     }
     if (!move_keeps_orientation(from, target_point, false, mesh_.face(h),
@@ -416,10 +429,12 @@ class PatchRemesher {
     }
     const std::uint32_t fine = fine_id_[to];
     const bool fixed = fixed_[to];
+    const Anchor anchor = anchor_[to];
     const VertexIndex kept = CGAL::Euler::collapse_edge(e, mesh_);
     mesh_.point(kept) = target_point;
     fine_id_[kept] = fine;
     fixed_[kept] = fixed;
+    anchor_[kept] = anchor;
     return true;
   }
 
@@ -510,18 +525,24 @@ class PatchRemesher {
       const double len = length(e);
       const HalfedgeIndex h = mesh_.halfedge(e);
       Point mid = CGAL::midpoint(mesh_.point(mesh_.source(h)), mesh_.point(mesh_.target(h)));
+      // The new vertex's anchor: its surface point when projected, else an end's.
+      Anchor anchor = anchor_[mesh_.source(h)];
       const bool too_long = len > in_.options.split_above * target(e);
-      if (deviates(mid, len)) {
+      if (deviates(mid, len, mesh_.source(h))) {
         // Split onto the fine surface, or the new edges would deviate as much again; where the
         // surface point is on the patch boundary only a long edge is split.
-        const auto on_surface = project_inside(mid);
+        const auto on_surface = project_inside(mid, mesh_.source(h));
         if (!on_surface && !too_long) continue;
-        if (on_surface) mid = *on_surface;
+        if (on_surface) {
+          mid = on_surface->point;
+          anchor = *on_surface;
+        }
       } else if (!too_long) {
         continue;
       }
       const HalfedgeIndex hnew = CGAL::Euler::split_edge(h, mesh_);
       mesh_.point(mesh_.target(hnew)) = mid;
+      anchor_[mesh_.target(hnew)] = anchor;
       CGAL::Euler::split_face(hnew, mesh_.next(mesh_.next(hnew)), mesh_);
       const HalfedgeIndex other = mesh_.opposite(h);
       CGAL::Euler::split_face(other, mesh_.next(mesh_.next(other)), mesh_);
@@ -600,7 +621,7 @@ class PatchRemesher {
   /// The truss: every edge a spring with rest length h; a movable vertex moves along the
   /// tangential part of its net force, then back onto the fine surface. Jacobi-style update.
   void relax() {
-    std::vector<std::pair<VertexIndex, Point>> moves;
+    std::vector<std::pair<VertexIndex, Anchor>> moves;
     for (VertexIndex v : mesh_.vertices()) {
       if (fixed_[v] || mesh_.is_border(v)) continue;
       const Point& p = mesh_.point(v);
@@ -615,10 +636,13 @@ class PatchRemesher {
       const Vector n = vertex_normal(v);
       force = force - n * (force * n);
       const Point moved = p + force * in_.options.spring_step;
-      if (const auto projected = project_inside(moved)) moves.emplace_back(v, *projected);
+      if (const auto projected = project_inside(moved, v)) moves.emplace_back(v, *projected);
     }
     for (const auto& [v, to] : moves) {
-      if (move_keeps_orientation(v, to, true)) mesh_.point(v) = to;
+      if (move_keeps_orientation(v, to.point, true)) {
+        mesh_.point(v) = to.point;
+        anchor_[v] = to;
+      }
     }
   }
 
@@ -647,6 +671,7 @@ class PatchRemesher {
   Mesh mesh_;
   Mesh::Property_map<VertexIndex, std::uint32_t> fine_id_;
   Mesh::Property_map<VertexIndex, bool> fixed_;
+  Mesh::Property_map<VertexIndex, Anchor> anchor_;
   TriangleList surface_;
   std::vector<std::uint8_t> boundary_edges_;  // per surface_ triangle: bit k = edge (k, k+1)
   AabbTree tree_;
