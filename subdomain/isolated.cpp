@@ -4,7 +4,9 @@
 // TetGen runs in children, one call at a time each; a crash becomes a MeshingError naming the
 // subdomain. Children are kept for the next task: a child forked per task from a process that
 // holds the whole model meshed slower (copy-on-write faults; 3.0 s instead of 2.2 s for the
-// largest seed task at 8 Hz) and took ~0.2 s more to fork and tear down.
+// largest seed task at 8 Hz) and took ~0.2 s more to fork and tear down. A child forked after
+// the model was prepared builds the process's own tasks from its copy-on-write view of it (only
+// the index crosses the pipe); tasks from other ranks arrive encoded and pass through as bytes.
 
 #include <fcntl.h>
 #include <signal.h>
