@@ -5,9 +5,9 @@
 //   seistet model NAME -o FILE.rsf                           write a built-in model
 // Exit codes: 0 success, 2 bad input or options, 3 meshing failed.
 
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include <CLI/CLI.hpp>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -26,7 +26,8 @@ constexpr int kExitMeshingFailed = 3;
 
 seistet::Grid load_model(const std::string& spec) {
   const std::string prefix = "builtin:";
-  if (spec.rfind(prefix, 0) == 0) return seistet::models::make_builtin_model(spec.substr(prefix.size()));
+  if (spec.rfind(prefix, 0) == 0)
+    return seistet::models::make_builtin_model(spec.substr(prefix.size()));
   std::vector<std::string> warnings;
   seistet::Grid grid = seistet::io::read_rsf(spec, &warnings);
   for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
@@ -47,7 +48,8 @@ void finish_options(MeshCommand& cmd) {
     try {
       std::size_t used = 0;
       const double v = std::stod(cmd.min_region, &used);
-      if (used != cmd.min_region.size() || !(v >= 0) || !std::isfinite(v)) throw std::invalid_argument("");
+      if (used != cmd.min_region.size() || !(v >= 0) || !std::isfinite(v))
+        throw std::invalid_argument("");
       options.segmentation.min_region_volume = v;
     } catch (const std::logic_error&) {
       throw seistet::InputError("--min-region must be 'auto' or a volume >= 0 in m^3 (got " +
@@ -57,7 +59,8 @@ void finish_options(MeshCommand& cmd) {
   if (cmd.blocks != "auto") {
     std::array<int, 3> counts{0, 0, 0};
     char tail = 0;
-    if (std::sscanf(cmd.blocks.c_str(), "%d,%d,%d%c", &counts[0], &counts[1], &counts[2], &tail) != 3 ||
+    if (std::sscanf(cmd.blocks.c_str(), "%d,%d,%d%c", &counts[0], &counts[1], &counts[2], &tail) !=
+            3 ||
         counts[0] < 1 || counts[1] < 1 || counts[2] < 1 || counts[0] > 1000 || counts[1] > 1000 ||
         counts[2] > 1000) {
       throw seistet::InputError("--blocks must be 'auto' or NX,NY,NZ with each in 1..1000 (got " +
@@ -92,39 +95,52 @@ int main(int argc, char** argv) {
 
   MeshCommand mesh;
   auto& job = mesh.job;
-  auto* mesh_cmd = app.add_subcommand("mesh", "Mesh a velocity model (under mpirun: on every rank)");
+  auto* mesh_cmd =
+      app.add_subcommand("mesh", "Mesh a velocity model (under mpirun: on every rank)");
   mesh_cmd->add_option("model", job.model, "Model: a .rsf header path or builtin:NAME")->required();
-  mesh_cmd->add_option("-o,--output", job.prefix,
-                       "Output prefix (writes PREFIX.h5 + PREFIX.xdmf and/or PREFIX.vtu, and "
-                       "PREFIX.report.json)")
+  mesh_cmd
+      ->add_option("-o,--output", job.prefix,
+                   "Output prefix (writes PREFIX.h5 + PREFIX.xdmf and/or PREFIX.vtu, and "
+                   "PREFIX.report.json)")
       ->required();
   auto& size = job.options.size;
   mesh_cmd->add_option("--fmax", size.fmax, "Highest frequency, Hz")->capture_default_str();
   mesh_cmd->add_option("--epw", size.epw, "Elements per wavelength")->capture_default_str();
-  mesh_cmd->add_option("--hmin", size.hmin, "Smallest target edge length, m")->capture_default_str();
+  mesh_cmd->add_option("--hmin", size.hmin, "Smallest target edge length, m")
+      ->capture_default_str();
   mesh_cmd->add_option("--hmax", size.hmax, "Largest target edge length, m (default: none)");
   mesh_cmd->add_option("--grading", size.grading, "Bound on the size gradient |grad h|")
       ->capture_default_str();
-  mesh_cmd->add_option("--jump", job.options.segmentation.jump,
-                       "Relative velocity jump that makes an interface")
+  mesh_cmd
+      ->add_option("--jump", job.options.segmentation.jump,
+                   "Relative velocity jump that makes an interface")
       ->capture_default_str();
-  mesh_cmd->add_option("--min-region", mesh.min_region,
-                       "Regions below this volume (m^3) merge into a neighbour; auto = (2 hmin)^3")
+  mesh_cmd
+      ->add_option("--min-region", mesh.min_region,
+                   "Regions below this volume (m^3) merge into a neighbour; auto = (2 hmin)^3")
       ->capture_default_str();
-  mesh_cmd->add_option("--blocks", mesh.blocks,
-                       "Cut regions into blocks: auto (no block above 1/16 of the expected tets) "
-                       "or NX,NY,NZ")
+  mesh_cmd
+      ->add_option("--blocks", mesh.blocks,
+                   "Cut regions into blocks: auto (no block above 1/16 of the expected tets) "
+                   "or NX,NY,NZ")
       ->capture_default_str();
-  auto* block_fraction = mesh_cmd->add_option("--block-fraction", job.options.blocks.max_cost_fraction,
+  auto* block_fraction =
+      mesh_cmd
+          ->add_option("--block-fraction", job.options.blocks.max_cost_fraction,
                        "With --blocks auto: largest share of the expected tets one subdomain may "
-                       "carry (blocks below 250 k expected tets, or with elements under 2 grid spacings, are never cut); ~1/(4 ranks) for "
+                       "carry (blocks below 250 k expected tets, or with elements under 2 grid "
+                       "spacings, are never cut); ~1/(4 ranks) for "
                        "large jobs")
+          ->capture_default_str();
+  mesh_cmd
+      ->add_option("--format", mesh.formats,
+                   "Outputs: h5 (SeisSol PUML + XDMF), vtu (gathered on rank 0: small meshes), "
+                   "or h5,vtu")
       ->capture_default_str();
-  mesh_cmd->add_option("--format", mesh.formats,
-                       "Outputs: h5 (SeisSol PUML + XDMF), vtu (gathered on rank 0: small meshes), "
-                       "or h5,vtu")
-      ->capture_default_str();
-  mesh_cmd->add_option("--threads", job.options.threads, "Threads of rank 0 for the surfaces")
+  mesh_cmd
+      ->add_option(
+          "--threads", job.options.threads,
+          "Threads of rank 0 for the grid passes and the surfaces (alone: also subdomains at once)")
       ->capture_default_str();
   mesh_cmd->add_flag("--check", job.options.check,
                      "Run every stage's invariant checker (watertight shells, interfaces "

@@ -31,7 +31,9 @@ struct MeshOptions {
   interfaces::RemeshOptions remesh;
   interfaces::BlockOptions blocks;
   subdomain::VolumeOptions volume;
-  int threads = 2;     ///< threads for patches, and subdomain processes at once (mesh independent of it)
+  /// Threads for the grid passes and the patches, and subdomain processes at once (the mesh does
+  /// not depend on it).
+  int threads = 2;
   bool check = false;  ///< run the invariant checkers of every stage (slower)
   MeshOptions() { segmentation.min_region_volume = -1; }
 };
