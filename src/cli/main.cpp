@@ -6,11 +6,13 @@
 // Exit codes: 0 success, 2 bad input or options, 3 meshing failed.
 
 #include <fmt/format.h>
+#include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 
 #include "core/errors.h"
@@ -20,6 +22,26 @@
 #include "mpi/runtime.h"
 
 namespace {
+
+/// Restarts this process with glibc's malloc asking for transparent huge pages
+/// (GLIBC_TUNABLES=glibc.malloc.hugetlb=1, glibc >= 2.35), unless the tunable is already set.
+/// The grid-sized arrays (100-200 MB each, allocated and freed stage after stage) otherwise
+/// fault in 4 KiB pages: on seed at 8 Hz (2 threads) this made the run 33.9 / 33.0 s instead of
+/// 40.2 / 38.2 s, system time 5.1 s instead of 7.4 s. Where the kernel's THP mode is "never" it
+/// changes nothing; the mesh does not depend on it. Must run before MPI starts; returns if the
+/// restart is not possible.
+void restart_with_huge_pages(char** argv) {
+  constexpr const char* kTunable = "glibc.malloc.hugetlb";
+  const char* current = std::getenv("GLIBC_TUNABLES");
+  const std::string tunables = current ? current : "";
+  if (tunables.find(kTunable) != std::string::npos) return;
+  const std::string wanted =
+      (tunables.empty() ? "" : tunables + ":") + std::string(kTunable) + "=1";
+  if (::setenv("GLIBC_TUNABLES", wanted.c_str(), 1) != 0) return;
+  ::execv("/proc/self/exe", argv);
+  ::unsetenv("GLIBC_TUNABLES");  // exec failed: carry on as we are
+  if (current) ::setenv("GLIBC_TUNABLES", current, 1);
+}
 
 constexpr int kExitBadInput = 2;
 constexpr int kExitMeshingFailed = 3;
@@ -87,6 +109,7 @@ void finish_options(MeshCommand& cmd) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  restart_with_huge_pages(argv);
   seistet::mpi::Environment mpi_environment(&argc, &argv);
   const bool root = seistet::mpi::rank(MPI_COMM_WORLD) == 0;
 
