@@ -100,7 +100,7 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
     std::array<std::int64_t, 3> cell;
     std::array<double, 3> at;
   };
-  const auto vertex_slabs = by_y_slab(grid.ny, options.threads, [&](std::int64_t iy) {
+  auto vertex_slabs = by_y_slab(grid.ny, options.threads, [&](std::int64_t iy) {
     std::vector<CellVertex> found;
     std::array<std::int32_t, 8> corner;
     for (std::int64_t ix = -1; ix < grid.nx; ++ix) {
@@ -168,7 +168,7 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
     std::vector<std::uint32_t> corners;
     std::vector<SidePair> sides;
   };
-  const auto triangle_slabs = by_y_slab(grid.ny, options.threads, [&](std::int64_t iy) {
+  auto triangle_slabs = by_y_slab(grid.ny, options.threads, [&](std::int64_t iy) {
     Triangles found;
     // The quads around node edges at y = iy use the cells of layers iy - 1 and iy.
     const std::vector<std::uint32_t> layer_below =
@@ -230,6 +230,8 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
     out.triangles.insert(out.triangles.end(), slab.corners.begin(), slab.corners.end());
     out.sides.insert(out.sides.end(), slab.sides.begin(), slab.sides.end());
   }
+  triangle_slabs = {};  // copies of what `out` holds now
+  vertex_slabs = {};
 
   // Relaxation. A vertex on one SidePair moves toward the mean of its neighbours; a vertex on a
   // feature curve (exactly two feature neighbours) toward the mean of those; others stay. Each

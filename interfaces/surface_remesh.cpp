@@ -355,7 +355,8 @@ class PatchRemesher {
 
   /// True when moving `v` to `to` (faces in `skip` ignored, they disappear) keeps every incident
   /// face non-degenerate and turns no normal by more than the allowed angle; with `guard_angles`
-  /// also when it leaves no face with an angle below kMinCollapseAngleDeg that was not there.
+  /// also when it leaves no face with an angle below 12 deg (kMinCollapseAngleCos) that was not
+  /// there.
   bool move_keeps_orientation(VertexIndex v, const Point& to, bool guard_angles,
                               FaceIndex skip0 = Mesh::null_face(),
                               FaceIndex skip1 = Mesh::null_face()) const {
@@ -593,7 +594,7 @@ class PatchRemesher {
         const int after = deviation(a, -1) + deviation(b, -1) + deviation(c, 1) + deviation(d, 1);
         if (after >= before) continue;
         if (cos_after > std::max(cos_before, kMinValenceFlipAngleCos)) continue;  // no sliver
-      } else if (!(cos_after < cos_before - 1e-9)) {
+      } else if (!(cos_after < cos_before - 1e-9)) {  // a real gain only: flips do not cycle
         continue;
       }
       // The new triangles (a, c, d) and (c, b, d) must keep the old pair's orientation, unfolded.

@@ -73,6 +73,7 @@ bool receive_message(int fd, std::uint8_t& kind, std::vector<std::uint8_t>& body
 SubdomainTask requested_task(Request kind, const std::vector<std::uint8_t>& body,
                              const TaskSource& local) {
   if (kind == Request::kEncodedTask) return decode_task(body);
+  if (kind != Request::kLocalTask) throw std::runtime_error("unknown mesher request");
   ByteReader r(body);
   return local(r.get<std::uint64_t>());
 }
@@ -207,8 +208,9 @@ SubdomainResult IsolatedMeshers::run_message(std::uint8_t kind,
     int status = 0;
     stop(child, &status);
     if (WIFSIGNALED(status)) {
-      throw MeshingError("TetGen crashed (" + std::string(strsignal(WTERMSIG(status))) + ") on " +
-                         name);
+      // Mostly TetGen; the child also builds local tasks and samples the model.
+      throw MeshingError("the mesher process crashed (" + std::string(strsignal(WTERMSIG(status))) +
+                         ") on " + name);
     }
     throw MeshingError("the mesher process of " + name + " ended without a result");
   }
@@ -221,6 +223,9 @@ SubdomainResult IsolatedMeshers::run_message(std::uint8_t kind,
   }
   if (outcome == static_cast<std::uint8_t>(Outcome::kMeshingError)) {
     throw MeshingError(std::string(reply.begin(), reply.end()));
+  }
+  if (outcome != static_cast<std::uint8_t>(Outcome::kResult)) {
+    throw MeshingError("the mesher process of " + name + " sent an unknown reply");
   }
   return decode_result(reply);
 }

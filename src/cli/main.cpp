@@ -6,6 +6,7 @@
 // Exit codes: 0 success, 2 bad input or options, 3 meshing failed.
 
 #include <fmt/format.h>
+#include <sys/auxv.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -23,24 +24,33 @@
 
 namespace {
 
-/// Restarts this process with glibc's malloc asking for transparent huge pages
+/// Restarts this process once with glibc's malloc asking for transparent huge pages
 /// (GLIBC_TUNABLES=glibc.malloc.hugetlb=1, glibc >= 2.35), unless the tunable is already set.
 /// The grid-sized arrays (100-200 MB each, allocated and freed stage after stage) otherwise
 /// fault in 4 KiB pages: on seed at 8 Hz (2 threads) this made the run 33.9 / 33.0 s instead of
-/// 40.2 / 38.2 s, system time 5.1 s instead of 7.4 s. Where the kernel's THP mode is "never" it
-/// changes nothing; the mesh does not depend on it. Must run before MPI starts; returns if the
-/// restart is not possible.
+/// 40.2 / 38.2 s, system time 5.1 s instead of 7.4 s. It acts where the kernel's THP mode is
+/// "madvise" (as here); under "always" or "never" it changes nothing. The mesh does not depend on
+/// it. A marker variable stops a second restart even where glibc drops the tunable (secure-mode
+/// processes, which are not restarted at all). Must run before MPI starts; returns if the restart
+/// is not possible.
 void restart_with_huge_pages(char** argv) {
   constexpr const char* kTunable = "glibc.malloc.hugetlb";
+  constexpr const char* kMarker = "SEISTET_RESTARTED_FOR_HUGE_PAGES";
+  if (std::getenv(kMarker) || ::getauxval(AT_SECURE) != 0) return;
   const char* current = std::getenv("GLIBC_TUNABLES");
-  const std::string tunables = current ? current : "";
+  const bool had_tunables = current != nullptr;
+  const std::string tunables = had_tunables ? current : "";
   if (tunables.find(kTunable) != std::string::npos) return;
   const std::string wanted =
       (tunables.empty() ? "" : tunables + ":") + std::string(kTunable) + "=1";
-  if (::setenv("GLIBC_TUNABLES", wanted.c_str(), 1) != 0) return;
+  if (::setenv(kMarker, "1", 1) != 0 || ::setenv("GLIBC_TUNABLES", wanted.c_str(), 1) != 0) return;
   ::execv("/proc/self/exe", argv);
-  ::unsetenv("GLIBC_TUNABLES");  // exec failed: carry on as we are
-  if (current) ::setenv("GLIBC_TUNABLES", current, 1);
+  // The exec failed: carry on as we are.
+  if (had_tunables) {
+    ::setenv("GLIBC_TUNABLES", tunables.c_str(), 1);
+  } else {
+    ::unsetenv("GLIBC_TUNABLES");
+  }
 }
 
 constexpr int kExitBadInput = 2;
