@@ -5,29 +5,11 @@
 #include <array>
 #include <cmath>
 #include <limits>
-#include <numeric>
 
 #include "core/parallel.h"
 #include "interfaces/segmentation.h"
 
 namespace seistet::interfaces {
-
-namespace {
-
-/// Runs rows(first, last) over [0, count) in chunks on `threads` threads. Each index must be
-/// handled on its own (no chunk reads what another writes), so the result is thread-independent.
-template <typename Rows>
-void parallel_rows(std::int64_t count, int threads, Rows rows) {
-  const std::int64_t chunk = std::max<std::int64_t>(1, count / (8 * std::max(1, threads)));
-  std::vector<std::size_t> chunks(static_cast<std::size_t>((count + chunk - 1) / chunk));
-  std::iota(chunks.begin(), chunks.end(), 0);
-  run_parallel(chunks, threads, [&](std::size_t c) {
-    const auto first = static_cast<std::int64_t>(c) * chunk;
-    rows(first, std::min(count, first + chunk));
-  });
-}
-
-}  // namespace
 
 std::vector<float> thickness_size_bound(const Grid& grid, const std::vector<std::int32_t>& label,
                                         double factor, double radius, double floor, int threads) {
@@ -46,7 +28,7 @@ std::vector<float> thickness_size_bound(const Grid& grid, const std::vector<std:
 
   // Distance to another label: seeds half a spacing from each node next to another label.
   std::vector<float> dist(n, kInf);
-  parallel_rows(ny, threads, [&](std::int64_t y0, std::int64_t y1) {
+  run_parallel_ranges(ny, threads, [&](std::int64_t y0, std::int64_t y1) {
     for (std::int64_t iy = y0; iy < y1; ++iy) {
       for (std::int64_t ix = 0; ix < nx; ++ix) {
         for (std::int64_t iz = 0; iz < nz; ++iz) {
@@ -125,29 +107,29 @@ std::vector<float> thickness_size_bound(const Grid& grid, const std::vector<std:
   std::vector<float> widest = dist, updated(near.size());
   dist = {};
   for (int r = 0; r < rounds; ++r) {
-    parallel_rows(static_cast<std::int64_t>(near.size()), threads,
-                  [&](std::int64_t k0, std::int64_t k1) {
-                    for (std::int64_t k = k0; k < k1; ++k) {
-                      const std::size_t i = near[k];
-                      const auto [ix, iy, iz] = grid.node_of(i);
-                      const std::array<std::int64_t, 3> at{ix, iy, iz};
-                      const std::array<std::int64_t, 3> count{nx, ny, nz};
-                      float best = widest[i];
-                      for (int axis = 0; axis < 3; ++axis) {
-                        for (int sign : {-1, 1}) {
-                          const std::int64_t q = at[axis] + sign;
-                          if (q < 0 || q >= count[axis]) continue;
-                          const std::size_t j = i + sign * stride[axis];
-                          if (label[j] == label[i]) best = std::max(best, widest[j]);
-                        }
-                      }
-                      updated[k] = best;
-                    }
-                  });
+    run_parallel_ranges(static_cast<std::int64_t>(near.size()), threads,
+                        [&](std::int64_t k0, std::int64_t k1) {
+                          for (std::int64_t k = k0; k < k1; ++k) {
+                            const std::size_t i = near[k];
+                            const auto [ix, iy, iz] = grid.node_of(i);
+                            const std::array<std::int64_t, 3> at{ix, iy, iz};
+                            const std::array<std::int64_t, 3> count{nx, ny, nz};
+                            float best = widest[i];
+                            for (int axis = 0; axis < 3; ++axis) {
+                              for (int sign : {-1, 1}) {
+                                const std::int64_t q = at[axis] + sign;
+                                if (q < 0 || q >= count[axis]) continue;
+                                const std::size_t j = i + sign * stride[axis];
+                                if (label[j] == label[i]) best = std::max(best, widest[j]);
+                              }
+                            }
+                            updated[k] = best;
+                          }
+                        });
     for (std::size_t k = 0; k < near.size(); ++k) widest[near[k]] = updated[k];
   }
   std::vector<float> bound(n, kInf);
-  parallel_rows(static_cast<std::int64_t>(n), threads, [&](std::int64_t i0, std::int64_t i1) {
+  run_parallel_ranges(static_cast<std::int64_t>(n), threads, [&](std::int64_t i0, std::int64_t i1) {
     for (std::int64_t i = i0; i < i1; ++i) {
       if (label[i] == kAir) continue;
       bound[i] = static_cast<float>(std::max(floor, factor * 2.0 * widest[i]));

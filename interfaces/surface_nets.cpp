@@ -280,32 +280,30 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
   links.resize(kept);
   // Taubin's lambda/mu steps: smooth the staircase without shrinking curved interfaces.
   constexpr double kLambda = 0.6, kMu = -0.63;
-  constexpr std::size_t kChunk = 1 << 14;
-  std::vector<std::size_t> chunks((nv + kChunk - 1) / kChunk);
-  std::iota(chunks.begin(), chunks.end(), 0);
   std::vector<double> next(out.points.size());
   for (int it = 0; it < 2 * options.smoothing_iterations; ++it) {
     const double factor = it % 2 == 0 ? kLambda : kMu;
-    run_parallel(chunks, options.threads, [&](std::size_t chunk) {
-      for (std::size_t v = chunk * kChunk; v < std::min(nv, (chunk + 1) * kChunk); ++v) {
-        // Corners (three or more curve neighbours, or one) stay.
-        const bool moves = feature_degree[v] == 0 || feature_degree[v] == 2;
-        for (int k = 0; k < 3; ++k) {
-          double target = out.points[3 * v + k];
-          if (moves && first_link[v + 1] > first_link[v]) {
-            double sum = 0;
-            for (std::size_t l = first_link[v]; l < first_link[v + 1]; ++l) {
-              sum += out.points[3 * links[l] + k];
+    run_parallel_ranges(
+        static_cast<std::int64_t>(nv), options.threads, [&](std::int64_t v0, std::int64_t v1) {
+          for (auto v = static_cast<std::size_t>(v0); v < static_cast<std::size_t>(v1); ++v) {
+            // Corners (three or more curve neighbours, or one) stay.
+            const bool moves = feature_degree[v] == 0 || feature_degree[v] == 2;
+            for (int k = 0; k < 3; ++k) {
+              double target = out.points[3 * v + k];
+              if (moves && first_link[v + 1] > first_link[v]) {
+                double sum = 0;
+                for (std::size_t l = first_link[v]; l < first_link[v + 1]; ++l) {
+                  sum += out.points[3 * links[l] + k];
+                }
+                target += factor *
+                          (sum / static_cast<double>(first_link[v + 1] - first_link[v]) - target);
+              }
+              const double lo = std::max(0.0, vertex_cell[v][k] * spacing[k]);
+              const double hi = std::min(extent[k], (vertex_cell[v][k] + 1) * spacing[k]);
+              next[3 * v + k] = std::clamp(target, lo, hi);
             }
-            target +=
-                factor * (sum / static_cast<double>(first_link[v + 1] - first_link[v]) - target);
           }
-          const double lo = std::max(0.0, vertex_cell[v][k] * spacing[k]);
-          const double hi = std::min(extent[k], (vertex_cell[v][k] + 1) * spacing[k]);
-          next[3 * v + k] = std::clamp(target, lo, hi);
-        }
-      }
-    });
+        });
     out.points.swap(next);
   }
   return out;

@@ -161,7 +161,8 @@ IsolatedMeshers::Child IsolatedMeshers::start_child() {
   }
   ::close(down[0]);
   ::close(up[1]);
-  // Tasks carry tens of MB (the model window): a 1 MiB pipe takes them in far fewer switches.
+  // Results, and tasks from other ranks (with their model window), carry tens of MB: a 1 MiB
+  // pipe takes them in far fewer switches.
   for (const int fd : {down[1], up[0]}) ::fcntl(fd, F_SETPIPE_SZ, 1 << 20);
   return Child{pid, down[1], up[0]};
 }

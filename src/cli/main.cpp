@@ -28,11 +28,11 @@ namespace {
 /// (GLIBC_TUNABLES=glibc.malloc.hugetlb=1, glibc >= 2.35), unless the tunable is already set.
 /// The grid-sized arrays (100-200 MB each, allocated and freed stage after stage) otherwise
 /// fault in 4 KiB pages: on seed at 8 Hz (2 threads) this made the run 33.9 / 33.0 s instead of
-/// 40.2 / 38.2 s, system time 5.1 s instead of 7.4 s. It acts where the kernel's THP mode is
-/// "madvise" (as here); under "always" or "never" it changes nothing. The mesh does not depend on
-/// it. A marker variable stops a second restart even where glibc drops the tunable (secure-mode
-/// processes, which are not restarted at all). Must run before MPI starts; returns if the restart
-/// is not possible.
+/// 40.2 / 38.2 s, system time 5.1 s instead of 7.4 s. It matters where the kernel's THP mode
+/// is "madvise" (as here); under "always" huge pages come anyway, under "never" not at all. The
+/// mesh does not depend on it. A marker variable stops a second restart even where glibc drops the
+/// tunable (secure-mode processes, which are not restarted at all). Must run before MPI starts;
+/// returns if the restart is not possible.
 void restart_with_huge_pages(char** argv) {
   constexpr const char* kTunable = "glibc.malloc.hugetlb";
   constexpr const char* kMarker = "SEISTET_RESTARTED_FOR_HUGE_PAGES";

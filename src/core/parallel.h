@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cstddef>
+#include <cstdint>
 #include <exception>
 #include <mutex>
 #include <thread>
@@ -36,6 +37,20 @@ void run_parallel(const std::vector<std::size_t>& order, int threads, Job job) {
   worker();
   for (auto& th : pool) th.join();
   if (error) std::rethrow_exception(error);
+}
+
+/// Runs range(first, last) over [0, count) in contiguous chunks on `threads` threads. For loops
+/// whose iterations are independent (none reads what another writes), so the result does not
+/// depend on the chunking or the thread count.
+template <typename Range>
+void run_parallel_ranges(std::int64_t count, int threads, Range range) {
+  const std::int64_t chunk = std::max<std::int64_t>(1, count / (8 * std::max(1, threads)));
+  std::vector<std::size_t> chunks(static_cast<std::size_t>((count + chunk - 1) / chunk));
+  for (std::size_t c = 0; c < chunks.size(); ++c) chunks[c] = c;
+  run_parallel(chunks, threads, [&](std::size_t c) {
+    const auto first = static_cast<std::int64_t>(c) * chunk;
+    range(first, std::min(count, first + chunk));
+  });
 }
 
 }  // namespace seistet

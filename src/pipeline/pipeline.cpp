@@ -24,7 +24,7 @@ std::vector<double> expected_tets_per_node(const Grid& grid, const interfaces::S
   std::vector<double> cost(h.size());
   for (std::size_t i = 0; i < h.size(); ++i) {
     const double hi = h[i];
-    cost[i] = 6 * std::sqrt(2.0) * cell / (hi * hi * hi);  // std::pow took 0.8 s on seed
+    cost[i] = 6 * std::sqrt(2.0) * cell / (hi * hi * hi);
   }
   return cost;
 }

@@ -270,7 +270,6 @@ QualityReport combine(const std::vector<QualityReport>& parts) {
   out.size_ratio_max = -kInfinity;
   std::map<std::int32_t, std::uint64_t> region_counts;
   double dihedral_sum = 0, aspect_sum = 0, radius_sum = 0;
-  double worst = kInfinity;
   MinMeanMax dihedral{kInfinity, 0, 0}, aspect{kInfinity, 0, 0}, radius{kInfinity, 0, 0};
   for (const QualityReport& p : parts) {
     if (p.tets == 0) continue;
@@ -284,15 +283,15 @@ QualityReport combine(const std::vector<QualityReport>& parts) {
     dihedral_sum += p.dihedral.mean * n;
     aspect_sum += p.aspect_ratio.mean * n;
     radius_sum += p.radius_ratio.mean * n;
-    if (p.dihedral.min < worst) {
-      worst = p.dihedral.min;
-      out.worst_dihedral_at = p.worst_dihedral_at;
-    }
+    if (p.dihedral.min < dihedral.min) out.worst_dihedral_at = p.worst_dihedral_at;
     dihedral = {std::min(dihedral.min, p.dihedral.min), 0, std::max(dihedral.max, p.dihedral.max)};
-    aspect = {std::min(aspect.min, p.aspect_ratio.min), 0, std::max(aspect.max, p.aspect_ratio.max)};
-    radius = {std::min(radius.min, p.radius_ratio.min), 0, std::max(radius.max, p.radius_ratio.max)};
+    aspect = {std::min(aspect.min, p.aspect_ratio.min), 0,
+              std::max(aspect.max, p.aspect_ratio.max)};
+    radius = {std::min(radius.min, p.radius_ratio.min), 0,
+              std::max(radius.max, p.radius_ratio.max)};
     std::uint64_t part_ratios = 0;
-    for (std::size_t b = 0; b < p.size_ratio_histogram.size() && b < out.size_ratio_histogram.size(); ++b) {
+    for (std::size_t b = 0;
+         b < p.size_ratio_histogram.size() && b < out.size_ratio_histogram.size(); ++b) {
       out.size_ratio_histogram[b] += p.size_ratio_histogram[b];
       part_ratios += p.size_ratio_histogram[b];
     }
@@ -302,7 +301,8 @@ QualityReport combine(const std::vector<QualityReport>& parts) {
     }
     out.min_inradius_over_velocity =
         std::min(out.min_inradius_over_velocity, p.min_inradius_over_velocity);
-    out.min_target_over_velocity = std::min(out.min_target_over_velocity, p.min_target_over_velocity);
+    out.min_target_over_velocity =
+        std::min(out.min_target_over_velocity, p.min_target_over_velocity);
   }
   if (out.tets == 0) return QualityReport{};
   const auto n = static_cast<double>(out.tets);
