@@ -17,6 +17,22 @@ void locate(double coordinate, double spacing, std::int64_t grid_count, std::int
   fraction = u - static_cast<double>(cell);
 }
 
+/// An empty window: the nodes around [lo, hi] widened by `margin`, clipped to the grid.
+ModelWindow window_around(const std::array<std::int64_t, 3>& grid_count,
+                          const std::array<double, 3>& spacing, const std::array<double, 3>& lo,
+                          const std::array<double, 3>& hi, std::int64_t margin) {
+  ModelWindow w;
+  w.grid_count = grid_count;
+  w.spacing = spacing;
+  for (int k = 0; k < 3; ++k) {
+    const auto first = static_cast<std::int64_t>(std::floor(lo[k] / spacing[k])) - margin;
+    const auto last = static_cast<std::int64_t>(std::ceil(hi[k] / spacing[k])) + margin;
+    w.first[k] = std::clamp<std::int64_t>(first, 0, grid_count[k] - 1);
+    w.count[k] = std::clamp<std::int64_t>(last, 0, grid_count[k] - 1) - w.first[k] + 1;
+  }
+  return w;
+}
+
 }  // namespace
 
 double ModelWindow::size_at(const double* p) const {
@@ -97,16 +113,9 @@ ModelWindow extract_window(const Grid& grid, const std::vector<std::int32_t>& la
                            std::int32_t member_label, double mean_velocity,
                            const std::array<double, 3>& lo, const std::array<double, 3>& hi,
                            std::int64_t margin, const SizeField* size) {
-  ModelWindow w;
-  w.grid_count = {grid.nx, grid.ny, grid.nz};
-  w.spacing = {grid.dx, grid.dy, grid.dz};
+  ModelWindow w = window_around({grid.nx, grid.ny, grid.nz}, {grid.dx, grid.dy, grid.dz}, lo, hi,
+                                margin);
   w.mean_velocity = mean_velocity;
-  for (int k = 0; k < 3; ++k) {
-    const auto first = static_cast<std::int64_t>(std::floor(lo[k] / w.spacing[k])) - margin;
-    const auto last = static_cast<std::int64_t>(std::ceil(hi[k] / w.spacing[k])) + margin;
-    w.first[k] = std::clamp<std::int64_t>(first, 0, w.grid_count[k] - 1);
-    w.count[k] = std::clamp<std::int64_t>(last, 0, w.grid_count[k] - 1) - w.first[k] + 1;
-  }
   const std::size_t n = w.node_count();
   w.velocity.resize(n);
   w.member.resize(n);
@@ -120,6 +129,24 @@ ModelWindow extract_window(const Grid& grid, const std::vector<std::int32_t>& la
         w.member[out + wz] = label[row + wz] == member_label;
         if (size) w.size[out + wz] = size->node_sizes()[row + wz];
       }
+    }
+  }
+  return w;
+}
+
+ModelWindow extract_size_window(const SizeField& size, const std::array<double, 3>& lo,
+                                const std::array<double, 3>& hi, std::int64_t margin) {
+  const auto grid_count = size.node_count();
+  ModelWindow w = window_around(grid_count, size.spacing(), lo, hi, margin);
+  w.size.resize(w.node_count());
+  const auto& node_h = size.node_sizes();
+  for (std::int64_t wy = 0; wy < w.count[1]; ++wy) {
+    for (std::int64_t wx = 0; wx < w.count[0]; ++wx) {
+      // Grid::index order: z fastest, then x, then y.
+      const auto row = static_cast<std::size_t>(
+          w.first[2] + grid_count[2] * ((wx + w.first[0]) + grid_count[0] * (wy + w.first[1])));
+      std::copy_n(node_h.begin() + static_cast<std::ptrdiff_t>(row), w.count[2],
+                  w.size.begin() + static_cast<std::ptrdiff_t>(w.index(wx, wy, 0)));
     }
   }
   return w;

@@ -49,4 +49,9 @@ ModelWindow extract_window(const Grid& grid, const std::vector<std::int32_t>& la
                            const std::array<double, 3>& lo, const std::array<double, 3>& hi,
                            std::int64_t margin, const SizeField* size);
 
+/// The target sizes alone (no velocity, no members) on the window of nodes around [lo, hi],
+/// widened by `margin` nodes and clipped to the grid: what remeshing a surface patch reads.
+ModelWindow extract_size_window(const SizeField& size, const std::array<double, 3>& lo,
+                                const std::array<double, 3>& hi, std::int64_t margin);
+
 }  // namespace seistet::interfaces

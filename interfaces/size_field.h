@@ -2,7 +2,9 @@
 #pragma once
 // Target edge length h(x) on the grid: velocity-proportional, clamped, graded.
 
+#include <array>
 #include <cstddef>
+#include <cstdint>
 #include <limits>
 #include <vector>
 
@@ -40,6 +42,8 @@ class SizeField {
   void limit(const std::vector<float>& upper);
 
   const std::vector<float>& node_sizes() const { return node_h_; }
+  std::array<std::int64_t, 3> node_count() const { return {nx_, ny_, nz_}; }
+  std::array<double, 3> spacing() const { return {dx_, dy_, dz_}; }
   double min_size() const { return min_h_; }
   double max_size() const { return max_h_; }
 

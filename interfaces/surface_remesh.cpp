@@ -13,6 +13,7 @@
 #include <map>
 #include <numeric>
 #include <optional>
+#include <stdexcept>
 
 #include "core/errors.h"
 #include "core/parallel.h"
@@ -39,17 +40,42 @@ const double kMinCollapseAngleCos = std::cos(12.0 * M_PI / 180.0);
 /// Valence flips may not make a triangle's smallest angle drop below 20 deg.
 const double kMinValenceFlipAngleCos = std::cos(20.0 * M_PI / 180.0);
 
-/// Everything a patch needs that is shared by all patches (read-only).
+/// The target size h: from the whole size field or from a window of it (the same values).
+struct SizeSampler {
+  const SizeField* field = nullptr;
+  const ModelWindow* window = nullptr;
+
+  double at(const Point& p) const {
+    const double xyz[3] = {p.x(), p.y(), p.z()};
+    if (window) return window->size_at(xyz);
+    double h;
+    field->size_at(xyz, 1, &h);
+    return h;
+  }
+};
+
+/// What a patch's remesher reads (read-only), in the task's local vertex numbering.
 struct SharedInput {
   const SurfaceComplex& fine;
   const CurveNetwork& network;
-  const SizeField& size;
+  SizeSampler size;
   const RemeshOptions& options;
   const std::vector<std::uint8_t>& keep;
-  /// (fine vertex, curve index) for every curve vertex, sorted: corners are on several curves.
+  /// (vertex, curve index) for every curve vertex, sorted: corners are on several curves.
   const std::vector<std::pair<std::uint32_t, std::uint32_t>>& vertex_curves;
   std::array<double, 3> box_extent;  ///< the domain box is [0, extent]
 };
+
+/// (vertex, curve) for every vertex of every curve, sorted and unique.
+std::vector<std::pair<std::uint32_t, std::uint32_t>> curves_by_vertex(const CurveNetwork& network) {
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> vertex_curves;
+  for (std::uint32_t c = 0; c < network.curves.size(); ++c) {
+    for (std::uint32_t v : network.curves[c]) vertex_curves.emplace_back(v, c);
+  }
+  std::sort(vertex_curves.begin(), vertex_curves.end());
+  vertex_curves.erase(std::unique(vertex_curves.begin(), vertex_curves.end()), vertex_curves.end());
+  return vertex_curves;
+}
 
 /// Cosine of the smallest angle of triangle (a, b, c), the one opposite the shortest edge; 1
 /// for a degenerate triangle. Remeshing decisions compare these (a larger cosine is a smaller
@@ -66,21 +92,6 @@ double min_angle_cos(const Point& a, const Point& b, const Point& c) {
 }
 
 double degrees_of(double cosine) { return std::acos(cosine) * (180.0 / M_PI); }
-
-/// The remeshed triangles of one patch. Each corner is (true, fine curve vertex) or (false,
-/// index into `points`, the patch's own vertices).
-struct PatchResult {
-  std::vector<double> points;
-  std::vector<std::pair<bool, std::uint32_t>> corners;  // 3 per triangle
-  std::vector<std::uint32_t> failed_curve_vertices;
-};
-
-double target_at(const SizeField& size, const Point& p) {
-  const double xyz[3] = {p.x(), p.y(), p.z()};
-  double h;
-  size.size_at(xyz, 1, &h);
-  return h;
-}
 
 Vector unit(const Vector& v) {
   const double l = std::sqrt(v.squared_length());
@@ -340,8 +351,8 @@ class PatchRemesher {
   }
 
   double target(EdgeIndex e) const {
-    return target_at(
-        in_.size, CGAL::midpoint(mesh_.point(mesh_.vertex(e, 0)), mesh_.point(mesh_.vertex(e, 1))));
+    return in_.size.at(
+        CGAL::midpoint(mesh_.point(mesh_.vertex(e, 0)), mesh_.point(mesh_.vertex(e, 1))));
   }
 
   Vector face_normal(FaceIndex f, VertexIndex moved, const Point& at) const {
@@ -420,7 +431,7 @@ class PatchRemesher {
         const Point& pw = mesh_.point(w);
         const Point mid = CGAL::midpoint(pw, target_point);
         const double len = std::sqrt(CGAL::squared_distance(pw, target_point));
-        if (len > in_.options.split_above * target_at(in_.size, mid)) return false;
+        if (len > in_.options.split_above * in_.size.at(mid)) return false;
         if (deviates(mid, len, to)) return false;
       }
     }
@@ -631,7 +642,7 @@ class PatchRemesher {
         const Vector e = mesh_.point(w) - p;
         const double len = std::sqrt(e.squared_length());
         if (len <= 0) continue;
-        const double rest = target_at(in_.size, CGAL::midpoint(p, mesh_.point(w)));
+        const double rest = in_.size.at(CGAL::midpoint(p, mesh_.point(w)));
         force = force + e * ((len - rest) / len);
       }
       const Vector n = vertex_normal(v);
@@ -687,11 +698,220 @@ double percentile(std::vector<double> v, double q) {
   return v[k];
 }
 
+/// What every patch task is cut from (whole-complex numbering).
+struct WholeComplex {
+  const SurfaceComplex& fine;
+  const CurveNetwork& network;
+  const SizeField& size;
+  const RemeshOptions& options;
+  const std::vector<std::uint8_t>& keep;
+  const std::vector<std::pair<std::uint32_t, std::uint32_t>>& vertex_curves;
+  std::array<double, 3> box_extent;
+};
+
+/// The self-contained task of one patch: its triangles and curve vertices `curve_vertices`
+/// (sorted), renumbered by ascending fine index.
+PatchTask make_patch_task(const WholeComplex& whole, std::uint32_t patch, SidePair sides,
+                          const std::vector<std::uint32_t>& triangles,
+                          const std::vector<std::uint32_t>& curve_vertices) {
+  const SurfaceComplex& fine = whole.fine;
+  PatchTask task;
+  task.patch = patch;
+  task.sides = sides;
+  task.box_extent = whole.box_extent;
+  task.options = whole.options;
+  task.size = &whole.size;
+  // Every curve through a curve vertex of the patch, in curve order.
+  using Entry = std::pair<std::uint32_t, std::uint32_t>;
+  std::vector<std::uint32_t> curves;
+  for (std::uint32_t v : curve_vertices) {
+    const auto range = std::equal_range(whole.vertex_curves.begin(), whole.vertex_curves.end(),
+                                        Entry{v, 0}, [](const Entry& a, const Entry& b) {
+                                          return a.first < b.first;
+                                        });
+    for (auto it = range.first; it != range.second; ++it) curves.push_back(it->second);
+  }
+  std::sort(curves.begin(), curves.end());
+  curves.erase(std::unique(curves.begin(), curves.end()), curves.end());
+  // Local index per fine vertex, through a dense table: a binary search per triangle corner
+  // cost a tenth of the surface stage.
+  std::vector<std::uint32_t> local_of(fine.vertex_count(), kNoFineVertex);
+  std::vector<std::uint32_t>& ids = task.fine_vertex;
+  const auto add = [&](std::uint32_t v) {
+    if (local_of[v] == kNoFineVertex) {
+      local_of[v] = 0;
+      ids.push_back(v);
+    }
+  };
+  for (std::uint32_t t : triangles) {
+    for (int k = 0; k < 3; ++k) add(fine.triangles[3 * t + k]);
+  }
+  for (std::uint32_t c : curves) {
+    for (std::uint32_t v : whole.network.curves[c]) add(v);
+  }
+  std::sort(ids.begin(), ids.end());
+  for (std::uint32_t i = 0; i < ids.size(); ++i) local_of[ids[i]] = i;
+  const auto local = [&](std::uint32_t v) { return local_of[v]; };
+  task.fine.points.reserve(3 * ids.size());
+  task.network.on_curve.reserve(ids.size());
+  task.keep.reserve(ids.size());
+  for (std::uint32_t v : ids) {
+    task.fine.points.insert(task.fine.points.end(), fine.points.begin() + 3 * v,
+                            fine.points.begin() + 3 * v + 3);
+    task.network.on_curve.push_back(whole.network.on_curve[v]);
+    task.keep.push_back(whole.keep[v]);
+  }
+  task.fine.triangles.reserve(3 * triangles.size());
+  for (std::uint32_t t : triangles) {
+    for (int k = 0; k < 3; ++k) task.fine.triangles.push_back(local(fine.triangles[3 * t + k]));
+  }
+  task.fine.sides.assign(triangles.size(), sides);
+  for (std::uint32_t c : curves) {
+    std::vector<std::uint32_t> chain;
+    chain.reserve(whole.network.curves[c].size());
+    for (std::uint32_t v : whole.network.curves[c]) chain.push_back(local(v));
+    task.network.curves.push_back(std::move(chain));
+  }
+  // The feature edges between the task's vertices (those the remesher can ask about).
+  const auto& edges = whole.network.edges;
+  for (std::uint32_t a : ids) {
+    if (!whole.network.on_curve[a]) continue;
+    for (auto it = std::lower_bound(edges.begin(), edges.end(), std::array<std::uint32_t, 2>{a, 0});
+         it != edges.end() && (*it)[0] == a; ++it) {
+      if (local_of[(*it)[1]] != kNoFineVertex) {
+        task.network.edges.push_back({local(a), local((*it)[1])});
+      }
+    }
+  }
+  return task;
+}
+
+std::vector<PatchResult> run_threaded(std::size_t count,
+                                      const std::function<PatchTask(std::size_t)>& make_task,
+                                      int threads) {
+  std::vector<PatchResult> results(count);
+  std::vector<std::size_t> order(count);
+  std::iota(order.begin(), order.end(), 0);
+  run_parallel(order, threads, [&](std::size_t k) { results[k] = remesh_patch(make_task(k)); });
+  return results;
+}
+
+constexpr std::uint32_t kPatchTaskVersion = 1;
+
 }  // namespace
+
+PatchResult remesh_patch(const PatchTask& task) {
+  const auto vertex_curves = curves_by_vertex(task.network);
+  const SizeSampler size{task.size, task.size ? nullptr : &task.size_window};
+  const SharedInput in{task.fine,     task.network,  size,           task.options,
+                       task.keep,     vertex_curves, task.box_extent};
+  std::vector<std::uint32_t> triangles(task.fine.triangle_count());
+  std::iota(triangles.begin(), triangles.end(), 0u);
+  PatchResult result = PatchRemesher(in, task.sides, triangles).run();
+  // Back to fine-complex numbering.
+  for (auto& [is_fine, id] : result.corners) {
+    if (is_fine) id = task.fine_vertex[id];
+  }
+  for (std::uint32_t& v : result.failed_curve_vertices) v = task.fine_vertex[v];
+  return result;
+}
+
+void encode(const PatchTask& task, ByteWriter& out) {
+  if (!task.size) throw std::invalid_argument("encode(PatchTask): the task holds no size field");
+  std::array<double, 3> lo{0, 0, 0}, hi{0, 0, 0};
+  for (std::size_t i = 0; i < task.fine.points.size(); ++i) {
+    const int k = static_cast<int>(i % 3);
+    lo[k] = i < 3 ? task.fine.points[i] : std::min(lo[k], task.fine.points[i]);
+    hi[k] = i < 3 ? task.fine.points[i] : std::max(hi[k], task.fine.points[i]);
+  }
+  // Every point the remesher samples lies in the bounding box of the patch's vertices; one node
+  // more on each side keeps the trilinear cells whole.
+  const ModelWindow window = extract_size_window(*task.size, lo, hi, 1);
+  out.put(kPatchTaskVersion);
+  out.put(task.patch);
+  out.put(task.sides);
+  out.put_vector(task.fine.points);
+  out.put_vector(task.fine.triangles);
+  out.put<std::uint64_t>(task.network.curves.size());
+  for (const auto& chain : task.network.curves) out.put_vector(chain);
+  out.put_vector(task.network.on_curve);
+  out.put_vector(task.network.edges);
+  out.put_vector(task.keep);
+  out.put_vector(task.fine_vertex);
+  out.put(task.box_extent);
+  out.put(task.options);
+  out.put(window.grid_count);
+  out.put(window.first);
+  out.put(window.count);
+  out.put(window.spacing);
+  out.put_vector(window.size);
+}
+
+PatchTask decode_patch_task(ByteReader& in) {
+  if (in.get<std::uint32_t>() != kPatchTaskVersion) {
+    throw std::runtime_error("patch task: unknown format version");
+  }
+  PatchTask task;
+  task.patch = in.get<std::uint32_t>();
+  task.sides = in.get<SidePair>();
+  task.fine.points = in.get_vector<double>();
+  task.fine.triangles = in.get_vector<std::uint32_t>();
+  task.fine.sides.assign(task.fine.triangles.size() / 3, task.sides);
+  task.network.curves.resize(in.get<std::uint64_t>());
+  for (auto& chain : task.network.curves) chain = in.get_vector<std::uint32_t>();
+  task.network.on_curve = in.get_vector<std::uint8_t>();
+  task.network.edges = in.get_vector<std::array<std::uint32_t, 2>>();
+  task.keep = in.get_vector<std::uint8_t>();
+  task.fine_vertex = in.get_vector<std::uint32_t>();
+  task.box_extent = in.get<std::array<double, 3>>();
+  task.options = in.get<RemeshOptions>();
+  task.size_window.grid_count = in.get<std::array<std::int64_t, 3>>();
+  task.size_window.first = in.get<std::array<std::int64_t, 3>>();
+  task.size_window.count = in.get<std::array<std::int64_t, 3>>();
+  task.size_window.spacing = in.get<std::array<double, 3>>();
+  task.size_window.size = in.get_vector<float>();
+  const std::size_t vertices = task.fine.points.size() / 3;
+  const bool consistent =
+      task.fine.points.size() % 3 == 0 && task.fine.triangles.size() % 3 == 0 &&
+      task.network.on_curve.size() == vertices && task.keep.size() == vertices &&
+      task.fine_vertex.size() == vertices &&
+      task.size_window.size.size() == task.size_window.node_count() &&
+      std::all_of(task.fine.triangles.begin(), task.fine.triangles.end(),
+                  [&](std::uint32_t v) { return v < vertices; });
+  if (!consistent) throw std::runtime_error("patch task: inconsistent arrays");
+  return task;
+}
+
+void encode(const PatchResult& result, ByteWriter& out) {
+  std::vector<std::uint8_t> is_fine;
+  std::vector<std::uint32_t> ids;
+  is_fine.reserve(result.corners.size());
+  ids.reserve(result.corners.size());
+  for (const auto& [fine, id] : result.corners) {
+    is_fine.push_back(fine);
+    ids.push_back(id);
+  }
+  out.put_vector(result.points);
+  out.put_vector(is_fine);
+  out.put_vector(ids);
+  out.put_vector(result.failed_curve_vertices);
+}
+
+PatchResult decode_patch_result(ByteReader& in) {
+  PatchResult result;
+  result.points = in.get_vector<double>();
+  const auto is_fine = in.get_vector<std::uint8_t>();
+  const auto ids = in.get_vector<std::uint32_t>();
+  if (is_fine.size() != ids.size()) throw std::runtime_error("patch result: inconsistent arrays");
+  result.corners.reserve(ids.size());
+  for (std::size_t c = 0; c < ids.size(); ++c) result.corners.emplace_back(is_fine[c] != 0, ids[c]);
+  result.failed_curve_vertices = in.get_vector<std::uint32_t>();
+  return result;
+}
 
 SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& network,
                               const SizeField& size, const RemeshOptions& options,
-                              RemeshStats* stats) {
+                              RemeshStats* stats, const PatchRunner& runner) {
   // Patches: triangle lists per SidePair, in SidePair order.
   std::map<SidePair, std::vector<std::uint32_t>> patch_map;
   for (std::uint32_t t = 0; t < fine.triangle_count(); ++t) patch_map[fine.sides[t]].push_back(t);
@@ -701,17 +921,13 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
 
   std::vector<std::uint8_t> keep = resample_curves(fine, network, size, {});
   std::vector<PatchResult> results(patches.size());
-  std::vector<std::pair<std::uint32_t, std::uint32_t>> vertex_curves;
-  for (std::uint32_t c = 0; c < network.curves.size(); ++c) {
-    for (std::uint32_t v : network.curves[c]) vertex_curves.emplace_back(v, c);
-  }
-  std::sort(vertex_curves.begin(), vertex_curves.end());
-  vertex_curves.erase(std::unique(vertex_curves.begin(), vertex_curves.end()), vertex_curves.end());
+  const auto vertex_curves = curves_by_vertex(network);
   std::array<double, 3> box_extent{0, 0, 0};
   for (std::size_t i = 0; i < fine.points.size(); ++i) {
     box_extent[i % 3] = std::max(box_extent[i % 3], fine.points[i]);
   }
-  // The curve vertices of each patch, to tell which patches a newly kept vertex affects.
+  // The curve vertices of each patch: what its task needs, and which patches a newly kept
+  // vertex affects.
   std::vector<std::vector<std::uint32_t>> patch_curve_vertices(patches.size());
   for (std::size_t p = 0; p < patches.size(); ++p) {
     auto& list = patch_curve_vertices[p];
@@ -727,9 +943,9 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
   std::vector<char> dirty(patches.size(), 1);
   int round = 0;
   for (;; ++round) {
-    const SharedInput in{fine, network, size, options, keep, vertex_curves, box_extent};
-    // Patches are independent: a shared counter hands the pending ones, largest first, to the
-    // worker threads. Results land by patch index, so they do not depend on the schedule.
+    const WholeComplex whole{fine, network, size, options, keep, vertex_curves, box_extent};
+    // Patches are independent: the pending ones go to the runner largest first, and results
+    // land by patch index, so they do not depend on where or in which order they ran.
     std::vector<std::size_t> pending;
     for (std::size_t p = 0; p < patches.size(); ++p) {
       if (dirty[p]) pending.push_back(p);
@@ -737,9 +953,20 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     std::stable_sort(pending.begin(), pending.end(), [&](std::size_t a, std::size_t b) {
       return patches[a].second.size() > patches[b].second.size();
     });
-    run_parallel(pending, options.threads, [&](std::size_t p) {
-      results[p] = PatchRemesher(in, patches[p].first, patches[p].second).run();
-    });
+    const std::function<PatchTask(std::size_t)> make_task = [&](std::size_t k) {
+      const std::size_t p = pending[k];
+      return make_patch_task(whole, static_cast<std::uint32_t>(p), patches[p].first,
+                             patches[p].second, patch_curve_vertices[p]);
+    };
+    std::vector<PatchResult> round_results = runner ? runner(pending.size(), make_task)
+                                                    : run_threaded(pending.size(), make_task,
+                                                                   options.threads);
+    if (round_results.size() != pending.size()) {
+      throw MeshingError("surface remeshing: a round returned " +
+                         std::to_string(round_results.size()) + " results for " +
+                         std::to_string(pending.size()) + " patches");
+    }
+    for (std::size_t k = 0; k < pending.size(); ++k) results[pending[k]] = std::move(round_results[k]);
 
     // Newly kept curve vertices; only the patches that hold one are redone.
     std::vector<std::uint32_t> newly_kept;

@@ -4,10 +4,14 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
+#include <utility>
 #include <vector>
 
+#include "core/bytes.h"
 #include "interfaces/feature_curves.h"
 #include "interfaces/interface_complex.h"
+#include "interfaces/model_window.h"
 #include "interfaces/size_field.h"
 
 namespace seistet::interfaces {
@@ -40,6 +44,52 @@ struct RemeshStats {
   double edge_ratio_p05 = 0, edge_ratio_p50 = 0, edge_ratio_p95 = 0;
 };
 
+/// Everything the remeshing of one patch (the fine triangles of one SidePair) reads, with no
+/// reference to the whole complex, so it can run on any rank. Vertices are the patch's and those
+/// of every feature curve through it, numbered in the order of their fine-complex indices: the
+/// remesher then visits them in the same order as it would in the whole complex, and gives the
+/// same result.
+struct PatchTask {
+  std::uint32_t patch = 0;  ///< index among the patches in SidePair order (for messages)
+  SidePair sides;
+  SurfaceComplex fine;     ///< the patch's triangles, the vertices above
+  CurveNetwork network;    ///< the curves through the patch and their edges, local numbering
+  std::vector<std::uint8_t> keep;          ///< per vertex: a curve vertex every patch keeps
+  std::vector<std::uint32_t> fine_vertex;  ///< per vertex: its fine-complex index, ascending
+  std::array<double, 3> box_extent{0, 0, 0};  ///< the domain box is [0, extent]
+  RemeshOptions options;
+  /// Target sizes: the whole field where the task was made, or (a decoded task) the window of
+  /// it around the patch, which samples every point of the patch identically.
+  const SizeField* size = nullptr;
+  ModelWindow size_window;
+};
+
+/// The remeshed triangles of one patch. Each corner is (true, fine curve vertex) or (false,
+/// index into `points`, the patch's own vertices, 3 coordinates each). When some curve vertex
+/// could not be removed, `failed_curve_vertices` lists it (fine indices) and there are no
+/// triangles.
+struct PatchResult {
+  std::vector<double> points;
+  std::vector<std::pair<bool, std::uint32_t>> corners;  // 3 per triangle
+  std::vector<std::uint32_t> failed_curve_vertices;
+};
+
+/// Remeshes one patch (pure). Throws MeshingError when the patch is not a manifold surface.
+PatchResult remesh_patch(const PatchTask& task);
+
+/// The task as bytes for another rank, with the size window around the patch cut out of
+/// `task.size` (which must be set), and back. The decoders throw std::runtime_error on a
+/// truncated or inconsistent buffer.
+void encode(const PatchTask& task, ByteWriter& out);
+PatchTask decode_patch_task(ByteReader& in);
+void encode(const PatchResult& result, ByteWriter& out);
+PatchResult decode_patch_result(ByteReader& in);
+
+/// Runs one round of patch remeshing: the results of make_task(k) for k in [0, count), in that
+/// order (the tasks come largest first). make_task is pure and thread-safe.
+using PatchRunner = std::function<std::vector<PatchResult>(
+    std::size_t count, const std::function<PatchTask(std::size_t)>& make_task)>;
+
 /// Remeshes every patch (the triangles of one SidePair) of the fine complex to the size field.
 /// First every feature curve is resampled once (resample_curves) and each patch collapses its
 /// curve vertices onto the kept ones, so neighbouring patches share the sized curves exactly;
@@ -48,9 +98,10 @@ struct RemeshStats {
 /// flips, and the seismic paper's truss relaxation (each edge a spring with rest length h at its
 /// midpoint) with vertices projected back onto the fine patch. Sized vertices are numbered
 /// canonically: kept curve vertices by fine index, then each patch's vertices in patch order.
-/// Throws MeshingError when a patch cannot be built (non-manifold input).
+/// Each round's patches run on `runner`, by default on options.threads threads; the result does
+/// not depend on it. Throws MeshingError when a patch cannot be built (non-manifold input).
 SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& network,
                               const SizeField& size, const RemeshOptions& options,
-                              RemeshStats* stats = nullptr);
+                              RemeshStats* stats = nullptr, const PatchRunner& runner = {});
 
 }  // namespace seistet::interfaces

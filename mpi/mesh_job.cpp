@@ -5,17 +5,20 @@
 #include <sched.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <new>
 
 #include "core/bytes.h"
 #include "core/errors.h"
 #include "io/vtu.h"
+#include "mpi/patch_rounds.h"
 #include "mpi/puml_writer.h"
 #include "mpi/runtime.h"
 #include "mpi/scheduler.h"
@@ -113,22 +116,28 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
                     report = job.prefix + ".report.json";
   const std::string suffix = ".tmp-" + std::to_string(::getpid());
 
-  // ---- rank 0: model and surfaces; the others wait (politely) for the outcome.
+  // ---- rank 0: model and surfaces (the others remesh patches), then the outcome for all.
   Grid grid;
   PreparedModel model;
   std::string message;
   int code = 0;
   if (root) {
     warn_if_bound_below(job.options.threads);
+    // The other ranks take patches of the surface remeshing meanwhile.
+    const interfaces::PatchRunner patch_rounds =
+        ranks > 1 ? patch_runner(comm, kRoot, job.options.threads) : interfaces::PatchRunner{};
     code = attempt(
         [&] {
           log.begin("model");
           grid = load();
           log.end(fmt::format("{} x {} x {} nodes at {} x {} x {} m", grid.nx, grid.ny, grid.nz,
                               grid.dx, grid.dy, grid.dz));
-          model = prepare_subdomains(grid, job.options, log);
+          model = prepare_subdomains(grid, job.options, log, patch_rounds);
         },
         message);
+    end_patch_rounds(comm, kRoot);
+  } else {
+    serve_patch_rounds(comm, kRoot);
   }
   ByteWriter outcome;
   outcome.put(code);
@@ -152,24 +161,35 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   // The root's children build its own tasks from their view of the prepared model.
   subdomain::IsolatedMeshers meshers(job.options.volume,
                                      [&](std::size_t s) { return make_task(grid, model, s); });
+  std::mutex results_mutex;
+  const auto keep = [&](subdomain::SubdomainResult result) {
+    std::lock_guard<std::mutex> lock(results_mutex);
+    results.push_back(std::move(result));
+  };
   TaskHandlers tasks;
   tasks.encode = [&](std::size_t s) { return subdomain::encode(make_task(grid, model, s)); };
   tasks.run_local = [&](std::size_t s) {
     maybe_inject_failure(static_cast<std::uint32_t>(s));
-    return meshers.run_local(s, model.blocks.region.at(s));
+    keep(meshers.run_local(s, model.blocks.region.at(s)));
   };
   tasks.run_encoded = [&](const std::vector<std::uint8_t>& task) {
     maybe_inject_failure(subdomain::encoded_task_header(task).first);
-    return meshers.run_encoded(task);
+    keep(meshers.run_encoded(task));
+  };
+  tasks.name = [](std::size_t s) { return "subdomain " + std::to_string(s); };
+  tasks.name_encoded = [](const std::vector<std::uint8_t>& task) {
+    return "subdomain " + std::to_string(subdomain::encoded_task_header(task).first);
   };
   code = attempt(
       [&] {
-        results = schedule(comm, kRoot, model.order, tasks,
-                           // Alone, rank 0 meshes on every thread it has; with other ranks it keeps
-                           // one core for them.
-                           ranks == 1 ? job.options.threads : 1);
+        schedule(comm, kRoot, model.order, tasks,
+                 // Alone, rank 0 meshes on every thread it has; with other ranks it keeps one
+                 // core for them.
+                 ranks == 1 ? job.options.threads : 1);
       },
       message);
+  std::sort(results.begin(), results.end(),
+            [](const auto& a, const auto& b) { return a.id < b.id; });
   if (code != 0) {  // alone; with other ranks a task failure has aborted the job already
     if (ranks > 1) abort_all(comm, message, code);  // anything else: do not leave them waiting
     std::fprintf(stderr, "%s\n", message.c_str());

@@ -42,6 +42,24 @@ void wait_politely(MPI_Request& request) {
   }
 }
 
+MPI_Status wait_for_message(MPI_Comm comm, int source) {
+  for (;;) {
+    int flag = 0;
+    MPI_Status status;
+    MPI_Iprobe(source, MPI_ANY_TAG, comm, &flag, &status);
+    if (flag) return status;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+}
+
+std::vector<std::uint8_t> receive(MPI_Comm comm, const MPI_Status& status) {
+  int n = 0;
+  MPI_Get_count(&status, MPI_BYTE, &n);
+  std::vector<std::uint8_t> bytes(n);
+  MPI_Recv(bytes.data(), n, MPI_BYTE, status.MPI_SOURCE, status.MPI_TAG, comm, MPI_STATUS_IGNORE);
+  return bytes;
+}
+
 std::vector<std::uint8_t> broadcast(MPI_Comm comm, int root, std::vector<std::uint8_t> bytes) {
   std::uint64_t n = bytes.size();
   MPI_Request request;

@@ -27,6 +27,13 @@ int size(MPI_Comm comm);
 /// on a node shared by several ranks slows down the rank doing the work.
 void wait_politely(MPI_Request& request);
 
+/// Waits (testing every millisecond) for a message from `source` (or MPI_ANY_SOURCE) with any
+/// tag, and returns its envelope; receive() then takes it.
+MPI_Status wait_for_message(MPI_Comm comm, int source);
+
+/// Receives the message `status` announced (source and tag known), any length.
+std::vector<std::uint8_t> receive(MPI_Comm comm, const MPI_Status& status);
+
 /// Collective: `bytes` of `root`, on every rank (waits politely).
 std::vector<std::uint8_t> broadcast(MPI_Comm comm, int root, std::vector<std::uint8_t> bytes);
 

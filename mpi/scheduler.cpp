@@ -19,8 +19,8 @@ namespace {
 enum Tag : int { kRequest = 101, kTask = 102, kDone = 103, kFailed = 104 };
 constexpr int kExitMeshingFailed = 3;
 
-std::string failure(int rank, std::size_t s, const std::string& what) {
-  return "rank " + std::to_string(rank) + ", subdomain " + std::to_string(s) + ": " + what;
+std::string failure(int rank, const std::string& task, const std::string& what) {
+  return "rank " + std::to_string(rank) + ", " + task + ": " + what;
 }
 
 /// Ends the job: alone, by an exception the caller reports; with other ranks, at once for all.
@@ -29,32 +29,11 @@ std::string failure(int rank, std::size_t s, const std::string& what) {
   abort_all(comm, "meshing failed on " + failure, kExitMeshingFailed);
 }
 
-/// Receives the message `status` announced (tag and source known), any length.
-std::vector<std::uint8_t> receive(MPI_Comm comm, const MPI_Status& status) {
-  int n = 0;
-  MPI_Get_count(&status, MPI_BYTE, &n);
-  std::vector<std::uint8_t> bytes(n);
-  MPI_Recv(bytes.data(), n, MPI_BYTE, status.MPI_SOURCE, status.MPI_TAG, comm, MPI_STATUS_IGNORE);
-  return bytes;
-}
-
-/// Probes politely for a message from `source` (or any) with any tag.
-MPI_Status wait_for_message(MPI_Comm comm, int source) {
-  for (;;) {
-    int flag = 0;
-    MPI_Status status;
-    MPI_Iprobe(source, MPI_ANY_TAG, comm, &flag, &status);
-    if (flag) return status;
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-}
-
-std::vector<subdomain::SubdomainResult> serve(MPI_Comm comm, const std::vector<std::size_t>& order,
-                                              const TaskHandlers& tasks, int root_workers) {
+void serve(MPI_Comm comm, const std::vector<std::size_t>& order, const TaskHandlers& tasks,
+           int root_workers) {
   const int me = rank(comm);
   std::atomic<std::size_t> next{0};
-  std::vector<subdomain::SubdomainResult> mine;
-  std::mutex mutex;  // guards mine and local_failure
+  std::mutex mutex;  // guards local_failure
   std::string local_failure;
   std::atomic<int> local_running{std::max(1, root_workers)};
   // The root's own workers: MPI-free, so the main thread can keep answering requests.
@@ -63,12 +42,10 @@ std::vector<subdomain::SubdomainResult> serve(MPI_Comm comm, const std::vector<s
     workers.emplace_back([&] {
       for (std::size_t k; (k = next.fetch_add(1)) < order.size();) {
         try {
-          subdomain::SubdomainResult result = tasks.run_local(order[k]);
-          std::lock_guard<std::mutex> lock(mutex);
-          mine.push_back(std::move(result));
+          tasks.run_local(order[k]);
         } catch (const std::exception& e) {
           std::lock_guard<std::mutex> lock(mutex);
-          if (local_failure.empty()) local_failure = failure(me, order[k], e.what());
+          if (local_failure.empty()) local_failure = failure(me, tasks.name(order[k]), e.what());
           break;
         }
       }
@@ -113,30 +90,32 @@ std::vector<subdomain::SubdomainResult> serve(MPI_Comm comm, const std::vector<s
                            "(--block-fraction)");
       }
     } catch (const std::exception& e) {
-      fail(comm, failure(me, order[k], e.what()));
+      fail(comm, failure(me, tasks.name(order[k]), e.what()));
     }
     MPI_Send(task.data(), static_cast<int>(task.size()), MPI_BYTE, status.MPI_SOURCE, kTask, comm);
   }
   for (auto& w : workers) w.join();
   // Also a failure after the loop's last look (the worker's count reached zero just after).
   if (!local_failure.empty()) fail(comm, local_failure);
-  return mine;
 }
 
-std::vector<subdomain::SubdomainResult> work(MPI_Comm comm, int root, const TaskHandlers& tasks) {
+void work(MPI_Comm comm, int root, const TaskHandlers& tasks) {
   const int me = rank(comm);
-  std::vector<subdomain::SubdomainResult> mine;
   for (;;) {
     MPI_Send(nullptr, 0, MPI_BYTE, root, kRequest, comm);
     const MPI_Status status = wait_for_message(comm, root);
     const std::vector<std::uint8_t> bytes = receive(comm, status);
-    if (status.MPI_TAG == kDone) return mine;
-    std::size_t id = 0;
+    if (status.MPI_TAG == kDone) return;
     try {
-      id = subdomain::encoded_task_header(bytes).first;
-      mine.push_back(tasks.run_encoded(bytes));
+      tasks.run_encoded(bytes);
     } catch (const std::exception& e) {
-      const std::string text = failure(me, id, e.what());
+      std::string name = "a task";
+      try {
+        name = tasks.name_encoded(bytes);
+      } catch (const std::exception&) {
+        // a task too damaged to name: the message still says what went wrong
+      }
+      const std::string text = failure(me, name, e.what());
       MPI_Send(text.data(), static_cast<int>(text.size()), MPI_BYTE, root, kFailed, comm);
       // The root aborts the job on receipt; wait for that rather than race it.
       for (;;) std::this_thread::sleep_for(std::chrono::seconds(1));
@@ -146,13 +125,13 @@ std::vector<subdomain::SubdomainResult> work(MPI_Comm comm, int root, const Task
 
 }  // namespace
 
-std::vector<subdomain::SubdomainResult> schedule(MPI_Comm comm, int root,
-                                                 const std::vector<std::size_t>& order,
-                                                 const TaskHandlers& tasks, int root_workers) {
-  std::vector<subdomain::SubdomainResult> mine =
-      rank(comm) == root ? serve(comm, order, tasks, root_workers) : work(comm, root, tasks);
-  std::sort(mine.begin(), mine.end(), [](const auto& a, const auto& b) { return a.id < b.id; });
-  return mine;
+void schedule(MPI_Comm comm, int root, const std::vector<std::size_t>& order,
+              const TaskHandlers& tasks, int root_workers) {
+  if (rank(comm) == root) {
+    serve(comm, order, tasks, root_workers);
+  } else {
+    work(comm, root, tasks);
+  }
 }
 
 }  // namespace seistet::mpi

@@ -7,9 +7,11 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <set>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -503,6 +505,92 @@ TEST_P(SmallModel, RemeshingIsIndependentOfTheThreadCount) {
   // The default (cached) run used the default thread count: it must agree too.
   EXPECT_EQ(serial.points, m.sized.points);
   EXPECT_EQ(serial.triangles, m.sized.triangles);
+}
+
+/// A runner that sends every task through a byte buffer, as to another rank (so the patch samples
+/// its size window, not the whole field), and runs each round backwards.
+struct ThroughBytes {
+  std::size_t tasks = 0;
+  bool windows_fit = true;         ///< every window within two nodes of its patch's bounding box
+
+  std::vector<PatchResult> operator()(std::size_t count,
+                                      const std::function<PatchTask(std::size_t)>& make_task) {
+    std::vector<PatchResult> results(count);
+    for (std::size_t k = count; k-- > 0;) {
+      ByteWriter task_out;
+      encode(make_task(k), task_out);
+      const std::vector<std::uint8_t> task_bytes = task_out.take();
+      ByteReader task_in(task_bytes);
+      const PatchTask task = decode_patch_task(task_in);
+      EXPECT_TRUE(task_in.at_end());
+      EXPECT_EQ(task.size, nullptr);
+      check_window(task);
+      ByteWriter result_out;
+      encode(remesh_patch(task), result_out);
+      const std::vector<std::uint8_t> result_bytes = result_out.take();
+      ByteReader result_in(result_bytes);
+      results[k] = decode_patch_result(result_in);
+      ++tasks;
+    }
+    return results;
+  }
+
+  void check_window(const PatchTask& task) {
+    const ModelWindow& w = task.size_window;
+    for (int k = 0; k < 3; ++k) {
+      double lo = task.fine.points[k], hi = lo;
+      for (std::size_t i = k; i < task.fine.points.size(); i += 3) {
+        lo = std::min(lo, task.fine.points[i]);
+        hi = std::max(hi, task.fine.points[i]);
+      }
+      const double first = w.first[k] * w.spacing[k],
+                   last = (w.first[k] + w.count[k] - 1) * w.spacing[k];
+      const bool covers = (first <= lo || w.first[k] == 0) &&
+                          (last >= hi || w.first[k] + w.count[k] == w.grid_count[k]);
+      const bool tight = first >= lo - 3 * w.spacing[k] && last <= hi + 3 * w.spacing[k];
+      windows_fit = windows_fit && covers && tight;
+    }
+  }
+};
+
+TEST_P(SmallModel, RemeshingThroughEncodedTasksInAnyOrderGivesTheSameSurfaces) {
+  const ModelComplex& m = model(GetParam());
+  ThroughBytes runner;
+  RemeshStats stats;
+  const SurfaceComplex sized =
+      remesh_complex(m.fine, m.curves, m.size, RemeshOptions{}, &stats,
+                     [&](std::size_t count, const std::function<PatchTask(std::size_t)>& make) {
+                       return runner(count, make);
+                     });
+  EXPECT_GE(runner.tasks, stats.patches);
+  EXPECT_TRUE(runner.windows_fit);  // a task carries the sizes around its patch, not the grid
+  EXPECT_EQ(sized.points, m.sized.points);
+  EXPECT_EQ(sized.triangles, m.sized.triangles);
+  EXPECT_EQ(sized.sides, m.sized.sides);
+}
+
+TEST(PatchTask, ATruncatedOrForeignBufferIsRejected) {
+  const ModelComplex& m = model("layers");
+  std::vector<std::uint8_t> bytes;
+  remesh_complex(m.fine, m.curves, m.size, RemeshOptions{}, nullptr,
+                 [&](std::size_t count, const std::function<PatchTask(std::size_t)>& make) {
+                   if (bytes.empty()) {
+                     ByteWriter out;
+                     encode(make(0), out);
+                     bytes = out.take();
+                   }
+                   std::vector<PatchResult> results(count);
+                   for (std::size_t k = 0; k < count; ++k) results[k] = remesh_patch(make(k));
+                   return results;
+                 });
+  ASSERT_GT(bytes.size(), 100u);
+  const std::vector<std::uint8_t> truncated(bytes.begin(), bytes.begin() + bytes.size() / 2);
+  ByteReader short_in(truncated);
+  EXPECT_THROW(decode_patch_task(short_in), std::runtime_error);
+  std::vector<std::uint8_t> foreign = bytes;
+  foreign[0] ^= 0x5a;  // the format version
+  ByteReader foreign_in(foreign);
+  EXPECT_THROW(decode_patch_task(foreign_in), std::runtime_error);
 }
 
 TEST(Checkers, ReportAFlippedOrMissingTriangleAndAFoldedVertex) {

@@ -94,6 +94,18 @@ def main():
     leftovers = [f for f in os.listdir(work) if f.startswith("failed")]
     check(not leftovers, f"the failed run left {leftovers}")
 
+    # Likewise a failing interface patch in the surface stage, which runs on every rank too.
+    failed = os.path.join(work, "failed-patch")
+    p, seconds = run(mpi(3) + [seistet] + mesh + ["-o", failed],
+                     env_extra={"SEISTET_INJECT_PATCH_FAILURE": "3"}, timeout=120)
+    check(p.returncode != 0, "an injected patch failure exited 0")
+    check("interface patch 3" in p.stderr and "rank " in p.stderr and
+          "injected failure" in p.stderr,
+          "the failure message does not name the rank and patch:\n" + p.stderr)
+    check(seconds < 60, f"the failed patch run took {seconds:.0f} s")
+    leftovers = [f for f in os.listdir(work) if f.startswith("failed-patch")]
+    check(not leftovers, f"the failed patch run left {leftovers}")
+
     # Bad input: every rank exits 2, one message.
     p, _ = run(mpi(2) + [seistet, "mesh", os.path.join(work, "missing.rsf"), "-o",
                          os.path.join(work, "bad")], timeout=120)

@@ -114,7 +114,8 @@ Straddling count_straddling(const TetMesh& mesh, const Grid& grid,
 
 }  // namespace
 
-PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, StageLog& log) {
+PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, StageLog& log,
+                                 const interfaces::PatchRunner& patch_runner) {
   PreparedModel model;
   if (options.threads < 1) throw InputError("--threads must be >= 1");
 
@@ -187,7 +188,8 @@ PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, S
   if (remesh_options.max_deviation < 0) {
     remesh_options.max_deviation = 0.75 * std::min({grid.dx, grid.dy, grid.dz});
   }
-  model.sized = interfaces::remesh_complex(fine, curves, size, remesh_options, &model.surface);
+  model.sized = interfaces::remesh_complex(fine, curves, size, remesh_options, &model.surface,
+                                          patch_runner);
   const interfaces::SurfaceComplex& sized = model.sized;
   if (options.check) {
     const std::string problem = interfaces::check_region_shells(sized, block_count);

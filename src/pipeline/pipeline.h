@@ -99,9 +99,11 @@ struct PreparedModel {
   std::size_t fine_triangles = 0;
 };
 
-/// Size field, segmentation, thickness bound, blocks, interfaces and sized surfaces. Throws
-/// InputError for bad options, MeshingError when a stage fails.
-PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, StageLog& log);
+/// Size field, segmentation, thickness bound, blocks, interfaces and sized surfaces; the patch
+/// remeshing runs on `patch_runner` (default: options.threads threads), which does not change
+/// the result. Throws InputError for bad options, MeshingError when a stage fails.
+PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, StageLog& log,
+                                 const interfaces::PatchRunner& patch_runner = {});
 
 /// The self-contained task of subdomain s: its boundary and its window of the model.
 subdomain::SubdomainTask make_task(const Grid& grid, const PreparedModel& model, std::size_t s);
