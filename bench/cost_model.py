@@ -6,13 +6,18 @@ Fits, from PREFIX.report.json files of one-rank runs (bench/run.py --keep DIR):
   * per-subdomain volume time   t(n) = c n^p          (n tets; least squares in log-log over all
                                                        subdomains; p > 1: TetGen slows per tet
                                                        as subdomains grow), and a + b n for reference
-  * rank-0 serial stages        S = sigma * grid nodes (model .. surfaces: they work on the grid)
+  * rank-0 serial stages        S = sigma * grid nodes (model .. interfaces, and the part of the
+                                                       surface stage outside the patch tasks:
+                                                       they work on the grid)
+  * surface patch tasks         R = their summed seconds, spread over the ranks but never shorter
+                                    than the critical path (the slowest patch of each round);
+                                    both scale with the fine triangles, grid nodes^(2/3)
   * output                      bytes / second of the write stage
 and predicts, for a job of TETS tets cut into 4 blocks per rank (--block-fraction 1/(4P)), the
 wall time and parallel efficiency E(P) = T_1(P) / (P T(P)) for P ranks (T_1: the same blocks on
 one rank), with
-  T(P) = S + max(LPT makespan of the blocks over P ranks, rank 0's task preparation and
-  shipping) + W(P).
+  T(P) = S + max(R / P, critical path) + max(LPT makespan of the blocks over P ranks, rank 0's
+  task preparation and shipping) + W(P).
 Two scenarios for the grid the job comes from: the grid of the fitted runs (the surfaces keep
 their cost), or a grid refined with the mesh (h / spacing as fitted: grid nodes grow with tets).
 Usage:
@@ -28,7 +33,7 @@ import sys
 import numpy as np
 
 SERIAL_STAGES = ("model", "size field", "segmentation", "thickness", "blocks", "interfaces",
-                 "surfaces")
+                 "surfaces")  # minus the patch tasks, which run on every rank
 BYTES_PER_TET = 8 * 4 + 4 + 4 + 4      # /connect, /group, /boundary, /velocity
 BYTES_PER_VERTEX = 8 * 3               # /geometry
 VERTICES_PER_TET = 1 / 5.9             # measured on seed: 5.28 M tets, 0.90 M vertices
@@ -70,7 +75,10 @@ def main():
     c = np.exp(log_c)
     per_task = lambda size: c * size ** p_exp
     stage = lambda r, name: sum(s["seconds"] for s in r["stages"] if s["stage"] == name)
-    serial = statistics.median(sum(stage(r, s) for s in SERIAL_STAGES) for r in reports)
+    patches = statistics.median(r["surfaces"]["patch_seconds"] for r in reports)
+    critical = statistics.median(r["surfaces"]["patch_critical_seconds"] for r in reports)
+    serial = statistics.median(sum(stage(r, s) for s in SERIAL_STAGES) -
+                               r["surfaces"]["patch_seconds"] for r in reports)
     sigma = serial / args.grid_nodes
     tets = statistics.median(r["quality"]["tets"] for r in reports)
     write = statistics.median(stage(r, "write") for r in reports)
@@ -85,6 +93,7 @@ def main():
           f"{b * 1e6:.3f} us * n, r^2 {r2:.3f}; {1 / b:.0f} tets/s per rank)")
     print(f"  serial   S = {serial:.1f} s on {args.grid_nodes:.3g} grid nodes "
           f"= {sigma * 1e9:.0f} ns per node")
+    print(f"  patches  R = {patches:.1f} s of patch tasks, critical path {critical:.1f} s")
     print(f"  tasks    {prepare:.1f} s of rank-0 task preparation and transfer = "
           f"{prepare / args.grid_nodes * 1e9:.0f} ns per grid node")
     print(f"  write    {written / write / 1e6:.0f} MB/s here (the model uses --fs-bandwidth "
@@ -94,6 +103,8 @@ def main():
                                  ("grid refined with the mesh",
                                   args.grid_nodes * args.tets / tets)):
         S = sigma * grid_nodes
+        surface_growth = (grid_nodes / args.grid_nodes) ** (2 / 3)
+        R, critical_path = patches * surface_growth, critical * surface_growth
         W = (args.tets * BYTES_PER_TET + args.tets * VERTICES_PER_TET * BYTES_PER_VERTEX) / \
             args.fs_bandwidth
         ship = max(grid_nodes * WINDOW_BYTES_PER_NODE / args.link_bandwidth,
@@ -101,7 +112,8 @@ def main():
         # One rank meshing the same blocks as P ranks would (the work does not depend on P only
         # through the block size): efficiency compares against the 8-rank blocks done serially.
         print(f"\n{args.tets:.3g} tets, {scenario} ({grid_nodes:.3g} nodes): serial rank-0 "
-              f"stages {S:.0f} s, write {W:.0f} s, rank-0 task preparation and shipping {ship:.0f} s")
+              f"stages {S:.0f} s, patch tasks {R:.0f} s (critical path {critical_path:.0f} s), "
+              f"write {W:.0f} s, rank-0 task preparation and shipping {ship:.0f} s")
         print(f"  {'ranks':>6} {'blocks':>7} {'tets/block':>11} {'volume s':>9} {'total s':>8} "
               f"{'efficiency':>10}")
         for ranks in (8, 16, 32, 64, 128, 256, 512, 1024):
@@ -111,8 +123,9 @@ def main():
             sizes = [per_block * (0.96 + 0.08 * ((k * 37) % 101) / 100) for k in range(blocks)]
             work = sum(per_task(s) for s in sizes)
             volume = max(lpt_makespan([per_task(s) for s in sizes], ranks), ship)
-            total = S + volume + W
-            serial_total = S + work + W  # the same blocks on one rank
+            surfaces = max(R / ranks, critical_path)
+            total = S + surfaces + volume + W
+            serial_total = S + R + work + W  # the same blocks on one rank
             print(f"  {ranks:>6} {blocks:>7} {per_block:>11.3g} {volume:>9.0f} {total:>8.0f} "
                   f"{serial_total / (ranks * total):>10.3f}")
     return 0

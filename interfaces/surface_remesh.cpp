@@ -9,6 +9,7 @@
 #include <CGAL/boost/graph/Euler_operations.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <map>
 #include <numeric>
@@ -801,6 +802,7 @@ constexpr std::uint32_t kPatchTaskVersion = 1;
 }  // namespace
 
 PatchResult remesh_patch(const PatchTask& task) {
+  const auto start = std::chrono::steady_clock::now();
   const auto vertex_curves = curves_by_vertex(task.network);
   const SizeSampler size{task.size, task.size ? nullptr : &task.size_window};
   const SharedInput in{task.fine,     task.network,  size,           task.options,
@@ -813,6 +815,7 @@ PatchResult remesh_patch(const PatchTask& task) {
     if (is_fine) id = task.fine_vertex[id];
   }
   for (std::uint32_t& v : result.failed_curve_vertices) v = task.fine_vertex[v];
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
 }
 
@@ -895,6 +898,7 @@ void encode(const PatchResult& result, ByteWriter& out) {
   out.put_vector(is_fine);
   out.put_vector(ids);
   out.put_vector(result.failed_curve_vertices);
+  out.put(result.seconds);
 }
 
 PatchResult decode_patch_result(ByteReader& in) {
@@ -906,6 +910,7 @@ PatchResult decode_patch_result(ByteReader& in) {
   result.corners.reserve(ids.size());
   for (std::size_t c = 0; c < ids.size(); ++c) result.corners.emplace_back(is_fine[c] != 0, ids[c]);
   result.failed_curve_vertices = in.get_vector<std::uint32_t>();
+  result.seconds = in.get<double>();
   return result;
 }
 
@@ -941,6 +946,7 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     list.erase(std::unique(list.begin(), list.end()), list.end());
   }
   std::vector<char> dirty(patches.size(), 1);
+  double patch_seconds = 0, critical_seconds = 0;
   int round = 0;
   for (;; ++round) {
     const WholeComplex whole{fine, network, size, options, keep, vertex_curves, box_extent};
@@ -966,7 +972,13 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
                          std::to_string(round_results.size()) + " results for " +
                          std::to_string(pending.size()) + " patches");
     }
-    for (std::size_t k = 0; k < pending.size(); ++k) results[pending[k]] = std::move(round_results[k]);
+    double slowest = 0;
+    for (std::size_t k = 0; k < pending.size(); ++k) {
+      patch_seconds += round_results[k].seconds;
+      slowest = std::max(slowest, round_results[k].seconds);
+      results[pending[k]] = std::move(round_results[k]);
+    }
+    critical_seconds += slowest;
 
     // Newly kept curve vertices; only the patches that hold one are redone.
     std::vector<std::uint32_t> newly_kept;
@@ -1012,6 +1024,8 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     stats->curves = network.curves.size();
     stats->curve_vertices_kept = kept_count;
     stats->curve_rounds = round + 1;
+    stats->patch_seconds = patch_seconds;
+    stats->patch_critical_seconds = critical_seconds;
     double min_angle = 180, sum = 0;
     std::vector<double> ratios;
     for (std::size_t t = 0; t < out.triangle_count(); ++t) {

@@ -36,6 +36,9 @@ struct RemeshStats {
   std::size_t curves = 0;
   std::size_t curve_vertices_kept = 0;
   int curve_rounds = 0;  ///< passes needed until every patch could coarsen its curves
+  /// Wall time of the patch remeshing, summed over all patches and rounds, and its critical
+  /// path: the sum over the rounds of the slowest patch, below which no number of ranks gets.
+  double patch_seconds = 0, patch_critical_seconds = 0;
   double min_angle_deg = 0, mean_min_angle_deg = 0;  ///< of the sized triangles
   std::size_t triangles_below_20_deg = 0;
   std::array<double, 3> worst_triangle_at{0, 0, 0};  ///< centroid, local coordinates
@@ -72,6 +75,7 @@ struct PatchResult {
   std::vector<double> points;
   std::vector<std::pair<bool, std::uint32_t>> corners;  // 3 per triangle
   std::vector<std::uint32_t> failed_curve_vertices;
+  double seconds = 0;  ///< wall time of remesh_patch, wherever it ran
 };
 
 /// Remeshes one patch (pure). Throws MeshingError when the patch is not a manifold surface.

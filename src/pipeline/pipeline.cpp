@@ -340,6 +340,8 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
                    {"curves", r.surface.curves},
                    {"curve_vertices_kept", r.surface.curve_vertices_kept},
                    {"curve_rounds", r.surface.curve_rounds},
+                   {"patch_seconds", r.surface.patch_seconds},
+                   {"patch_critical_seconds", r.surface.patch_critical_seconds},
                    {"triangles_below_20_deg", r.surface.triangles_below_20_deg},
                    {"min_angle_deg", r.surface.min_angle_deg},
                    {"mean_min_angle_deg", r.surface.mean_min_angle_deg},
