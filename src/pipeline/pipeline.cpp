@@ -200,10 +200,25 @@ PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, S
   if (!intersections.empty()) {
     const auto& x = intersections.front();
     const auto a = sized.sides[x.first], b = sized.sides[x.second];
+    // Where a cut plane meets an interface at a shallow angle, the blocks on the two sides of
+    // the cut leave strips narrower than h between them; say how to avoid it.
+    const auto is_cut = [&](interfaces::SidePair s) {
+      return s.below >= 0 && model.blocks.region[s.below] == model.blocks.region[s.above];
+    };
+    std::string hint;
+    for (const auto s : {a, b}) {
+      if (hint.empty() && is_cut(s)) {
+        hint = fmt::format(
+            "; {}|{} is a block cut inside region {}, which passes too close to an interface "
+            "for this target size: use fewer blocks (--blocks) or --blocks auto",
+            s.below, s.above, model.blocks.region[s.below]);
+      }
+    }
     throw MeshingError(fmt::format(
-        "sized surfaces intersect: the {}|{} and {}|{} interfaces near ({:.1f}, {:.1f}, {:.1f})",
+        "sized surfaces intersect: the {}|{} and {}|{} interfaces near ({:.1f}, {:.1f}, "
+        "{:.1f}){}",
         a.below, a.above, b.below, b.above, x.at[0] + grid.ox, x.at[1] + grid.oy,
-        x.at[2] + grid.oz));
+        x.at[2] + grid.oz, hint));
   }
   model.inputs = subdomain::assemble_subdomains(sized, block_count);
   const auto& worst = model.surface.worst_triangle_at;
