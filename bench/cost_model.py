@@ -62,9 +62,11 @@ def main():
     args = parser.parse_args()
 
     reports = [json.load(open(p)) for p in args.reports]
-    reports = [r for r in reports if len(r.get("ranks", [])) <= 1]
+    # One rank and one thread: the patch seconds are then the surface stage's patch wall time.
+    reports = [r for r in reports
+               if len(r.get("ranks", [])) <= 1 and r.get("options", {}).get("threads") == 1]
     if not reports:
-        sys.exit("no one-rank reports given")
+        sys.exit("no one-rank, one-thread reports given")
     n = np.array([s["tets"] for r in reports for s in r["subdomains"]], float)
     t = np.array([s["seconds"] for r in reports for s in r["subdomains"]], float)
     (a, b), *_ = np.linalg.lstsq(np.vstack([np.ones_like(n), n]).T, t, rcond=None)

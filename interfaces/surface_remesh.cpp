@@ -11,6 +11,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
+#include <limits>
 #include <map>
 #include <numeric>
 #include <optional>
@@ -734,10 +736,19 @@ PatchTask make_patch_task(const WholeComplex& whole, std::uint32_t patch, SidePa
   }
   std::sort(curves.begin(), curves.end());
   curves.erase(std::unique(curves.begin(), curves.end()), curves.end());
-  // Local index per fine vertex, through a dense table: a binary search per triangle corner
-  // cost a tenth of the surface stage.
-  std::vector<std::uint32_t> local_of(fine.vertex_count(), kNoFineVertex);
+  // Local index per fine vertex, through a dense table (a binary search per triangle corner
+  // cost a tenth of the surface stage). It is kept per thread and only the entries a task set
+  // are cleared, so a task costs its own size, not the complex's.
+  thread_local std::vector<std::uint32_t> local_of;
+  local_of.resize(std::max(local_of.size(), fine.vertex_count()), kNoFineVertex);
   std::vector<std::uint32_t>& ids = task.fine_vertex;
+  struct ClearOnExit {  // also when an allocation fails half-way
+    std::vector<std::uint32_t>& table;
+    const std::vector<std::uint32_t>& set;
+    ~ClearOnExit() {
+      for (std::uint32_t v : set) table[v] = kNoFineVertex;
+    }
+  } clear_on_exit{local_of, ids};
   const auto add = [&](std::uint32_t v) {
     if (local_of[v] == kNoFineVertex) {
       local_of[v] = 0;
@@ -787,14 +798,27 @@ PatchTask make_patch_task(const WholeComplex& whole, std::uint32_t patch, SidePa
   return task;
 }
 
-std::vector<PatchResult> run_threaded(std::size_t count,
-                                      const std::function<PatchTask(std::size_t)>& make_task,
-                                      int threads) {
-  std::vector<PatchResult> results(count);
-  std::vector<std::size_t> order(count);
+std::vector<PatchResult> run_threaded(const PatchRound& round, int threads) {
+  std::vector<PatchResult> results(round.count);
+  std::vector<std::size_t> order(round.count);
   std::iota(order.begin(), order.end(), 0);
-  run_parallel(order, threads, [&](std::size_t k) { results[k] = remesh_patch(make_task(k)); });
+  run_parallel(order, threads,
+               [&](std::size_t k) { results[k] = remesh_patch(round.make_task(k)); });
   return results;
+}
+
+/// A runner's result must fit the complex before it is used: ids index arrays.
+void check_result(const PatchResult& r, const SurfaceComplex& fine, const CurveNetwork& network,
+                  const std::string& name) {
+  const std::size_t own = r.points.size() / 3;
+  bool ok = r.points.size() % 3 == 0 && r.corners.size() % 3 == 0;
+  for (const auto& [is_fine, id] : r.corners) {
+    ok = ok && (is_fine ? id < fine.vertex_count() && network.on_curve[id] : id < own);
+  }
+  for (std::uint32_t v : r.failed_curve_vertices) {
+    ok = ok && v < fine.vertex_count() && network.on_curve[v];
+  }
+  if (!ok) throw MeshingError("surface remeshing: the result for " + name + " is inconsistent");
 }
 
 constexpr std::uint32_t kPatchTaskVersion = 1;
@@ -821,14 +845,18 @@ PatchResult remesh_patch(const PatchTask& task) {
 
 void encode(const PatchTask& task, ByteWriter& out) {
   if (!task.size) throw std::invalid_argument("encode(PatchTask): the task holds no size field");
-  std::array<double, 3> lo{0, 0, 0}, hi{0, 0, 0};
-  for (std::size_t i = 0; i < task.fine.points.size(); ++i) {
-    const int k = static_cast<int>(i % 3);
-    lo[k] = i < 3 ? task.fine.points[i] : std::min(lo[k], task.fine.points[i]);
-    hi[k] = i < 3 ? task.fine.points[i] : std::max(hi[k], task.fine.points[i]);
+  // Every point the remesher samples lies in the bounding box of the patch's triangles (not of
+  // the curves through it, which may run on beyond a corner); one node more on each side keeps
+  // the trilinear cells whole.
+  std::array<double, 3> lo, hi;
+  lo.fill(std::numeric_limits<double>::infinity());
+  hi.fill(-std::numeric_limits<double>::infinity());
+  for (std::uint32_t v : task.fine.triangles) {
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], task.fine.points[3 * v + k]);
+      hi[k] = std::max(hi[k], task.fine.points[3 * v + k]);
+    }
   }
-  // Every point the remesher samples lies in the bounding box of the patch's vertices; one node
-  // more on each side keeps the trilinear cells whole.
   const ModelWindow window = extract_size_window(*task.size, lo, hi, 1);
   out.put(kPatchTaskVersion);
   out.put(task.patch);
@@ -860,7 +888,10 @@ PatchTask decode_patch_task(ByteReader& in) {
   task.fine.points = in.get_vector<double>();
   task.fine.triangles = in.get_vector<std::uint32_t>();
   task.fine.sides.assign(task.fine.triangles.size() / 3, task.sides);
-  task.network.curves.resize(in.get<std::uint64_t>());
+  const std::size_t vertices = task.fine.points.size() / 3;
+  const auto curve_count = in.get<std::uint64_t>();
+  if (curve_count > vertices) throw std::runtime_error("patch task: more curves than vertices");
+  task.network.curves.resize(curve_count);
   for (auto& chain : task.network.curves) chain = in.get_vector<std::uint32_t>();
   task.network.on_curve = in.get_vector<std::uint8_t>();
   task.network.edges = in.get_vector<std::array<std::uint32_t, 2>>();
@@ -873,14 +904,26 @@ PatchTask decode_patch_task(ByteReader& in) {
   task.size_window.count = in.get<std::array<std::int64_t, 3>>();
   task.size_window.spacing = in.get<std::array<double, 3>>();
   task.size_window.size = in.get_vector<float>();
-  const std::size_t vertices = task.fine.points.size() / 3;
-  const bool consistent =
+  const auto below = [&](std::uint32_t v) { return v < vertices; };
+  const ModelWindow& w = task.size_window;
+  bool consistent =
       task.fine.points.size() % 3 == 0 && task.fine.triangles.size() % 3 == 0 &&
       task.network.on_curve.size() == vertices && task.keep.size() == vertices &&
       task.fine_vertex.size() == vertices &&
-      task.size_window.size.size() == task.size_window.node_count() &&
-      std::all_of(task.fine.triangles.begin(), task.fine.triangles.end(),
-                  [&](std::uint32_t v) { return v < vertices; });
+      std::adjacent_find(task.fine_vertex.begin(), task.fine_vertex.end(),
+                         std::greater_equal<>()) == task.fine_vertex.end() &&
+      std::all_of(task.fine.triangles.begin(), task.fine.triangles.end(), below);
+  for (const auto& chain : task.network.curves) {
+    consistent = consistent && chain.size() >= 2 && std::all_of(chain.begin(), chain.end(), below);
+  }
+  for (const auto& edge : task.network.edges) {
+    consistent = consistent && below(edge[0]) && below(edge[1]);
+  }
+  for (int k = 0; k < 3; ++k) {
+    consistent = consistent && w.spacing[k] > 0 && w.count[k] >= 1 && w.first[k] >= 0 &&
+                 w.first[k] + w.count[k] <= w.grid_count[k];
+  }
+  consistent = consistent && w.size.size() == w.node_count();
   if (!consistent) throw std::runtime_error("patch task: inconsistent arrays");
   return task;
 }
@@ -959,14 +1002,20 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     std::stable_sort(pending.begin(), pending.end(), [&](std::size_t a, std::size_t b) {
       return patches[a].second.size() > patches[b].second.size();
     });
-    const std::function<PatchTask(std::size_t)> make_task = [&](std::size_t k) {
+    PatchRound patch_round;
+    patch_round.count = pending.size();
+    patch_round.make_task = [&](std::size_t k) {
       const std::size_t p = pending[k];
       return make_patch_task(whole, static_cast<std::uint32_t>(p), patches[p].first,
                              patches[p].second, patch_curve_vertices[p]);
     };
-    std::vector<PatchResult> round_results = runner ? runner(pending.size(), make_task)
-                                                    : run_threaded(pending.size(), make_task,
-                                                                   options.threads);
+    patch_round.name = [&](std::size_t k) {
+      const SidePair sides = patches[pending[k]].first;
+      return "interface patch " + std::to_string(pending[k]) + " (between " +
+             std::to_string(sides.below) + " and " + std::to_string(sides.above) + ")";
+    };
+    std::vector<PatchResult> round_results =
+        runner ? runner(patch_round) : run_threaded(patch_round, options.threads);
     if (round_results.size() != pending.size()) {
       throw MeshingError("surface remeshing: a round returned " +
                          std::to_string(round_results.size()) + " results for " +
@@ -974,6 +1023,7 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     }
     double slowest = 0;
     for (std::size_t k = 0; k < pending.size(); ++k) {
+      check_result(round_results[k], fine, network, patch_round.name(k));
       patch_seconds += round_results[k].seconds;
       slowest = std::max(slowest, round_results[k].seconds);
       results[pending[k]] = std::move(round_results[k]);

@@ -5,6 +5,7 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -89,10 +90,16 @@ PatchTask decode_patch_task(ByteReader& in);
 void encode(const PatchResult& result, ByteWriter& out);
 PatchResult decode_patch_result(ByteReader& in);
 
-/// Runs one round of patch remeshing: the results of make_task(k) for k in [0, count), in that
-/// order (the tasks come largest first). make_task is pure and thread-safe.
-using PatchRunner = std::function<std::vector<PatchResult>(
-    std::size_t count, const std::function<PatchTask(std::size_t)>& make_task)>;
+/// One round of patch remeshing as remesh_complex hands it to a runner: tasks 0 .. count-1,
+/// largest first. Both functions are pure and thread-safe; `name` is cheap and never throws.
+struct PatchRound {
+  std::size_t count = 0;
+  std::function<PatchTask(std::size_t k)> make_task;
+  std::function<std::string(std::size_t k)> name;  ///< "interface patch 7 (between 2 and 5)"
+};
+
+/// Runs a round: the result of remesh_patch(round.make_task(k)) for every k, in order.
+using PatchRunner = std::function<std::vector<PatchResult>(const PatchRound& round)>;
 
 /// Remeshes every patch (the triangles of one SidePair) of the fine complex to the size field.
 /// First every feature curve is resampled once (resample_curves) and each patch collapses its

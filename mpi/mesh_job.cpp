@@ -28,7 +28,6 @@ namespace {
 
 constexpr int kRoot = 0;
 constexpr int kExitBadInput = 2;
-constexpr int kExitMeshingFailed = 3;
 
 /// Runs `step`, turning its exception into an exit code and a message.
 template <typename Step>
@@ -56,7 +55,7 @@ int agree(MPI_Comm comm, int code, const std::string& message) {
   if (worst == 0) return 0;
   ByteWriter w;
   w.put_string(code != 0 ? message : std::string());
-  const auto messages = gather(comm, kRoot, w.take());
+  const auto messages = gather(comm, kRoot, w.take(), "error messages");
   if (rank(comm) == kRoot) {
     for (std::size_t r = 0; r < messages.size(); ++r) {
       ByteReader reader(messages[r]);
@@ -88,15 +87,6 @@ void warn_if_bound_below(int threads) {
                  "warning: rank 0 is bound to %d core(s) but --threads is %d; run mpirun with "
                  "--bind-to none (or give rank 0 more cores) for a faster surface stage\n",
                  usable, threads);
-  }
-}
-
-/// A test hook: SEISTET_INJECT_FAILURE=<subdomain id> makes that subdomain's task fail, to
-/// exercise the failure path on whichever rank it lands.
-void maybe_inject_failure(std::uint32_t id) {
-  const char* value = std::getenv("SEISTET_INJECT_FAILURE");
-  if (value && std::to_string(id) == value) {
-    throw MeshingError("injected failure (SEISTET_INJECT_FAILURE=" + std::string(value) + ")");
   }
 }
 
@@ -162,23 +152,28 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   subdomain::IsolatedMeshers meshers(job.options.volume,
                                      [&](std::size_t s) { return make_task(grid, model, s); });
   std::mutex results_mutex;
-  const auto keep = [&](subdomain::SubdomainResult result) {
+  const auto store_result = [&](subdomain::SubdomainResult result) {
     std::lock_guard<std::mutex> lock(results_mutex);
     results.push_back(std::move(result));
   };
   TaskHandlers tasks;
   tasks.encode = [&](std::size_t s) { return subdomain::encode(make_task(grid, model, s)); };
   tasks.run_local = [&](std::size_t s) {
-    maybe_inject_failure(static_cast<std::uint32_t>(s));
-    keep(meshers.run_local(s, model.blocks.region.at(s)));
+    inject_failure_if_asked("SEISTET_INJECT_FAILURE", s, me);
+    store_result(meshers.run_local(s, model.blocks.region.at(s)));
   };
   tasks.run_encoded = [&](const std::vector<std::uint8_t>& task) {
-    maybe_inject_failure(subdomain::encoded_task_header(task).first);
-    keep(meshers.run_encoded(task));
+    inject_failure_if_asked("SEISTET_INJECT_FAILURE", subdomain::encoded_task_header(task).first,
+                            me);
+    store_result(meshers.run_encoded(task));
   };
   tasks.name = [](std::size_t s) { return "subdomain " + std::to_string(s); };
   tasks.name_encoded = [](const std::vector<std::uint8_t>& task) {
-    return "subdomain " + std::to_string(subdomain::encoded_task_header(task).first);
+    try {
+      return "subdomain " + std::to_string(subdomain::encoded_task_header(task).first);
+    } catch (const std::exception&) {
+      return std::string("a damaged subdomain task");
+    }
   };
   code = attempt(
       [&] {
@@ -204,7 +199,7 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
     summaries.put(r.seconds);
     summaries.put_vector(subdomain::encode(r.quality));
   }
-  const auto all_summaries = gather(comm, kRoot, summaries.take());
+  const auto all_summaries = gather(comm, kRoot, summaries.take(), "subdomain summaries");
 
   // ---- merge: global numbering by exclusive scan in canonical order, placed on rank 0.
   MeshResult result;
@@ -293,7 +288,8 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
     ByteWriter mine;
     mine.put<std::uint64_t>(results.size());
     for (const auto& r : results) mine.put_vector(subdomain::encode(r));
-    all_results = gather(comm, kRoot, mine.take());
+    all_results = gather(comm, kRoot, mine.take(),
+                         "the whole mesh for --format vtu / --check (meant for small meshes)");
   }
   if (root) {
     code = attempt(
@@ -354,7 +350,7 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   // Peak memory per rank, for the report.
   ByteWriter rss;
   rss.put(peak_rss_mb());
-  const auto all_rss = gather(comm, kRoot, rss.take());
+  const auto all_rss = gather(comm, kRoot, rss.take(), "peak memory figures");
   if (root && code == 0) {
     for (int r = 0; r < ranks; ++r)
       result.ranks[r].peak_rss_mb = ByteReader(all_rss[r]).get<double>();

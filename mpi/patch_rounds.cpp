@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 #include "mpi/patch_rounds.h"
 
-#include <cstdlib>
+#include <exception>
 #include <string>
 #include <utility>
 #include <vector>
@@ -17,50 +17,48 @@ namespace {
 // Root to the other ranks, between the scheduler's own messages (tags 101-104).
 enum Tag : int { kRound = 111, kRoundsOver = 112 };
 
-/// A patch task on the wire: its index in the round (u64), then the encoded PatchTask.
-std::vector<std::uint8_t> encode_task(std::uint64_t k, const interfaces::PatchTask& task) {
+constexpr const char* kInjectVariable = "SEISTET_INJECT_PATCH_FAILURE";
+
+/// A patch task on the wire: its index in the round and its name (readable on their own, for
+/// messages), then the encoded PatchTask.
+std::vector<std::uint8_t> encode_task(std::uint64_t k, const std::string& name,
+                                      const interfaces::PatchTask& task) {
   ByteWriter out;
   out.put(k);
+  out.put_string(name);
   interfaces::encode(task, out);
   return out.take();
 }
 
-/// A test hook: SEISTET_INJECT_PATCH_FAILURE=<patch index> makes that patch's task fail, to
-/// exercise the failure path of the surface stage on whichever rank it lands.
-void maybe_inject_failure(std::uint32_t patch) {
-  const char* value = std::getenv("SEISTET_INJECT_PATCH_FAILURE");
-  if (value && std::to_string(patch) == value) {
-    throw MeshingError("injected failure (SEISTET_INJECT_PATCH_FAILURE=" + std::string(value) +
-                       ")");
+std::string name_of_encoded(const std::vector<std::uint8_t>& bytes) {
+  try {
+    ByteReader in(bytes);
+    in.get<std::uint64_t>();
+    return in.get_string();
+  } catch (const std::exception&) {
+    return "a damaged interface patch task";
   }
 }
 
-std::string patch_name(std::uint32_t patch, interfaces::SidePair sides) {
-  return "interface patch " + std::to_string(patch) + " (between " + std::to_string(sides.below) +
-         " and " + std::to_string(sides.above) + ")";
-}
+/// One round on a rank other than the root: its results, kept with their index.
+using Results = std::vector<std::pair<std::uint64_t, interfaces::PatchResult>>;
 
-/// The handlers of one round on a rank other than the root: results kept with their index.
-TaskHandlers worker_handlers(std::vector<std::pair<std::uint64_t, interfaces::PatchResult>>& mine) {
+TaskHandlers worker_handlers(int me, Results& mine) {
   TaskHandlers tasks;
-  tasks.run_encoded = [&mine](const std::vector<std::uint8_t>& bytes) {
+  tasks.run_encoded = [me, &mine](const std::vector<std::uint8_t>& bytes) {
     ByteReader in(bytes);
     const auto k = in.get<std::uint64_t>();
+    in.get_string();
     const interfaces::PatchTask task = interfaces::decode_patch_task(in);
-    maybe_inject_failure(task.patch);
+    if (!in.at_end()) throw MeshingError("the patch task has trailing bytes");
+    inject_failure_if_asked(kInjectVariable, task.patch, me);
     mine.emplace_back(k, interfaces::remesh_patch(task));
   };
-  tasks.name_encoded = [](const std::vector<std::uint8_t>& bytes) {
-    ByteReader in(bytes);
-    in.get<std::uint64_t>();
-    const interfaces::PatchTask task = interfaces::decode_patch_task(in);
-    return patch_name(task.patch, task.sides);
-  };
+  tasks.name_encoded = name_of_encoded;
   return tasks;
 }
 
-std::vector<std::uint8_t> encode_results(
-    const std::vector<std::pair<std::uint64_t, interfaces::PatchResult>>& mine) {
+std::vector<std::uint8_t> encode_results(const Results& mine) {
   ByteWriter out;
   out.put<std::uint64_t>(mine.size());
   for (const auto& [k, result] : mine) {
@@ -70,42 +68,63 @@ std::vector<std::uint8_t> encode_results(
   return out.take();
 }
 
-}  // namespace
-
-interfaces::PatchRunner patch_runner(MPI_Comm comm, int root, int threads) {
-  return [comm, root, threads](std::size_t count,
-                               const std::function<interfaces::PatchTask(std::size_t)>& make_task) {
-    for (int r = 0; r < size(comm); ++r) {
-      if (r != root) MPI_Send(nullptr, 0, MPI_BYTE, r, kRound, comm);
-    }
-    std::vector<interfaces::PatchResult> results(count);
-    std::vector<std::size_t> order(count);
-    for (std::size_t k = 0; k < count; ++k) order[k] = k;
-    TaskHandlers tasks;
-    tasks.encode = [&](std::size_t k) { return encode_task(k, make_task(k)); };
-    tasks.run_local = [&](std::size_t k) {
-      const interfaces::PatchTask task = make_task(k);
-      maybe_inject_failure(task.patch);
-      results[k] = interfaces::remesh_patch(task);
-    };
-    tasks.name = [&](std::size_t k) {
-      const interfaces::PatchTask task = make_task(k);
-      return patch_name(task.patch, task.sides);
-    };
-    schedule(comm, root, order, tasks, threads);
-    // The other ranks' results, each in the slot of its task.
-    const auto parts = gather(comm, root, encode_results({}));
-    for (std::size_t r = 0; r < parts.size(); ++r) {
-      if (static_cast<int>(r) == root) continue;
+/// The root's part of one round: its own threads and the other ranks, then every result in the
+/// slot of its task. Throws on a result that is missing, doubled or cannot be read.
+std::vector<interfaces::PatchResult> run_round(MPI_Comm comm, int root, int threads,
+                                               const interfaces::PatchRound& round) {
+  std::vector<interfaces::PatchResult> results(round.count);
+  std::vector<char> filled(round.count, 0);
+  std::vector<std::size_t> order(round.count);
+  for (std::size_t k = 0; k < round.count; ++k) order[k] = k;
+  TaskHandlers tasks;
+  tasks.encode = [&](std::size_t k) { return encode_task(k, round.name(k), round.make_task(k)); };
+  tasks.run_local = [&](std::size_t k) {
+    const interfaces::PatchTask task = round.make_task(k);
+    inject_failure_if_asked(kInjectVariable, task.patch, root);
+    results[k] = interfaces::remesh_patch(task);
+    filled[k] = 1;  // each k runs once: no two threads write one slot
+  };
+  tasks.name = round.name;
+  schedule(comm, root, order, tasks, threads);
+  const auto parts = gather(comm, root, encode_results({}), "surface patch results");
+  for (std::size_t r = 0; r < parts.size(); ++r) {
+    if (static_cast<int>(r) == root) continue;
+    try {
       ByteReader in(parts[r]);
       for (auto n = in.get<std::uint64_t>(); n > 0; --n) {
         const auto k = in.get<std::uint64_t>();
-        if (k >= count) throw MeshingError("surface remeshing: rank " + std::to_string(r) +
-                                           " returned a patch outside the round");
+        if (k >= round.count || filled[k]) {
+          throw MeshingError("task " + std::to_string(k) + " is outside the round or was done twice");
+        }
         results[k] = interfaces::decode_patch_result(in);
+        filled[k] = 1;
       }
+    } catch (const std::exception& e) {
+      throw MeshingError("the surface patch results of rank " + std::to_string(r) +
+                         " cannot be used: " + e.what());
     }
-    return results;
+  }
+  for (std::size_t k = 0; k < round.count; ++k) {
+    if (!filled[k]) throw MeshingError("no result came back for " + round.name(k));
+  }
+  return results;
+}
+
+}  // namespace
+
+interfaces::PatchRunner patch_runner(MPI_Comm comm, int root, int threads) {
+  return [comm, root, threads](const interfaces::PatchRound& round) {
+    for (int r = 0; r < size(comm); ++r) {
+      if (r != root) MPI_Send(nullptr, 0, MPI_BYTE, r, kRound, comm);
+    }
+    // The other ranks are in this round now: whatever fails here must end them too, or they
+    // would wait for tasks that never come.
+    try {
+      return run_round(comm, root, threads, round);
+    } catch (const std::exception& e) {
+      abort_all(comm, "meshing failed on rank " + std::to_string(root) + ", surface stage: " + e.what(),
+                kExitMeshingFailed);
+    }
   };
 }
 
@@ -116,18 +135,19 @@ void end_patch_rounds(MPI_Comm comm, int root) {
 }
 
 void serve_patch_rounds(MPI_Comm comm, int root) {
+  const int me = rank(comm);
   for (;;) {
     const MPI_Status status = wait_for_message(comm, root);
     receive(comm, status);
     if (status.MPI_TAG == kRoundsOver) return;
     if (status.MPI_TAG != kRound) {
-      abort_all(comm, "rank " + std::to_string(rank(comm)) + ": unexpected message (tag " +
+      abort_all(comm, "rank " + std::to_string(me) + ": unexpected message (tag " +
                           std::to_string(status.MPI_TAG) + ") while waiting for surface work",
-                3);
+                kExitMeshingFailed);
     }
-    std::vector<std::pair<std::uint64_t, interfaces::PatchResult>> mine;
-    schedule(comm, root, {}, worker_handlers(mine), 0);
-    gather(comm, root, encode_results(mine));
+    Results mine;
+    schedule(comm, root, {}, worker_handlers(me, mine), 0);
+    gather(comm, root, encode_results(mine), "surface patch results");
   }
 }
 

@@ -8,6 +8,8 @@
 #include <limits>
 #include <thread>
 
+#include "core/errors.h"
+
 namespace seistet::mpi {
 
 Environment::Environment(int* argc, char*** argv) {
@@ -72,13 +74,15 @@ std::vector<std::uint8_t> broadcast(MPI_Comm comm, int root, std::vector<std::ui
 }
 
 std::vector<std::vector<std::uint8_t>> gather(MPI_Comm comm, int root,
-                                              const std::vector<std::uint8_t>& bytes) {
+                                              const std::vector<std::uint8_t>& bytes,
+                                              const std::string& what) {
   const int ranks = size(comm), me = rank(comm);
   if (bytes.size() > static_cast<std::size_t>(std::numeric_limits<int>::max())) {
     abort_all(comm,
               "error: rank " + std::to_string(me) + " would send " +
-                  std::to_string(bytes.size() >> 20) + " MiB in one message, above MPI's 2 GiB",
-              3);
+                  std::to_string(bytes.size() >> 20) + " MiB of " + what +
+                  " in one message, above MPI's 2 GiB",
+              kExitMeshingFailed);
   }
   const int n = static_cast<int>(bytes.size());
   std::vector<int> counts(me == root ? ranks : 0), offsets(counts.size(), 0);
@@ -91,10 +95,9 @@ std::vector<std::vector<std::uint8_t>> gather(MPI_Comm comm, int root,
     for (const int c : counts) total += c;
     if (total > std::numeric_limits<int>::max()) {
       abort_all(comm,
-                "error: gathering " + std::to_string(total >> 20) +
-                    " MiB on rank 0 exceeds MPI's 2 GiB (--format vtu and --check are for "
-                    "small meshes)",
-                3);
+                "error: gathering " + std::to_string(total >> 20) + " MiB of " + what +
+                    " on rank 0 exceeds MPI's 2 GiB",
+                kExitMeshingFailed);
     }
     for (int r = 1; r < ranks; ++r) offsets[r] = offsets[r - 1] + counts[r - 1];
     all.resize(static_cast<std::size_t>(offsets.back()) + counts.back());
@@ -115,6 +118,19 @@ int agree_on_exit_code(MPI_Comm comm, int local_code) {
   MPI_Iallreduce(&local_code, &code, 1, MPI_INT, MPI_MAX, comm, &request);
   wait_politely(request);
   return code;
+}
+
+void inject_failure_if_asked(const char* variable, std::size_t item, int rank) {
+  const char* value = std::getenv(variable);
+  if (!value) return;
+  const std::string spec = value;
+  const std::size_t at = spec.find('@');
+  const std::string which = spec.substr(0, at);
+  const bool item_matches = which == "*" || which == std::to_string(item);
+  const bool rank_matches = at == std::string::npos || spec.substr(at + 1) == std::to_string(rank);
+  if (item_matches && rank_matches) {
+    throw MeshingError("injected failure (" + std::string(variable) + "=" + spec + ")");
+  }
 }
 
 void abort_all(MPI_Comm comm, const std::string& message, int exit_code) {

@@ -17,7 +17,6 @@ namespace seistet::mpi {
 namespace {
 
 enum Tag : int { kRequest = 101, kTask = 102, kDone = 103, kFailed = 104 };
-constexpr int kExitMeshingFailed = 3;
 
 std::string failure(int rank, const std::string& task, const std::string& what) {
   return "rank " + std::to_string(rank) + ", " + task + ": " + what;
@@ -44,8 +43,9 @@ void serve(MPI_Comm comm, const std::vector<std::size_t>& order, const TaskHandl
         try {
           tasks.run_local(order[k]);
         } catch (const std::exception& e) {
+          const std::string text = failure(me, tasks.name(order[k]), e.what());
           std::lock_guard<std::mutex> lock(mutex);
-          if (local_failure.empty()) local_failure = failure(me, tasks.name(order[k]), e.what());
+          if (local_failure.empty()) local_failure = text;
           break;
         }
       }
@@ -86,8 +86,7 @@ void serve(MPI_Comm comm, const std::vector<std::size_t>& order, const TaskHandl
       task = tasks.encode(order[k]);
       if (task.size() > static_cast<std::size_t>(std::numeric_limits<int>::max())) {
         throw MeshingError("its task is " + std::to_string(task.size() >> 20) +
-                           " MiB, above the 2 GiB of one MPI message: cut it into blocks "
-                           "(--block-fraction)");
+                           " MiB, above the 2 GiB of one MPI message");
       }
     } catch (const std::exception& e) {
       fail(comm, failure(me, tasks.name(order[k]), e.what()));
@@ -106,16 +105,17 @@ void work(MPI_Comm comm, int root, const TaskHandlers& tasks) {
     const MPI_Status status = wait_for_message(comm, root);
     const std::vector<std::uint8_t> bytes = receive(comm, status);
     if (status.MPI_TAG == kDone) return;
+    if (status.MPI_TAG != kTask) {
+      abort_all(comm,
+                "rank " + std::to_string(me) + ": unexpected message (tag " +
+                    std::to_string(status.MPI_TAG) + ") from rank " + std::to_string(root) +
+                    " while waiting for a task",
+                kExitMeshingFailed);
+    }
     try {
       tasks.run_encoded(bytes);
     } catch (const std::exception& e) {
-      std::string name = "a task";
-      try {
-        name = tasks.name_encoded(bytes);
-      } catch (const std::exception&) {
-        // a task too damaged to name: the message still says what went wrong
-      }
-      const std::string text = failure(me, name, e.what());
+      const std::string text = failure(me, tasks.name_encoded(bytes), e.what());
       MPI_Send(text.data(), static_cast<int>(text.size()), MPI_BYTE, root, kFailed, comm);
       // The root aborts the job on receipt; wait for that rather than race it.
       for (;;) std::this_thread::sleep_for(std::chrono::seconds(1));

@@ -22,7 +22,9 @@ struct TaskHandlers {
   std::function<void(std::size_t item)> run_local;
   /// Other ranks: runs a task as it arrived.
   std::function<void(const std::vector<std::uint8_t>& task)> run_encoded;
-  /// What failed, for messages ("subdomain 4"): of an item on the root, of a task elsewhere.
+  /// What failed, for messages ("subdomain 4"): of an item on the root (from any of its
+  /// threads), of a task elsewhere. Cheap, thread-safe, and they must not throw: they are called
+  /// while handling a failure, also for a damaged task.
   std::function<std::string(std::size_t item)> name;
   std::function<std::string(const std::vector<std::uint8_t>& task)> name_encoded;
 };

@@ -511,14 +511,18 @@ TEST_P(SmallModel, RemeshingIsIndependentOfTheThreadCount) {
 /// its size window, not the whole field), and runs each round backwards.
 struct ThroughBytes {
   std::size_t tasks = 0;
-  bool windows_fit = true;         ///< every window within two nodes of its patch's bounding box
+  bool windows_fit = true;      ///< every window within two nodes of its patch's bounding box
+  bool fine_order_kept = true;  ///< every task's vertices in ascending fine index
 
-  std::vector<PatchResult> operator()(std::size_t count,
-                                      const std::function<PatchTask(std::size_t)>& make_task) {
-    std::vector<PatchResult> results(count);
-    for (std::size_t k = count; k-- > 0;) {
+  std::vector<PatchResult> operator()(const PatchRound& round) {
+    std::vector<PatchResult> results(round.count);
+    for (std::size_t k = round.count; k-- > 0;) {
+      const PatchTask made = round.make_task(k);
+      // Order-preserving renumbering: the remesher meets the vertices in fine-index order.
+      fine_order_kept = fine_order_kept &&
+                        std::is_sorted(made.fine_vertex.begin(), made.fine_vertex.end());
       ByteWriter task_out;
-      encode(make_task(k), task_out);
+      encode(made, task_out);
       const std::vector<std::uint8_t> task_bytes = task_out.take();
       ByteReader task_in(task_bytes);
       const PatchTask task = decode_patch_task(task_in);
@@ -537,11 +541,11 @@ struct ThroughBytes {
 
   void check_window(const PatchTask& task) {
     const ModelWindow& w = task.size_window;
-    for (int k = 0; k < 3; ++k) {
-      double lo = task.fine.points[k], hi = lo;
-      for (std::size_t i = k; i < task.fine.points.size(); i += 3) {
-        lo = std::min(lo, task.fine.points[i]);
-        hi = std::max(hi, task.fine.points[i]);
+    for (int k = 0; k < 3; ++k) {  // against the bounding box of the patch's triangles
+      double lo = task.fine.points[3 * task.fine.triangles[0] + k], hi = lo;
+      for (std::uint32_t v : task.fine.triangles) {
+        lo = std::min(lo, task.fine.points[3 * v + k]);
+        hi = std::max(hi, task.fine.points[3 * v + k]);
       }
       const double first = w.first[k] * w.spacing[k],
                    last = (w.first[k] + w.count[k] - 1) * w.spacing[k];
@@ -559,31 +563,43 @@ TEST_P(SmallModel, RemeshingThroughEncodedTasksInAnyOrderGivesTheSameSurfaces) {
   RemeshStats stats;
   const SurfaceComplex sized =
       remesh_complex(m.fine, m.curves, m.size, RemeshOptions{}, &stats,
-                     [&](std::size_t count, const std::function<PatchTask(std::size_t)>& make) {
-                       return runner(count, make);
-                     });
+                     [&](const PatchRound& round) { return runner(round); });
   EXPECT_GE(runner.tasks, stats.patches);
   EXPECT_TRUE(runner.windows_fit);  // a task carries the sizes around its patch, not the grid
+  EXPECT_TRUE(runner.fine_order_kept);
   EXPECT_EQ(sized.points, m.sized.points);
   EXPECT_EQ(sized.triangles, m.sized.triangles);
   EXPECT_EQ(sized.sides, m.sized.sides);
 }
 
-TEST(PatchTask, ATruncatedOrForeignBufferIsRejected) {
+std::vector<std::uint8_t> encoded(const PatchTask& task) {
+  ByteWriter out;
+  encode(task, out);
+  return out.take();
+}
+
+bool decodes(const std::vector<std::uint8_t>& bytes) {
+  ByteReader in(bytes);
+  try {
+    decode_patch_task(in);
+    return true;
+  } catch (const std::runtime_error&) {
+    return false;
+  }
+}
+
+TEST(PatchTask, ATruncatedForeignOrInconsistentBufferIsRejected) {
   const ModelComplex& m = model("layers");
-  std::vector<std::uint8_t> bytes;
-  remesh_complex(m.fine, m.curves, m.size, RemeshOptions{}, nullptr,
-                 [&](std::size_t count, const std::function<PatchTask(std::size_t)>& make) {
-                   if (bytes.empty()) {
-                     ByteWriter out;
-                     encode(make(0), out);
-                     bytes = out.take();
-                   }
-                   std::vector<PatchResult> results(count);
-                   for (std::size_t k = 0; k < count; ++k) results[k] = remesh_patch(make(k));
-                   return results;
-                 });
-  ASSERT_GT(bytes.size(), 100u);
+  std::unique_ptr<PatchTask> first;  // the largest patch of the first round
+  remesh_complex(m.fine, m.curves, m.size, RemeshOptions{}, nullptr, [&](const PatchRound& round) {
+    if (!first) first = std::make_unique<PatchTask>(round.make_task(0));
+    std::vector<PatchResult> results(round.count);
+    for (std::size_t k = 0; k < round.count; ++k) results[k] = remesh_patch(round.make_task(k));
+    return results;
+  });
+  ASSERT_TRUE(first && !first->network.curves.empty() && first->fine_vertex.size() > 2);
+  const std::vector<std::uint8_t> bytes = encoded(*first);
+  EXPECT_TRUE(decodes(bytes));
   const std::vector<std::uint8_t> truncated(bytes.begin(), bytes.begin() + bytes.size() / 2);
   ByteReader short_in(truncated);
   EXPECT_THROW(decode_patch_task(short_in), std::runtime_error);
@@ -591,6 +607,13 @@ TEST(PatchTask, ATruncatedOrForeignBufferIsRejected) {
   foreign[0] ^= 0x5a;  // the format version
   ByteReader foreign_in(foreign);
   EXPECT_THROW(decode_patch_task(foreign_in), std::runtime_error);
+  // Indices a worker would follow: a curve vertex beyond the vertices, vertices out of order.
+  PatchTask bad_curve = *first;
+  bad_curve.network.curves[0][0] = static_cast<std::uint32_t>(bad_curve.fine_vertex.size());
+  EXPECT_FALSE(decodes(encoded(bad_curve)));
+  PatchTask unordered = *first;
+  std::swap(unordered.fine_vertex[0], unordered.fine_vertex[1]);
+  EXPECT_FALSE(decodes(encoded(unordered)));
 }
 
 TEST(Checkers, ReportAFlippedOrMissingTriangleAndAFoldedVertex) {

@@ -94,17 +94,26 @@ def main():
     leftovers = [f for f in os.listdir(work) if f.startswith("failed")]
     check(not leftovers, f"the failed run left {leftovers}")
 
-    # Likewise a failing interface patch in the surface stage, which runs on every rank too.
+    # Likewise a failing interface patch in the surface stage, which runs on every rank too:
+    # every patch rank 1 takes fails (there are many more patches than ranks).
     failed = os.path.join(work, "failed-patch")
     p, seconds = run(mpi(3) + [seistet] + mesh + ["-o", failed],
-                     env_extra={"SEISTET_INJECT_PATCH_FAILURE": "3"}, timeout=120)
-    check(p.returncode != 0, "an injected patch failure exited 0")
-    check("interface patch 3" in p.stderr and "rank " in p.stderr and
-          "injected failure" in p.stderr,
+                     env_extra={"SEISTET_INJECT_PATCH_FAILURE": "*@1"}, timeout=120)
+    check(p.returncode == 3, f"an injected patch failure exited {p.returncode}")
+    check("rank 1, interface patch " in p.stderr and "injected failure" in p.stderr,
           "the failure message does not name the rank and patch:\n" + p.stderr)
     check(seconds < 60, f"the failed patch run took {seconds:.0f} s")
     leftovers = [f for f in os.listdir(work) if f.startswith("failed-patch")]
     check(not leftovers, f"the failed patch run left {leftovers}")
+
+    # Rank 0 failing after the patch rounds (sized surfaces that intersect at a block cut) while
+    # the other ranks wait: all exit 3 with one message.
+    p, seconds = run(mpi(2) + [seistet, "mesh", "builtin:sphere", "--blocks", "3,2,2", "-o",
+                               os.path.join(work, "cut")], timeout=120)
+    check(p.returncode == 3, f"sphere --blocks 3,2,2: exit {p.returncode}")
+    check(p.stderr.count("sized surfaces intersect") == 1 and "--blocks" in p.stderr,
+          "sphere --blocks 3,2,2: not one message naming the cut:\n" + p.stderr)
+    check(seconds < 60, f"sphere --blocks 3,2,2 took {seconds:.0f} s")
 
     # Bad input: every rank exits 2, one message.
     p, _ = run(mpi(2) + [seistet, "mesh", os.path.join(work, "missing.rsf"), "-o",
