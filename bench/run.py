@@ -4,7 +4,9 @@
 
 Runs each case REPEATS times in one session, interleaved (side by side, so machine noise hits all
 cases alike), and prints the median per-stage seconds, the peak memory, tets per second and, for
-cases with more ranks, the speed-up over the one-rank case of the same --fmax. A case is FMAX,
+cases with more ranks, the speed-up over the one-rank case of the same --fmax, next to what the
+machine's cores delivered in the same session (a small mesh alone, then two copies at once, in
+every round: on a shared machine the second core is often much less than a core). A case is FMAX,
 FMAX:RANKS or FMAX:RANKS:THREADS (threads of rank 0, default --threads). Usage:
     bench/run.py [--binary build/src/cli/seistet] [--repeats 3] [--cases 5,8] [--threads 2]
     bench/run.py --cases 8:1,8:2          # one rank against two, at ~5 M tets
@@ -19,6 +21,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import time
 
 
 def parse_case(text, threads):
@@ -48,6 +51,20 @@ def run_case(binary, case, workdir, index, keep):
     return report
 
 
+def core_capacity(binary, workdir):
+    """Cores' worth two concurrent one-thread runs deliver: 2 * t(alone) / t(two at once)."""
+    command = lambda k: [binary, "mesh", "builtin:seed-small", "--fmax", "3", "--threads", "1",
+                         "-o", os.path.join(workdir, f"calibration{k}")]
+    def timed(copies):
+        start = time.monotonic()
+        running = [subprocess.Popen(command(k), stdout=subprocess.DEVNULL,
+                                    stderr=subprocess.DEVNULL) for k in range(copies)]
+        if any(p.wait() != 0 for p in running):
+            sys.exit("the calibration run failed")
+        return time.monotonic() - start
+    return 2 * timed(1) / timed(2)
+
+
 def stage_seconds(report, name):
     return sum(s["seconds"] for s in report["stages"] if s["stage"] == name)
 
@@ -62,8 +79,10 @@ def main():
     args = parser.parse_args()
     cases = [parse_case(c, args.threads) for c in args.cases.split(",")]
     reports = {c: [] for c in cases}
+    capacity = []
     with tempfile.TemporaryDirectory() as workdir:
         for i in range(args.repeats):  # interleaved: case A, case B, case A, ...
+            capacity.append(core_capacity(args.binary, workdir))
             for c in cases:
                 reports[c].append(run_case(args.binary, c, workdir, i, args.keep))
     medians = {}
@@ -95,6 +114,8 @@ def main():
                 print(f"\nfmax {c[0]:g}: {c[1]} ranks x {c[2]} threads over 1 rank x {base[2]} "
                       f"threads: volume x{medians[base][1] / medians[c][1]:.2f}, "
                       f"end to end x{medians[base][0] / medians[c][0]:.2f}")
+    print(f"\ntwo cores delivered x{statistics.median(capacity):.2f} of one (seed-small at 3 Hz, "
+          f"alone and two at once; rounds: {', '.join(f'{c:.2f}' for c in capacity)})")
     return 0
 
 
