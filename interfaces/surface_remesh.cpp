@@ -14,6 +14,8 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <memory>
+#include <mutex>
 #include <numeric>
 #include <optional>
 #include <stdexcept>
@@ -111,25 +113,42 @@ struct Anchor {
 
 class PatchRemesher {
  public:
+  /// From the fine patch, or, when `snapshot` is given, from the mesh a run of this patch had
+  /// after its rounds before the curves (snapshot()).
   PatchRemesher(const SharedInput& in, SidePair sides,
-                const std::vector<std::uint32_t>& patch_triangles)
+                const std::vector<std::uint32_t>& patch_triangles, const Mesh* snapshot)
       : in_(in),
         own_plane_(box_plane_of(sides)),
         fine_id_(mesh_.add_property_map<VertexIndex, std::uint32_t>("v:fine", kNoFineVertex).first),
         fixed_(mesh_.add_property_map<VertexIndex, bool>("v:fixed", false).first),
-        anchor_(mesh_.add_property_map<VertexIndex, Anchor>("v:anchor", Anchor{}).first) {
-    build(patch_triangles);
+        anchor_(mesh_.add_property_map<VertexIndex, Anchor>("v:anchor", Anchor{}).first),
+        from_snapshot_(snapshot != nullptr) {
+    if (snapshot) {
+      // A full copy: the removed elements and free lists too, so that iteration and every later
+      // insertion go exactly as in the run the snapshot was taken from.
+      mesh_ = *snapshot;
+      fine_id_ = mesh_.property_map<VertexIndex, std::uint32_t>("v:fine").first;
+      fixed_ = mesh_.property_map<VertexIndex, bool>("v:fixed").first;
+      anchor_ = mesh_.property_map<VertexIndex, Anchor>("v:anchor").first;
+    } else {
+      build_mesh(patch_triangles);
+    }
+    build_fine_surface(patch_triangles);
     cos_max_turn_ = std::cos(in.options.max_normal_turn_deg * M_PI / 180.0);
   }
 
   /// Remeshes the patch. When some curve vertex cannot be removed the result lists it and holds
-  /// no triangles.
-  PatchResult run() {
+  /// no triangles. `keep_snapshot` receives the mesh after the rounds before the curves, which
+  /// do not depend on which curve vertices are kept (not when starting from a snapshot).
+  PatchResult run(std::shared_ptr<const Mesh>* keep_snapshot) {
     PatchResult result;
     // Coarsen the interior against the fine curves first: a curve vertex then moves onto its
     // kept neighbour past few, distant interior vertices, so no triangle folds on the way.
     const int before_curves = std::min(kRoundsBeforeCurves, in_.options.iterations);
-    for (int it = 0; it < before_curves; ++it) remesh_round();
+    if (!from_snapshot_) {
+      for (int it = 0; it < before_curves; ++it) remesh_round();
+      if (keep_snapshot) *keep_snapshot = std::make_shared<const Mesh>(mesh_);
+    }
     coarsen_curves(result.failed_curve_vertices);
     if (!result.failed_curve_vertices.empty()) return result;
     // The deviation bound matters for the final surface only; on the fine mesh of the first
@@ -156,7 +175,7 @@ class PatchRemesher {
   }
 
   // --- construction -----------------------------------------------------------------------
-  void build(const std::vector<std::uint32_t>& tris) {
+  void build_mesh(const std::vector<std::uint32_t>& tris) {
     const auto& fine = in_.fine;
     // Fine vertices where the patch is non-manifold (several triangle fans) get one mesh vertex
     // per fan; these are always curve corners, so the copies map back to one sized vertex.
@@ -227,7 +246,11 @@ class PatchRemesher {
             " and " + std::to_string(fine.sides[tris[t]].above) + " is not a manifold surface");
       }
     }
-    // The fine patch, for projecting moved vertices back onto it.
+  }
+
+  /// The fine patch, for projecting moved vertices back onto it, and its boundary edges.
+  void build_fine_surface(const std::vector<std::uint32_t>& tris) {
+    const auto& fine = in_.fine;
     surface_.reserve(tris.size());
     for (std::uint32_t t : tris) {
       Point q[3];
@@ -692,6 +715,7 @@ class PatchRemesher {
   AabbTree tree_;
   double cos_max_turn_ = 0.5;
   bool bound_deviation_ = false;  // set once the curves are coarsened
+  const bool from_snapshot_;
 };
 
 double percentile(std::vector<double> v, double q) {
@@ -802,8 +826,9 @@ std::vector<PatchResult> run_threaded(const PatchRound& round, int threads) {
   std::vector<PatchResult> results(round.count);
   std::vector<std::size_t> order(round.count);
   std::iota(order.begin(), order.end(), 0);
-  run_parallel(order, threads,
-               [&](std::size_t k) { results[k] = remesh_patch(round.make_task(k)); });
+  run_parallel(order, threads, [&](std::size_t k) {
+    results[k] = remesh_patch(round.make_task(k), round.snapshots);
+  });
   return results;
 }
 
@@ -825,7 +850,33 @@ constexpr std::uint32_t kPatchTaskVersion = 1;
 
 }  // namespace
 
-PatchResult remesh_patch(const PatchTask& task) {
+struct PatchSnapshots::Store {
+  std::mutex mutex;
+  std::map<std::uint32_t, std::shared_ptr<const Mesh>> meshes;
+  std::size_t reused = 0;
+
+  std::shared_ptr<const Mesh> find(std::uint32_t patch) {
+    std::lock_guard<std::mutex> lock(mutex);
+    const auto it = meshes.find(patch);
+    if (it == meshes.end()) return nullptr;
+    ++reused;
+    return it->second;
+  }
+  void put(std::uint32_t patch, std::shared_ptr<const Mesh> mesh) {
+    std::lock_guard<std::mutex> lock(mutex);
+    meshes[patch] = std::move(mesh);
+  }
+};
+
+PatchSnapshots::PatchSnapshots() : store_(std::make_unique<Store>()) {}
+PatchSnapshots::~PatchSnapshots() = default;
+
+std::size_t PatchSnapshots::reused() const {
+  std::lock_guard<std::mutex> lock(store_->mutex);
+  return store_->reused;
+}
+
+PatchResult remesh_patch(const PatchTask& task, PatchSnapshots* snapshots) {
   const auto start = std::chrono::steady_clock::now();
   const auto vertex_curves = curves_by_vertex(task.network);
   const SizeSampler size{task.size, task.size ? nullptr : &task.size_window};
@@ -833,7 +884,12 @@ PatchResult remesh_patch(const PatchTask& task) {
                        task.keep,     vertex_curves, task.box_extent};
   std::vector<std::uint32_t> triangles(task.fine.triangle_count());
   std::iota(triangles.begin(), triangles.end(), 0u);
-  PatchResult result = PatchRemesher(in, task.sides, triangles).run();
+  const std::shared_ptr<const Mesh> snapshot =
+      snapshots ? snapshots->store().find(task.patch) : nullptr;
+  std::shared_ptr<const Mesh> made;
+  PatchResult result = PatchRemesher(in, task.sides, triangles, snapshot.get())
+                           .run(snapshots && !snapshot ? &made : nullptr);
+  if (made) snapshots->store().put(task.patch, std::move(made));
   // Back to fine-complex numbering.
   for (auto& [is_fine, id] : result.corners) {
     if (is_fine) id = task.fine_vertex[id];
@@ -989,6 +1045,7 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     list.erase(std::unique(list.begin(), list.end()), list.end());
   }
   std::vector<char> dirty(patches.size(), 1);
+  PatchSnapshots snapshots;  // for the patches this process remeshes again in a later round
   double patch_seconds = 0, critical_seconds = 0;
   int round = 0;
   for (;; ++round) {
@@ -1004,6 +1061,7 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     });
     PatchRound patch_round;
     patch_round.count = pending.size();
+    patch_round.snapshots = &snapshots;
     patch_round.make_task = [&](std::size_t k) {
       const std::size_t p = pending[k];
       return make_patch_task(whole, static_cast<std::uint32_t>(p), patches[p].first,

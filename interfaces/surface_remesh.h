@@ -5,6 +5,7 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -79,8 +80,30 @@ struct PatchResult {
   double seconds = 0;  ///< wall time of remesh_patch, wherever it ran
 };
 
-/// Remeshes one patch (pure). Throws MeshingError when the patch is not a manifold surface.
-PatchResult remesh_patch(const PatchTask& task);
+/// The meshes patches had after their rounds before the curves, which do not depend on which
+/// curve vertices are kept: a patch remeshed again in a later round (once a neighbour kept one
+/// of its curve vertices) starts from its snapshot instead of the fine patch, with the same
+/// result and without half of the work. One store serves the rounds of one remesh_complex call,
+/// in one process; thread-safe.
+class PatchSnapshots {
+ public:
+  PatchSnapshots();
+  ~PatchSnapshots();
+  PatchSnapshots(const PatchSnapshots&) = delete;
+  PatchSnapshots& operator=(const PatchSnapshots&) = delete;
+
+  struct Store;  // keyed by PatchTask::patch; defined with the mesh type
+  Store& store() { return *store_; }
+  std::size_t reused() const;  ///< how many runs started from a snapshot
+
+ private:
+  std::unique_ptr<Store> store_;
+};
+
+/// Remeshes one patch, from its snapshot in `snapshots` when there is one, else from the fine
+/// patch (then leaving a snapshot there); the result is the same. Throws MeshingError when the
+/// patch is not a manifold surface.
+PatchResult remesh_patch(const PatchTask& task, PatchSnapshots* snapshots = nullptr);
 
 /// The task as bytes for another rank, with the size window around the patch cut out of
 /// `task.size` (which must be set), and back. The decoders throw std::runtime_error on a
@@ -96,6 +119,7 @@ struct PatchRound {
   std::size_t count = 0;
   std::function<PatchTask(std::size_t k)> make_task;
   std::function<std::string(std::size_t k)> name;  ///< "interface patch 7 (between 2 and 5)"
+  PatchSnapshots* snapshots = nullptr;  ///< for the tasks run in this process
 };
 
 /// Runs a round: the result of remesh_patch(round.make_task(k)) for every k, in order.

@@ -43,16 +43,16 @@ std::string name_of_encoded(const std::vector<std::uint8_t>& bytes) {
 /// One round on a rank other than the root: its results, kept with their index.
 using Results = std::vector<std::pair<std::uint64_t, interfaces::PatchResult>>;
 
-TaskHandlers worker_handlers(int me, Results& mine) {
+TaskHandlers worker_handlers(int me, Results& mine, interfaces::PatchSnapshots& snapshots) {
   TaskHandlers tasks;
-  tasks.run_encoded = [me, &mine](const std::vector<std::uint8_t>& bytes) {
+  tasks.run_encoded = [me, &mine, &snapshots](const std::vector<std::uint8_t>& bytes) {
     ByteReader in(bytes);
     const auto k = in.get<std::uint64_t>();
     in.get_string();
     const interfaces::PatchTask task = interfaces::decode_patch_task(in);
     if (!in.at_end()) throw MeshingError("the patch task has trailing bytes");
     inject_failure_if_asked(kInjectVariable, task.patch, me);
-    mine.emplace_back(k, interfaces::remesh_patch(task));
+    mine.emplace_back(k, interfaces::remesh_patch(task, &snapshots));
   };
   tasks.name_encoded = name_of_encoded;
   return tasks;
@@ -81,7 +81,7 @@ std::vector<interfaces::PatchResult> run_round(MPI_Comm comm, int root, int thre
   tasks.run_local = [&](std::size_t k) {
     const interfaces::PatchTask task = round.make_task(k);
     inject_failure_if_asked(kInjectVariable, task.patch, root);
-    results[k] = interfaces::remesh_patch(task);
+    results[k] = interfaces::remesh_patch(task, round.snapshots);
     filled[k] = 1;  // each k runs once: no two threads write one slot
   };
   tasks.name = round.name;
@@ -136,6 +136,7 @@ void end_patch_rounds(MPI_Comm comm, int root) {
 
 void serve_patch_rounds(MPI_Comm comm, int root) {
   const int me = rank(comm);
+  interfaces::PatchSnapshots snapshots;  // of the patches this rank ran, for later rounds
   for (;;) {
     const MPI_Status status = wait_for_message(comm, root);
     receive(comm, status);
@@ -146,7 +147,7 @@ void serve_patch_rounds(MPI_Comm comm, int root) {
                 kExitMeshingFailed);
     }
     Results mine;
-    schedule(comm, root, {}, worker_handlers(me, mine), 0);
+    schedule(comm, root, {}, worker_handlers(me, mine, snapshots), 0);
     gather(comm, root, encode_results(mine), "surface patch results");
   }
 }

@@ -588,15 +588,21 @@ bool decodes(const std::vector<std::uint8_t>& bytes) {
   }
 }
 
-TEST(PatchTask, ATruncatedForeignOrInconsistentBufferIsRejected) {
-  const ModelComplex& m = model("layers");
-  std::unique_ptr<PatchTask> first;  // the largest patch of the first round
+/// The task of the largest patch of the first round of remeshing model `name`.
+std::unique_ptr<PatchTask> largest_patch_task(const std::string& name) {
+  const ModelComplex& m = model(name);
+  std::unique_ptr<PatchTask> first;
   remesh_complex(m.fine, m.curves, m.size, RemeshOptions{}, nullptr, [&](const PatchRound& round) {
     if (!first) first = std::make_unique<PatchTask>(round.make_task(0));
     std::vector<PatchResult> results(round.count);
     for (std::size_t k = 0; k < round.count; ++k) results[k] = remesh_patch(round.make_task(k));
     return results;
   });
+  return first;
+}
+
+TEST(PatchTask, ATruncatedForeignOrInconsistentBufferIsRejected) {
+  const std::unique_ptr<PatchTask> first = largest_patch_task("layers");
   ASSERT_TRUE(first && !first->network.curves.empty() && first->fine_vertex.size() > 2);
   const std::vector<std::uint8_t> bytes = encoded(*first);
   EXPECT_TRUE(decodes(bytes));
@@ -614,6 +620,29 @@ TEST(PatchTask, ATruncatedForeignOrInconsistentBufferIsRejected) {
   PatchTask unordered = *first;
   std::swap(unordered.fine_vertex[0], unordered.fine_vertex[1]);
   EXPECT_FALSE(decodes(encoded(unordered)));
+}
+
+TEST(PatchSnapshots, ARunFromASnapshotEqualsOneFromTheFinePatch) {
+  const std::unique_ptr<PatchTask> task = largest_patch_task("layers");
+  ASSERT_TRUE(task);
+  PatchSnapshots snapshots;
+  const PatchResult first = remesh_patch(*task, &snapshots);  // leaves its snapshot
+  EXPECT_EQ(snapshots.reused(), 0u);
+  // A neighbour kept one more curve vertex of this patch: the next run starts from the snapshot.
+  PatchTask again = *task;
+  std::uint32_t newly_kept = 0;
+  for (std::uint32_t v : again.fine.triangles) {
+    if (again.network.on_curve[v] && !again.keep[v]) newly_kept = v;
+  }
+  ASSERT_NE(newly_kept, 0u);
+  again.keep[newly_kept] = 1;
+  const PatchResult fresh = remesh_patch(again);
+  const PatchResult reused = remesh_patch(again, &snapshots);
+  EXPECT_EQ(snapshots.reused(), 1u);
+  EXPECT_NE(fresh.corners, first.corners);  // the kept vertex changed the patch
+  EXPECT_EQ(reused.points, fresh.points);
+  EXPECT_EQ(reused.corners, fresh.corners);
+  EXPECT_EQ(reused.failed_curve_vertices, fresh.failed_curve_vertices);
 }
 
 TEST(Checkers, ReportAFlippedOrMissingTriangleAndAFoldedVertex) {
