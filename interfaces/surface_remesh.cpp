@@ -1061,6 +1061,7 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     });
     PatchRound patch_round;
     patch_round.count = pending.size();
+    patch_round.patches.assign(pending.begin(), pending.end());
     patch_round.snapshots = &snapshots;
     patch_round.make_task = [&](std::size_t k) {
       const std::size_t p = pending[k];

@@ -117,6 +117,7 @@ PatchResult decode_patch_result(ByteReader& in);
 /// largest first. Both functions are pure and thread-safe; `name` is cheap and never throws.
 struct PatchRound {
   std::size_t count = 0;
+  std::vector<std::uint32_t> patches;  ///< per task: its patch (PatchTask::patch)
   std::function<PatchTask(std::size_t k)> make_task;
   std::function<std::string(std::size_t k)> name;  ///< "interface patch 7 (between 2 and 5)"
   PatchSnapshots* snapshots = nullptr;  ///< for the tasks run in this process

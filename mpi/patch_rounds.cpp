@@ -2,6 +2,8 @@
 #include "mpi/patch_rounds.h"
 
 #include <exception>
+#include <map>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -68,10 +70,15 @@ std::vector<std::uint8_t> encode_results(const Results& mine) {
   return out.take();
 }
 
+/// Which rank last remeshed each patch: it holds the patch's snapshot (PatchSnapshots).
+using Owners = std::map<std::uint32_t, int>;
+
 /// The root's part of one round: its own threads and the other ranks, then every result in the
-/// slot of its task. Throws on a result that is missing, doubled or cannot be read.
+/// slot of its task. A patch goes preferably to the rank that ran it before. Throws on a result
+/// that is missing, doubled or cannot be read.
 std::vector<interfaces::PatchResult> run_round(MPI_Comm comm, int root, int threads,
-                                               const interfaces::PatchRound& round) {
+                                               const interfaces::PatchRound& round,
+                                               Owners& owners) {
   std::vector<interfaces::PatchResult> results(round.count);
   std::vector<char> filled(round.count, 0);
   std::vector<std::size_t> order(round.count);
@@ -85,7 +92,14 @@ std::vector<interfaces::PatchResult> run_round(MPI_Comm comm, int root, int thre
     filled[k] = 1;  // each k runs once: no two threads write one slot
   };
   tasks.name = round.name;
+  tasks.preferred_rank = [&](std::size_t k) {
+    const auto it = owners.find(round.patches[k]);
+    return it == owners.end() ? -1 : it->second;
+  };
   schedule(comm, root, order, tasks, threads);
+  for (std::size_t k = 0; k < round.count; ++k) {
+    if (filled[k]) owners[round.patches[k]] = root;
+  }
   const auto parts = gather(comm, root, encode_results({}), "surface patch results");
   for (std::size_t r = 0; r < parts.size(); ++r) {
     if (static_cast<int>(r) == root) continue;
@@ -98,6 +112,7 @@ std::vector<interfaces::PatchResult> run_round(MPI_Comm comm, int root, int thre
         }
         results[k] = interfaces::decode_patch_result(in);
         filled[k] = 1;
+        owners[round.patches[k]] = static_cast<int>(r);
       }
     } catch (const std::exception& e) {
       throw MeshingError("the surface patch results of rank " + std::to_string(r) +
@@ -113,14 +128,15 @@ std::vector<interfaces::PatchResult> run_round(MPI_Comm comm, int root, int thre
 }  // namespace
 
 interfaces::PatchRunner patch_runner(MPI_Comm comm, int root, int threads) {
-  return [comm, root, threads](const interfaces::PatchRound& round) {
+  auto owners = std::make_shared<Owners>();  // across the rounds of one remesh_complex call
+  return [comm, root, threads, owners](const interfaces::PatchRound& round) {
     for (int r = 0; r < size(comm); ++r) {
       if (r != root) MPI_Send(nullptr, 0, MPI_BYTE, r, kRound, comm);
     }
     // The other ranks are in this round now: whatever fails here must end them too, or they
     // would wait for tasks that never come.
     try {
-      return run_round(comm, root, threads, round);
+      return run_round(comm, root, threads, round, *owners);
     } catch (const std::exception& e) {
       abort_all(comm, "meshing failed on rank " + std::to_string(root) + ", surface stage: " + e.what(),
                 kExitMeshingFailed);

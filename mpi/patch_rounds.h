@@ -9,9 +9,11 @@
 namespace seistet::mpi {
 
 /// Root: a runner for remesh_complex that hands each round's patches to `threads` threads of the
-/// root and to the other ranks of `comm` (largest first, to whichever is free) and collects the
+/// root and to the other ranks of `comm` (largest first, to whichever is free, a patch of a later
+/// round preferably to the rank that ran it before and holds its snapshot) and collects the
 /// results on the root. Meanwhile every other rank must be in serve_patch_rounds. The runner
-/// holds `comm` by value and is used on the root's main thread only.
+/// serves one remesh_complex call; it holds `comm` by value and is used on the root's main thread
+/// only.
 interfaces::PatchRunner patch_runner(MPI_Comm comm, int root, int threads);
 
 /// Root: lets the other ranks leave serve_patch_rounds. Call it once the surfaces are done, or

@@ -7,6 +7,7 @@
 #include <exception>
 #include <limits>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 
@@ -28,10 +29,52 @@ std::string failure(int rank, const std::string& task, const std::string& what) 
   abort_all(comm, "meshing failed on " + failure, kExitMeshingFailed);
 }
 
+/// The open items of `order`, handed to whoever asks (thread-safe): the first one the asking rank
+/// is preferred for, else the first one.
+class Queue {
+ public:
+  Queue(const std::vector<std::size_t>& order, const TaskHandlers& tasks) : order_(order) {
+    if (tasks.preferred_rank) {
+      for (std::size_t item : order) preferred_.push_back(tasks.preferred_rank(item));
+    }
+    taken_.assign(order.size(), 0);
+  }
+
+  /// The next item for `asking`, or nothing when every item is taken.
+  std::optional<std::size_t> take(int asking) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    while (first_open_ < order_.size() && taken_[first_open_]) ++first_open_;
+    std::size_t k = first_open_;
+    if (k == order_.size()) return std::nullopt;
+    if (!preferred_.empty()) {
+      for (std::size_t j = first_open_; j < order_.size(); ++j) {
+        if (!taken_[j] && preferred_[j] == asking) {
+          k = j;
+          break;
+        }
+      }
+    }
+    taken_[k] = 1;
+    return order_[k];
+  }
+
+  void close() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::fill(taken_.begin(), taken_.end(), 1);
+  }
+
+ private:
+  const std::vector<std::size_t>& order_;
+  std::vector<int> preferred_;
+  std::vector<char> taken_;
+  std::size_t first_open_ = 0;
+  std::mutex mutex_;
+};
+
 void serve(MPI_Comm comm, const std::vector<std::size_t>& order, const TaskHandlers& tasks,
            int root_workers) {
   const int me = rank(comm);
-  std::atomic<std::size_t> next{0};
+  Queue queue(order, tasks);
   std::mutex mutex;  // guards local_failure
   std::string local_failure;
   std::atomic<int> local_running{std::max(1, root_workers)};
@@ -39,11 +82,11 @@ void serve(MPI_Comm comm, const std::vector<std::size_t>& order, const TaskHandl
   std::vector<std::thread> workers;
   for (int w = 0; w < std::max(1, root_workers); ++w) {
     workers.emplace_back([&] {
-      for (std::size_t k; (k = next.fetch_add(1)) < order.size();) {
+      for (std::optional<std::size_t> item; (item = queue.take(me));) {
         try {
-          tasks.run_local(order[k]);
+          tasks.run_local(*item);
         } catch (const std::exception& e) {
-          const std::string text = failure(me, tasks.name(order[k]), e.what());
+          const std::string text = failure(me, tasks.name(*item), e.what());
           std::lock_guard<std::mutex> lock(mutex);
           if (local_failure.empty()) local_failure = text;
           break;
@@ -61,7 +104,7 @@ void serve(MPI_Comm comm, const std::vector<std::size_t>& order, const TaskHandl
     }
     if (!failed.empty()) {
       if (size(comm) > 1) fail(comm, failed);
-      next = order.size();  // alone: no new task starts; the running ones end, then report
+      queue.close();  // alone: no new task starts; the running ones end, then report
       break;
     }
     int flag = 0;
@@ -75,21 +118,21 @@ void serve(MPI_Comm comm, const std::vector<std::size_t>& order, const TaskHandl
     if (status.MPI_TAG == kFailed) {
       fail(comm, std::string(message.begin(), message.end()));
     }
-    const std::size_t k = next.fetch_add(1);
-    if (k >= order.size()) {
+    const std::optional<std::size_t> item = queue.take(status.MPI_SOURCE);
+    if (!item) {
       MPI_Send(nullptr, 0, MPI_BYTE, status.MPI_SOURCE, kDone, comm);
       --working;
       continue;
     }
     std::vector<std::uint8_t> task;
     try {
-      task = tasks.encode(order[k]);
+      task = tasks.encode(*item);
       if (task.size() > static_cast<std::size_t>(std::numeric_limits<int>::max())) {
         throw MeshingError("its task is " + std::to_string(task.size() >> 20) +
                            " MiB, above the 2 GiB of one MPI message");
       }
     } catch (const std::exception& e) {
-      fail(comm, failure(me, tasks.name(order[k]), e.what()));
+      fail(comm, failure(me, tasks.name(*item), e.what()));
     }
     MPI_Send(task.data(), static_cast<int>(task.size()), MPI_BYTE, status.MPI_SOURCE, kTask, comm);
   }

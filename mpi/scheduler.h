@@ -27,11 +27,16 @@ struct TaskHandlers {
   /// while handling a failure, also for a damaged task.
   std::function<std::string(std::size_t item)> name;
   std::function<std::string(const std::vector<std::uint8_t>& task)> name_encoded;
+  /// Optional (root): the rank that should run `item` if it asks while the item is still open
+  /// (it holds state that makes the item cheaper there), or -1. Any rank takes any item once
+  /// nothing it prefers is left, so no rank idles while items wait.
+  std::function<int(std::size_t item)> preferred_rank;
 };
 
 /// Collective. The root hands out the items of `order` (root only) one at a time: to
 /// `root_workers` threads of its own and to every other rank as each asks for work, so a rank
-/// busy with a large task is not waited for. A task that throws ends the whole job at once
+/// busy with a large task is not waited for. A rank that asks gets the first open item it is
+/// preferred for, else the first open item. A task that throws ends the whole job at once
 /// (abort_all, exit code 3) with one message naming the rank and the task; on a single rank the
 /// message is thrown as a MeshingError instead.
 void schedule(MPI_Comm comm, int root, const std::vector<std::size_t>& order,
