@@ -114,7 +114,7 @@ struct Anchor {
 class PatchRemesher {
  public:
   /// From the fine patch, or, when `snapshot` is given, from the mesh a run of this patch had
-  /// after its rounds before the curves (snapshot()).
+  /// after its rounds before the curves (see run()).
   PatchRemesher(const SharedInput& in, SidePair sides,
                 const std::vector<std::uint32_t>& patch_triangles, const Mesh* snapshot)
       : in_(in),

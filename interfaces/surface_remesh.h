@@ -129,8 +129,8 @@ using PatchRunner = std::function<std::vector<PatchResult>(const PatchRound& rou
 /// Remeshes every patch (the triangles of one SidePair) of the fine complex to the size field.
 /// First every feature curve is resampled once (resample_curves) and each patch collapses its
 /// curve vertices onto the kept ones, so neighbouring patches share the sized curves exactly;
-/// a curve vertex that some patch cannot remove safely is kept everywhere and all patches are
-/// redone. Then, with the curves fixed: edge split and collapse to the target length, valence
+/// a curve vertex that some patch cannot remove safely is kept everywhere and the patches that
+/// hold it are redone in another round (from their snapshots). Then, with the curves fixed: edge split and collapse to the target length, valence
 /// flips, and the seismic paper's truss relaxation (each edge a spring with rest length h at its
 /// midpoint) with vertices projected back onto the fine patch. Sized vertices are numbered
 /// canonically: kept curve vertices by fine index, then each patch's vertices in patch order.
