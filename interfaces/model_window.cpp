@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 namespace seistet::interfaces {
 namespace {
@@ -130,6 +131,41 @@ ModelWindow extract_window(const Grid& grid, const std::vector<std::int32_t>& la
         if (size) w.size[out + wz] = size->node_sizes()[row + wz];
       }
     }
+  }
+  return w;
+}
+
+void encode(const ModelWindow& window, ByteWriter& out) {
+  out.put(window.grid_count);
+  out.put(window.first);
+  out.put(window.count);
+  out.put(window.spacing);
+  out.put_vector(window.size);
+  out.put_vector(window.velocity);
+  out.put_vector(window.member);
+  out.put(window.mean_velocity);
+}
+
+ModelWindow decode_model_window(ByteReader& in) {
+  ModelWindow w;
+  w.grid_count = in.get<std::array<std::int64_t, 3>>();
+  w.first = in.get<std::array<std::int64_t, 3>>();
+  w.count = in.get<std::array<std::int64_t, 3>>();
+  w.spacing = in.get<std::array<double, 3>>();
+  bool consistent = true;
+  for (int k = 0; k < 3; ++k) {
+    consistent = consistent && w.spacing[k] > 0 && w.count[k] >= 1 && w.first[k] >= 0 &&
+                 w.first[k] + w.count[k] <= w.grid_count[k];
+  }
+  if (!consistent) throw std::runtime_error("model window: its box is not inside its grid");
+  w.size = in.get_vector<float>();
+  w.velocity = in.get_vector<float>();
+  w.member = in.get_vector<std::uint8_t>();
+  w.mean_velocity = in.get<double>();
+  const std::size_t n = w.node_count();
+  if (w.size.size() != n || (!w.velocity.empty() && w.velocity.size() != n) ||
+      (!w.member.empty() && w.member.size() != n)) {
+    throw std::runtime_error("model window: its arrays do not match its node count");
   }
   return w;
 }

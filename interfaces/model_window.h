@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/bytes.h"
 #include "core/grid.h"
 #include "interfaces/size_field.h"
 
@@ -48,6 +49,12 @@ ModelWindow extract_window(const Grid& grid, const std::vector<std::int32_t>& la
                            std::int32_t member_label, double mean_velocity,
                            const std::array<double, 3>& lo, const std::array<double, 3>& hi,
                            std::int64_t margin, const SizeField* size);
+
+/// A window as bytes (for a task sent to another rank) and back. The decoder throws
+/// std::runtime_error on a truncated buffer, a box outside the grid or arrays that are neither
+/// empty nor one value per node; `size` must always be there.
+void encode(const ModelWindow& window, ByteWriter& out);
+ModelWindow decode_model_window(ByteReader& in);
 
 /// The target sizes alone (no velocity, no members) on the window of nodes around [lo, hi],
 /// widened by `margin` nodes and clipped to the grid: what remeshing a surface patch reads.

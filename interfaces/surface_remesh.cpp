@@ -927,11 +927,7 @@ void encode(const PatchTask& task, ByteWriter& out) {
   out.put_vector(task.fine_vertex);
   out.put(task.box_extent);
   out.put(task.options);
-  out.put(window.grid_count);
-  out.put(window.first);
-  out.put(window.count);
-  out.put(window.spacing);
-  out.put_vector(window.size);
+  encode(window, out);
 }
 
 PatchTask decode_patch_task(ByteReader& in) {
@@ -955,13 +951,8 @@ PatchTask decode_patch_task(ByteReader& in) {
   task.fine_vertex = in.get_vector<std::uint32_t>();
   task.box_extent = in.get<std::array<double, 3>>();
   task.options = in.get<RemeshOptions>();
-  task.size_window.grid_count = in.get<std::array<std::int64_t, 3>>();
-  task.size_window.first = in.get<std::array<std::int64_t, 3>>();
-  task.size_window.count = in.get<std::array<std::int64_t, 3>>();
-  task.size_window.spacing = in.get<std::array<double, 3>>();
-  task.size_window.size = in.get_vector<float>();
+  task.size_window = decode_model_window(in);
   const auto below = [&](std::uint32_t v) { return v < vertices; };
-  const ModelWindow& w = task.size_window;
   bool consistent =
       task.fine.points.size() % 3 == 0 && task.fine.triangles.size() % 3 == 0 &&
       task.network.on_curve.size() == vertices && task.keep.size() == vertices &&
@@ -975,11 +966,6 @@ PatchTask decode_patch_task(ByteReader& in) {
   for (const auto& edge : task.network.edges) {
     consistent = consistent && below(edge[0]) && below(edge[1]);
   }
-  for (int k = 0; k < 3; ++k) {
-    consistent = consistent && w.spacing[k] > 0 && w.count[k] >= 1 && w.first[k] >= 0 &&
-                 w.first[k] + w.count[k] <= w.grid_count[k];
-  }
-  consistent = consistent && w.size.size() == w.node_count();
   if (!consistent) throw std::runtime_error("patch task: inconsistent arrays");
   return task;
 }

@@ -210,15 +210,7 @@ std::vector<std::uint8_t> encode(const SubdomainTask& task) {
   w.put(task.id);
   w.put(task.region);
   put_input(w, task.input);
-  const auto& win = task.window;
-  w.put(win.grid_count);
-  w.put(win.first);
-  w.put(win.count);
-  w.put(win.spacing);
-  w.put_vector(win.size);
-  w.put_vector(win.velocity);
-  w.put_vector(win.member);
-  w.put(win.mean_velocity);
+  interfaces::encode(task.window, w);
   return w.take();
 }
 
@@ -234,18 +226,10 @@ SubdomainTask decode_task(const std::vector<std::uint8_t>& bytes) {
   task.id = r.get<std::uint32_t>();
   task.region = r.get<std::int32_t>();
   task.input = get_input(r);
-  auto& win = task.window;
-  win.grid_count = r.get<std::array<std::int64_t, 3>>();
-  win.first = r.get<std::array<std::int64_t, 3>>();
-  win.count = r.get<std::array<std::int64_t, 3>>();
-  win.spacing = r.get<std::array<double, 3>>();
-  win.size = r.get_vector<float>();
-  win.velocity = r.get_vector<float>();
-  win.member = r.get_vector<std::uint8_t>();
-  win.mean_velocity = r.get<double>();
+  task.window = interfaces::decode_model_window(r);
   expect_end(r, "task");
-  if (win.size.size() != win.node_count() || win.velocity.size() != win.node_count() ||
-      win.member.size() != win.node_count()) {
+  // Meshing samples velocities and membership too.
+  if (task.window.velocity.empty() || task.window.member.empty()) {
     throw std::runtime_error("task window arrays do not match its node count");
   }
   return task;
