@@ -84,9 +84,11 @@ struct TriangleIntersection {
 };
 
 /// Intersecting triangle pairs (exact predicates; boxes by CGAL::box_intersection_d), at most
-/// `max_pairs`, sorted. Triangles sharing a vertex intersect when an edge of one opposite the
-/// shared vertex meets the other; triangles sharing an edge when they fold onto each other.
-std::vector<TriangleIntersection> find_self_intersections(const SurfaceComplex& complex,
-                                                          std::size_t max_pairs = 100);
+/// `max_pairs`, sorted; among the triangles listed in `among` only, when given. Triangles
+/// sharing a vertex intersect when an edge of one opposite the shared vertex meets the other;
+/// triangles sharing an edge when they fold onto each other.
+std::vector<TriangleIntersection> find_self_intersections(
+    const SurfaceComplex& complex, std::size_t max_pairs = 100,
+    const std::vector<std::uint32_t>* among = nullptr);
 
 }  // namespace seistet::interfaces

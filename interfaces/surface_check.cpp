@@ -63,11 +63,14 @@ bool triangles_intersect(const SurfaceComplex& c, std::uint32_t s, std::uint32_t
 
 }  // namespace
 
-std::vector<TriangleIntersection> find_self_intersections(const SurfaceComplex& complex,
-                                                          std::size_t max_pairs) {
+std::vector<TriangleIntersection> find_self_intersections(
+    const SurfaceComplex& complex, std::size_t max_pairs,
+    const std::vector<std::uint32_t>* among) {
   std::vector<Box> boxes;
-  boxes.reserve(complex.triangle_count());
-  for (std::uint32_t t = 0; t < complex.triangle_count(); ++t) {
+  boxes.reserve(among ? among->size() : complex.triangle_count());
+  const auto count = static_cast<std::uint32_t>(among ? among->size() : complex.triangle_count());
+  for (std::uint32_t i = 0; i < count; ++i) {
+    const std::uint32_t t = among ? (*among)[i] : i;
     CGAL::Bbox_3 bb;
     for (int k = 0; k < 3; ++k) bb += vertex(complex, complex.triangles[3 * t + k]).bbox();
     boxes.emplace_back(bb, t);

@@ -67,6 +67,74 @@ auto by_y_slab(std::int64_t ny, int threads, Slab slab) {
   return results;
 }
 
+
+/// Smoothing within the cells can fold triangles across each other where sheets meet at a
+/// feature curve. With every vertex at the centre of its (box-clipped) cell the complex is a set
+/// of faces of a rectilinear grid, which cannot cross; so a vertex of a crossing triangle goes
+/// back to its unsmoothed place, then to its cell's centre, then its neighbours follow, until
+/// nothing crosses. Only triangles within two rings of a feature curve are checked: elsewhere
+/// one sheet runs alone between its cells' bounds, and the sized check after remeshing is the
+/// safety net.
+void untangle(SurfaceComplex& out, const std::vector<double>& unsmoothed,
+              const std::vector<std::array<std::int64_t, 3>>& vertex_cell,
+              const std::array<double, 3>& spacing, const std::array<double, 3>& extent,
+              const std::vector<std::uint8_t>& feature_degree) {
+  const std::size_t nv = out.vertex_count(), nt = out.triangle_count();
+  std::vector<std::uint8_t> near(nv, 0);
+  for (std::size_t v = 0; v < nv; ++v) near[v] = feature_degree[v] > 0;
+  auto grow = [&](std::vector<std::uint8_t>& marked) {
+    std::vector<std::uint8_t> grown = marked;
+    for (std::size_t t = 0; t < nt; ++t) {
+      const std::uint32_t* c = &out.triangles[3 * t];
+      if (marked[c[0]] || marked[c[1]] || marked[c[2]]) grown[c[0]] = grown[c[1]] = grown[c[2]] = 1;
+    }
+    marked.swap(grown);
+  };
+  grow(near);
+  std::vector<std::uint32_t> candidates;
+  for (std::uint32_t t = 0; t < nt; ++t) {
+    const std::uint32_t* c = &out.triangles[3 * t];
+    if (near[c[0]] || near[c[1]] || near[c[2]]) candidates.push_back(t);
+  }
+  std::vector<std::uint8_t> stage(nv, 0);  // 0 smoothed, 1 unsmoothed, 2 cell centre
+  auto retreat = [&](std::uint32_t v) {
+    if (stage[v] == 2) return false;
+    ++stage[v];
+    for (int k = 0; k < 3; ++k) {
+      const double lo = std::max(0.0, vertex_cell[v][k] * spacing[k]);
+      const double hi = std::min(extent[k], (vertex_cell[v][k] + 1) * spacing[k]);
+      out.points[3 * v + k] = stage[v] == 1 ? unsmoothed[3 * v + k] : 0.5 * (lo + hi);
+    }
+    return true;
+  };
+  constexpr int kMaxPasses = 32;
+  for (int pass = 0; pass < kMaxPasses; ++pass) {
+    const auto crossings = find_self_intersections(out, std::size_t{1} << 20, &candidates);
+    if (crossings.empty()) return;
+    std::vector<std::uint8_t> stuck(nv, 0);
+    bool moved = false;
+    for (const auto& x : crossings) {
+      for (const std::uint32_t t : {x.first, x.second}) {
+        for (int k = 0; k < 3; ++k) {
+          const std::uint32_t v = out.triangles[3 * t + k];
+          if (retreat(v)) {
+            moved = true;
+          } else {
+            stuck[v] = 1;
+          }
+        }
+      }
+    }
+    if (!moved) {  // all at their centres: the ring around them retreats
+      grow(stuck);
+      for (std::uint32_t v = 0; v < nv; ++v) {
+        if (stuck[v]) moved = retreat(v) || moved;
+      }
+      if (!moved) return;  // the whole neighbourhood is on the grid: nothing is left to undo
+    }
+  }
+}
+
 }  // namespace
 
 SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int32_t>& label,
@@ -280,6 +348,7 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
   links.resize(kept);
   // Taubin's lambda/mu steps: smooth the staircase without shrinking curved interfaces.
   constexpr double kLambda = 0.6, kMu = -0.63;
+  const std::vector<double> unsmoothed = out.points;
   std::vector<double> next(out.points.size());
   for (int it = 0; it < 2 * options.smoothing_iterations; ++it) {
     const double factor = it % 2 == 0 ? kLambda : kMu;
@@ -306,6 +375,7 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
         });
     out.points.swap(next);
   }
+  untangle(out, unsmoothed, vertex_cell, spacing, extent, feature_degree);
   return out;
 }
 

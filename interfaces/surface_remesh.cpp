@@ -7,6 +7,7 @@
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Surface_mesh.h>
 #include <CGAL/boost/graph/Euler_operations.h>
+#include <CGAL/box_intersection_d.h>
 
 #include <algorithm>
 #include <chrono>
@@ -66,6 +67,7 @@ struct SharedInput {
   SizeSampler size;
   const RemeshOptions& options;
   const std::vector<std::uint8_t>& keep;
+  const std::vector<std::uint8_t>& frozen;  ///< per vertex, see PatchTask::frozen
   /// (vertex, curve index) for every curve vertex, sorted: corners are on several curves.
   const std::vector<std::pair<std::uint32_t, std::uint32_t>>& vertex_curves;
   std::array<double, 3> box_extent;  ///< the domain box is [0, extent]
@@ -122,6 +124,7 @@ class PatchRemesher {
         fine_id_(mesh_.add_property_map<VertexIndex, std::uint32_t>("v:fine", kNoFineVertex).first),
         fixed_(mesh_.add_property_map<VertexIndex, bool>("v:fixed", false).first),
         anchor_(mesh_.add_property_map<VertexIndex, Anchor>("v:anchor", Anchor{}).first),
+        frozen_(mesh_.add_property_map<VertexIndex, bool>("v:frozen", false).first),
         from_snapshot_(snapshot != nullptr) {
     if (snapshot) {
       // A full copy: the removed elements and free lists too, so that iteration and every later
@@ -130,6 +133,7 @@ class PatchRemesher {
       fine_id_ = mesh_.property_map<VertexIndex, std::uint32_t>("v:fine").first;
       fixed_ = mesh_.property_map<VertexIndex, bool>("v:fixed").first;
       anchor_ = mesh_.property_map<VertexIndex, Anchor>("v:anchor").first;
+      frozen_ = mesh_.property_map<VertexIndex, bool>("v:frozen").first;
     } else {
       build_mesh(patch_triangles);
     }
@@ -224,6 +228,7 @@ class PatchRemesher {
                                [&](const auto& f) { return f.first == root; });
         if (it == fan_vertex.end()) {
           const VertexIndex mv = mesh_.add_vertex(p);
+          frozen_[mv] = in_.frozen[v] != 0;
           if (in_.network.on_curve[v]) {
             fine_id_[mv] = v;
             fixed_[mv] = true;
@@ -308,6 +313,7 @@ class PatchRemesher {
   // --- predicates -------------------------------------------------------------------------
   bool is_constrained(EdgeIndex e) const {
     if (mesh_.is_border(e)) return true;
+    if (frozen_[mesh_.vertex(e, 0)] && frozen_[mesh_.vertex(e, 1)]) return true;  // a fine edge
     const std::uint32_t a = fine_id_[mesh_.vertex(e, 0)], b = fine_id_[mesh_.vertex(e, 1)];
     if (a == kNoFineVertex || b == kNoFineVertex) return false;
     const std::array<std::uint32_t, 2> key{std::min(a, b), std::max(a, b)};
@@ -428,6 +434,7 @@ class PatchRemesher {
   bool try_collapse(HalfedgeIndex h, bool check_length) {
     const VertexIndex from = mesh_.source(h), to = mesh_.target(h);
     const EdgeIndex e = mesh_.edge(h);
+    if (frozen_[from]) return false;
     if (!CGAL::Euler::does_satisfy_link_condition(e, mesh_)) return false;
     if (!mesh_.is_border(e) && mesh_.is_border(from) && mesh_.is_border(to)) return false;
     const Point target_point = mesh_.point(to);
@@ -569,7 +576,18 @@ class PatchRemesher {
       if (deviates(mid, len, mesh_.source(h))) {
         // Split onto the fine surface, or the new edges would deviate as much again; where the
         // surface point is on the patch boundary only a long edge is split.
-        const auto on_surface = project_inside(mid, mesh_.source(h));
+        auto on_surface = project_inside(mid, mesh_.source(h));
+        // A surface point next to an end would leave the other half as long, and deviating, as
+        // the edge was: splitting there again and again would never end.
+        if (on_surface) {
+          const double shorter = 0.75 * len;
+          if (CGAL::squared_distance(on_surface->point, mesh_.point(mesh_.source(h))) >
+                  shorter * shorter ||
+              CGAL::squared_distance(on_surface->point, mesh_.point(mesh_.target(h))) >
+                  shorter * shorter) {
+            on_surface.reset();
+          }
+        }
         if (!on_surface && !too_long) continue;
         if (on_surface) {
           mid = on_surface->point;
@@ -594,12 +612,12 @@ class PatchRemesher {
       if (length(e) >= in_.options.collapse_below * target(e)) continue;
       const HalfedgeIndex h = mesh_.halfedge(e);
       const VertexIndex a = mesh_.source(h), b = mesh_.target(h);
-      if (fixed_[a] && fixed_[b]) continue;
-      // Remove a movable vertex; keep a fixed or border one in place.
-      if (!fixed_[a] && !(mesh_.is_border(a) && !mesh_.is_border(b))) {
+      const bool movable_a = !fixed_[a] && !frozen_[a], movable_b = !fixed_[b] && !frozen_[b];
+      // Remove a movable vertex; keep a fixed, frozen or border one in place.
+      if (movable_a && !(mesh_.is_border(a) && !mesh_.is_border(b))) {
         if (try_collapse(h, true)) continue;
       }
-      if (!fixed_[b] && !(mesh_.is_border(b) && !mesh_.is_border(a))) {
+      if (movable_b && !(mesh_.is_border(b) && !mesh_.is_border(a))) {
         try_collapse(mesh_.opposite(h), true);
       }
     }
@@ -661,7 +679,7 @@ class PatchRemesher {
   void relax() {
     std::vector<std::pair<VertexIndex, Anchor>> moves;
     for (VertexIndex v : mesh_.vertices()) {
-      if (fixed_[v] || mesh_.is_border(v)) continue;
+      if (fixed_[v] || frozen_[v] || mesh_.is_border(v)) continue;
       const Point& p = mesh_.point(v);
       Vector force(0, 0, 0);
       for (VertexIndex w : mesh_.vertices_around_target(mesh_.halfedge(v))) {
@@ -710,6 +728,7 @@ class PatchRemesher {
   Mesh::Property_map<VertexIndex, std::uint32_t> fine_id_;
   Mesh::Property_map<VertexIndex, bool> fixed_;
   Mesh::Property_map<VertexIndex, Anchor> anchor_;
+  Mesh::Property_map<VertexIndex, bool> frozen_;
   TriangleList surface_;
   std::vector<std::uint8_t> boundary_edges_;  // per surface_ triangle: bit k = edge (k, k+1)
   AabbTree tree_;
@@ -732,6 +751,8 @@ struct WholeComplex {
   const SizeField& size;
   const RemeshOptions& options;
   const std::vector<std::uint8_t>& keep;
+  const std::vector<std::uint8_t>& frozen;      ///< per fine vertex
+  const std::vector<std::uint32_t>& generation;  ///< per patch
   const std::vector<std::pair<std::uint32_t, std::uint32_t>>& vertex_curves;
   std::array<double, 3> box_extent;
 };
@@ -745,6 +766,7 @@ PatchTask make_patch_task(const WholeComplex& whole, std::uint32_t patch, SidePa
   PatchTask task;
   task.patch = patch;
   task.sides = sides;
+  task.generation = whole.generation[patch];
   task.box_extent = whole.box_extent;
   task.options = whole.options;
   task.size = &whole.size;
@@ -791,7 +813,9 @@ PatchTask make_patch_task(const WholeComplex& whole, std::uint32_t patch, SidePa
   task.fine.points.reserve(3 * ids.size());
   task.network.on_curve.reserve(ids.size());
   task.keep.reserve(ids.size());
+  task.frozen.reserve(ids.size());
   for (std::uint32_t v : ids) {
+    task.frozen.push_back(whole.frozen[v]);
     task.fine.points.insert(task.fine.points.end(), fine.points.begin() + 3 * v,
                             fine.points.begin() + 3 * v + 3);
     task.network.on_curve.push_back(whole.network.on_curve[v]);
@@ -846,25 +870,112 @@ void check_result(const PatchResult& r, const SurfaceComplex& fine, const CurveN
   if (!ok) throw MeshingError("surface remeshing: the result for " + name + " is inconsistent");
 }
 
-constexpr std::uint32_t kPatchTaskVersion = 1;
+constexpr int kMaxRounds = 60;        ///< patch rounds in all (curve rounds and repairs)
+constexpr int kMaxRepairRounds = 10;  ///< the margin doubles each time: 1024 triangle sizes
+constexpr std::size_t kMaxCrossings = 1 << 16;
+
+using PatchList = std::vector<std::pair<SidePair, std::vector<std::uint32_t>>>;
+
+/// The sized complex from the patch results. Canonical numbering: kept curve vertices by fine
+/// index, then each patch's own vertices in patch order.
+SurfaceComplex assemble_sized(const SurfaceComplex& fine, const CurveNetwork& network,
+                              const std::vector<std::uint8_t>& keep, const PatchList& patches,
+                              const std::vector<PatchResult>& results) {
+  SurfaceComplex out;
+  std::vector<std::uint32_t> sized_id(fine.vertex_count(), kNoFineVertex);
+  for (std::uint32_t v = 0; v < fine.vertex_count(); ++v) {
+    if (!keep[v] || !network.on_curve[v]) continue;
+    sized_id[v] = static_cast<std::uint32_t>(out.vertex_count());
+    out.points.insert(out.points.end(), fine.points.begin() + 3 * v,
+                      fine.points.begin() + 3 * v + 3);
+  }
+  for (std::size_t p = 0; p < patches.size(); ++p) {
+    const auto base = static_cast<std::uint32_t>(out.vertex_count());
+    const PatchResult& r = results[p];
+    out.points.insert(out.points.end(), r.points.begin(), r.points.end());
+    for (std::size_t c = 0; c < r.corners.size(); ++c) {
+      const auto [is_fine, id] = r.corners[c];
+      out.triangles.push_back(is_fine ? sized_id[id] : base + id);
+      if (c % 3 == 2) out.sides.push_back(patches[p].first);
+    }
+  }
+  return out;
+}
+
+/// The fallback toward the fine surface where sized triangles cross: every fine vertex within a
+/// box around each crossing pair (their bounding box grown by their longest edge times
+/// 2^repair_round) is frozen; a frozen curve vertex is also kept (`newly_kept`), so every patch
+/// along that curve keeps it. Patches with a newly frozen inner vertex are marked `dirty`.
+/// Returns false when nothing new could be frozen.
+bool freeze_around(const SurfaceComplex& sized, const std::vector<TriangleIntersection>& crossings,
+                   const SurfaceComplex& fine, const CurveNetwork& network, int repair_round,
+                   const std::vector<std::uint32_t>& vertex_patch, std::vector<std::uint8_t>& frozen,
+                   std::vector<std::uint32_t>& newly_kept, std::vector<char>& dirty) {
+  using Box = CGAL::Box_intersection_d::Box_with_info_d<double, 3, std::uint32_t>;
+  std::vector<Box> zones;
+  zones.reserve(crossings.size());
+  const double growth = std::ldexp(1.0, repair_round);
+  for (const TriangleIntersection& x : crossings) {
+    double lo[3], hi[3], longest = 0;
+    std::fill(lo, lo + 3, std::numeric_limits<double>::infinity());
+    std::fill(hi, hi + 3, -std::numeric_limits<double>::infinity());
+    for (const std::uint32_t t : {x.first, x.second}) {
+      for (int k = 0; k < 3; ++k) {
+        const double* a = &sized.points[3 * sized.triangles[3 * t + k]];
+        const double* b = &sized.points[3 * sized.triangles[3 * t + (k + 1) % 3]];
+        longest = std::max(longest, std::sqrt((a[0] - b[0]) * (a[0] - b[0]) +
+                                              (a[1] - b[1]) * (a[1] - b[1]) +
+                                              (a[2] - b[2]) * (a[2] - b[2])));
+        for (int j = 0; j < 3; ++j) lo[j] = std::min(lo[j], a[j]), hi[j] = std::max(hi[j], a[j]);
+      }
+    }
+    for (int j = 0; j < 3; ++j) lo[j] -= growth * longest, hi[j] += growth * longest;
+    zones.emplace_back(CGAL::Bbox_3(lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]), 0u);
+  }
+  std::vector<Box> vertices;
+  vertices.reserve(fine.vertex_count());
+  for (std::uint32_t v = 0; v < fine.vertex_count(); ++v) {
+    if (frozen[v]) continue;
+    const double* q = &fine.points[3 * v];
+    vertices.emplace_back(CGAL::Bbox_3(q[0], q[1], q[2], q[0], q[1], q[2]), v);
+  }
+  std::vector<std::uint32_t> hit;
+  CGAL::box_intersection_d(vertices.begin(), vertices.end(), zones.begin(), zones.end(),
+                           [&](const Box& v, const Box&) { hit.push_back(v.info()); });
+  std::sort(hit.begin(), hit.end());
+  hit.erase(std::unique(hit.begin(), hit.end()), hit.end());
+  for (std::uint32_t v : hit) {
+    frozen[v] = 1;
+    if (network.on_curve[v]) {
+      newly_kept.push_back(v);
+    } else if (vertex_patch[v] != kNoFineVertex) {
+      dirty[vertex_patch[v]] = 1;
+    }
+  }
+  return !hit.empty();
+}
+
+constexpr std::uint32_t kPatchTaskVersion = 2;
 
 }  // namespace
 
 struct PatchSnapshots::Store {
+  using Key = std::pair<std::uint32_t, std::uint32_t>;  // (patch, generation)
   std::mutex mutex;
-  std::map<std::uint32_t, std::shared_ptr<const Mesh>> meshes;
+  std::map<Key, std::shared_ptr<const Mesh>> meshes;
   std::size_t reused = 0;
 
-  std::shared_ptr<const Mesh> find(std::uint32_t patch) {
+  std::shared_ptr<const Mesh> find(Key key) {
     std::lock_guard<std::mutex> lock(mutex);
-    const auto it = meshes.find(patch);
+    const auto it = meshes.find(key);
     if (it == meshes.end()) return nullptr;
     ++reused;
     return it->second;
   }
-  void put(std::uint32_t patch, std::shared_ptr<const Mesh> mesh) {
+  void put(Key key, std::shared_ptr<const Mesh> mesh) {
     std::lock_guard<std::mutex> lock(mutex);
-    meshes[patch] = std::move(mesh);
+    meshes.erase(meshes.lower_bound({key.first, 0}), meshes.lower_bound(key));  // stale ones
+    meshes[key] = std::move(mesh);
   }
 };
 
@@ -880,16 +991,16 @@ PatchResult remesh_patch(const PatchTask& task, PatchSnapshots* snapshots) {
   const auto start = std::chrono::steady_clock::now();
   const auto vertex_curves = curves_by_vertex(task.network);
   const SizeSampler size{task.size, task.size ? nullptr : &task.size_window};
-  const SharedInput in{task.fine,     task.network,  size,           task.options,
-                       task.keep,     vertex_curves, task.box_extent};
+  const SharedInput in{task.fine,   task.network,  size,           task.options,
+                       task.keep,   task.frozen,   vertex_curves, task.box_extent};
   std::vector<std::uint32_t> triangles(task.fine.triangle_count());
   std::iota(triangles.begin(), triangles.end(), 0u);
   const std::shared_ptr<const Mesh> snapshot =
-      snapshots ? snapshots->store().find(task.patch) : nullptr;
+      snapshots ? snapshots->store().find({task.patch, task.generation}) : nullptr;
   std::shared_ptr<const Mesh> made;
   PatchResult result = PatchRemesher(in, task.sides, triangles, snapshot.get())
                            .run(snapshots && !snapshot ? &made : nullptr);
-  if (made) snapshots->store().put(task.patch, std::move(made));
+  if (made) snapshots->store().put({task.patch, task.generation}, std::move(made));
   // Back to fine-complex numbering.
   for (auto& [is_fine, id] : result.corners) {
     if (is_fine) id = task.fine_vertex[id];
@@ -924,6 +1035,8 @@ void encode(const PatchTask& task, ByteWriter& out) {
   out.put_vector(task.network.on_curve);
   out.put_vector(task.network.edges);
   out.put_vector(task.keep);
+  out.put_vector(task.frozen);
+  out.put(task.generation);
   out.put_vector(task.fine_vertex);
   out.put(task.box_extent);
   out.put(task.options);
@@ -948,6 +1061,8 @@ PatchTask decode_patch_task(ByteReader& in) {
   task.network.on_curve = in.get_vector<std::uint8_t>();
   task.network.edges = in.get_vector<std::array<std::uint32_t, 2>>();
   task.keep = in.get_vector<std::uint8_t>();
+  task.frozen = in.get_vector<std::uint8_t>();
+  task.generation = in.get<std::uint32_t>();
   task.fine_vertex = in.get_vector<std::uint32_t>();
   task.box_extent = in.get<std::array<double, 3>>();
   task.options = in.get<RemeshOptions>();
@@ -956,6 +1071,7 @@ PatchTask decode_patch_task(ByteReader& in) {
   bool consistent =
       task.fine.points.size() % 3 == 0 && task.fine.triangles.size() % 3 == 0 &&
       task.network.on_curve.size() == vertices && task.keep.size() == vertices &&
+      task.frozen.size() == vertices &&
       task.fine_vertex.size() == vertices &&
       std::adjacent_find(task.fine_vertex.begin(), task.fine_vertex.end(),
                          std::greater_equal<>()) == task.fine_vertex.end() &&
@@ -1030,12 +1146,27 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     std::sort(list.begin(), list.end());
     list.erase(std::unique(list.begin(), list.end()), list.end());
   }
+  // Where fine vertices are frozen (see repair_crossings); the generation of each patch's set.
+  std::vector<std::uint8_t> frozen(fine.vertex_count(), 0);
+  std::vector<std::uint32_t> generation(patches.size(), 0);
+  std::vector<std::uint32_t> vertex_patch(fine.vertex_count(), kNoFineVertex);  // inner vertices
+  for (std::size_t p = 0; p < patches.size(); ++p) {
+    for (std::uint32_t t : patches[p].second) {
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t v = fine.triangles[3 * t + k];
+        if (!network.on_curve[v]) vertex_patch[v] = static_cast<std::uint32_t>(p);
+      }
+    }
+  }
   std::vector<char> dirty(patches.size(), 1);
   PatchSnapshots snapshots;  // for the patches this process remeshes again in a later round
   double patch_seconds = 0, critical_seconds = 0;
-  int round = 0;
+  int round = 0, repair_round = 0;
+  SurfaceComplex out;
+  std::vector<TriangleIntersection> crossings;
   for (;; ++round) {
-    const WholeComplex whole{fine, network, size, options, keep, vertex_curves, box_extent};
+    const WholeComplex whole{fine,   network,    size,          options,   keep,
+                             frozen, generation, vertex_curves, box_extent};
     // Patches are independent: the pending ones go to the runner largest first, and results
     // land by patch index, so they do not depend on where or in which order they ran.
     std::vector<std::size_t> pending;
@@ -1080,41 +1211,45 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     for (std::size_t p : pending) {
       for (std::uint32_t u : results[p].failed_curve_vertices) newly_kept.push_back(u);
     }
-    if (newly_kept.empty()) break;
-    if (round >= 20) throw MeshingError("surface remeshing: curve coarsening did not converge");
+    std::fill(dirty.begin(), dirty.end(), 0);
+    bool repairing = false;
+    if (newly_kept.empty()) {
+      // The curves are settled: the patches fit together; check that they do not cross.
+      out = assemble_sized(fine, network, keep, patches, results);
+      crossings = find_self_intersections(out, kMaxCrossings);
+      if (crossings.empty() || repair_round == kMaxRepairRounds) break;
+      if (!freeze_around(out, crossings, fine, network, repair_round, vertex_patch, frozen,
+                         newly_kept, dirty)) {
+        break;  // the fine complex itself crosses here: nothing finer to fall back to
+      }
+      ++repair_round;
+      repairing = true;
+    }
     for (std::uint32_t u : newly_kept) keep[u] = 1;
     std::sort(newly_kept.begin(), newly_kept.end());
     for (std::size_t p = 0; p < patches.size(); ++p) {
-      dirty[p] = std::any_of(patch_curve_vertices[p].begin(), patch_curve_vertices[p].end(),
-                             [&](std::uint32_t v) {
-                               return std::binary_search(newly_kept.begin(), newly_kept.end(), v);
-                             });
+      const bool touched =
+          std::any_of(patch_curve_vertices[p].begin(), patch_curve_vertices[p].end(),
+                      [&](std::uint32_t v) {
+                        return std::binary_search(newly_kept.begin(), newly_kept.end(), v);
+                      });
+      // Frozen vertices change the rounds before the curves: older snapshots no longer apply.
+      if (repairing && (touched || dirty[p])) ++generation[p];
+      dirty[p] = dirty[p] || touched;
+    }
+    if (round >= kMaxRounds) {
+      throw MeshingError("surface remeshing: curve coarsening and repair did not converge");
     }
   }
-
-  // Canonical numbering: kept curve vertices by fine index, then each patch's own vertices.
-  SurfaceComplex out;
-  std::vector<std::uint32_t> sized_id(fine.vertex_count(), kNoFineVertex);
   std::size_t kept_count = 0;
-  for (std::uint32_t v = 0; v < fine.vertex_count(); ++v) {
-    if (!keep[v] || !network.on_curve[v]) continue;
-    sized_id[v] = static_cast<std::uint32_t>(out.vertex_count());
-    out.points.insert(out.points.end(), fine.points.begin() + 3 * v,
-                      fine.points.begin() + 3 * v + 3);
-    ++kept_count;
-  }
-  for (std::size_t p = 0; p < patches.size(); ++p) {
-    const auto base = static_cast<std::uint32_t>(out.vertex_count());
-    const PatchResult& r = results[p];
-    out.points.insert(out.points.end(), r.points.begin(), r.points.end());
-    for (std::size_t c = 0; c < r.corners.size(); ++c) {
-      const auto [is_fine, id] = r.corners[c];
-      out.triangles.push_back(is_fine ? sized_id[id] : base + id);
-      if (c % 3 == 2) out.sides.push_back(patches[p].first);
-    }
-  }
+  for (std::uint32_t v = 0; v < fine.vertex_count(); ++v) kept_count += keep[v] && network.on_curve[v];
 
   if (stats) {
+    stats->repair_rounds = repair_round;
+    stats->frozen_vertices = static_cast<std::size_t>(
+        std::count_if(frozen.begin(), frozen.end(), [](std::uint8_t f) { return f != 0; }));
+    if (crossings.size() > 4) crossings.resize(4);
+    stats->intersections = std::move(crossings);
     stats->patches = patches.size();
     stats->curves = network.curves.size();
     stats->curve_vertices_kept = kept_count;

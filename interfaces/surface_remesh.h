@@ -43,6 +43,14 @@ struct RemeshStats {
   double patch_seconds = 0, patch_critical_seconds = 0;
   double min_angle_deg = 0, mean_min_angle_deg = 0;  ///< of the sized triangles
   std::size_t triangles_below_20_deg = 0;
+  /// Repair rounds: after the curves were settled, the places where sized triangles of
+  /// independently remeshed patches crossed were given back their fine triangles (with a wider
+  /// margin each round) until none crossed. `frozen_vertices` counts the fine vertices kept so.
+  int repair_rounds = 0;
+  std::size_t frozen_vertices = 0;
+  /// Crossing sized triangles left when the repair could not go further (the fine complex
+  /// itself crosses there): empty on success. At most a few, sorted.
+  std::vector<TriangleIntersection> intersections;
   std::array<double, 3> worst_triangle_at{0, 0, 0};  ///< centroid, local coordinates
   SidePair worst_triangle_sides;
   /// Sized edge length / h at its midpoint: percentiles.
@@ -60,6 +68,11 @@ struct PatchTask {
   SurfaceComplex fine;     ///< the patch's triangles, the vertices above
   CurveNetwork network;    ///< the curves through the patch and their edges, local numbering
   std::vector<std::uint8_t> keep;          ///< per vertex: a curve vertex every patch keeps
+  /// Per vertex: a fine vertex that stays where it is, with the fine triangles between such
+  /// vertices kept as they are (where sized patches crossed, see RemeshStats::repair_rounds).
+  std::vector<std::uint8_t> frozen;
+  /// How often this patch's frozen vertices changed: a snapshot is valid for one generation.
+  std::uint32_t generation = 0;
   std::vector<std::uint32_t> fine_vertex;  ///< per vertex: its fine-complex index, ascending
   std::array<double, 3> box_extent{0, 0, 0};  ///< the domain box is [0, extent]
   RemeshOptions options;
@@ -127,6 +140,12 @@ struct PatchRound {
 using PatchRunner = std::function<std::vector<PatchResult>(const PatchRound& round)>;
 
 /// Remeshes every patch (the triangles of one SidePair) of the fine complex to the size field.
+/// Patches are remeshed independently, so their sized triangles may cross where two fine
+/// surfaces run closer than a chord's sag: once the curves are settled the sized complex is
+/// checked (exact predicates) and every place where triangles cross is given back its fine
+/// triangles and curve vertices, on every patch there, within a margin that doubles each round;
+/// the fine complex does not cross itself, so this ends with a complex that does not either
+/// unless the fine one was broken (then RemeshStats::intersections says where).
 /// First every feature curve is resampled once (resample_curves) and each patch collapses its
 /// curve vertices onto the kept ones, so neighbouring patches share the sized curves exactly;
 /// a curve vertex that some patch cannot remove safely is kept everywhere and the patches that

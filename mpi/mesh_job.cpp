@@ -123,6 +123,8 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
           log.end(fmt::format("{} x {} x {} nodes at {} x {} x {} m", grid.nx, grid.ny, grid.nz,
                               grid.dx, grid.dy, grid.dz));
           model = prepare_subdomains(grid, job.options, log, patch_rounds);
+          // For the tests: rank 0 failing after the patch rounds, while the others wait.
+          inject_failure_if_asked("SEISTET_INJECT_SURFACE_FAILURE", 0, kRoot);
         },
         message);
     end_patch_rounds(comm, kRoot);

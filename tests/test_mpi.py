@@ -106,14 +106,25 @@ def main():
     leftovers = [f for f in os.listdir(work) if f.startswith("failed-patch")]
     check(not leftovers, f"the failed patch run left {leftovers}")
 
-    # Rank 0 failing after the patch rounds (sized surfaces that intersect at a block cut) while
-    # the other ranks wait: all exit 3 with one message.
-    p, seconds = run(mpi(2) + [seistet, "mesh", "builtin:sphere", "--blocks", "3,2,2", "-o",
-                               os.path.join(work, "cut")], timeout=120)
-    check(p.returncode == 3, f"sphere --blocks 3,2,2: exit {p.returncode}")
-    check(p.stderr.count("sized surfaces intersect") == 1 and "--blocks" in p.stderr,
-          "sphere --blocks 3,2,2: not one message naming the cut:\n" + p.stderr)
-    check(seconds < 60, f"sphere --blocks 3,2,2 took {seconds:.0f} s")
+    # Rank 0 failing after the patch rounds while the other ranks wait: all exit 3, one message.
+    p, seconds = run(mpi(2) + [seistet] + mesh + ["-o", os.path.join(work, "after-rounds")],
+                     env_extra={"SEISTET_INJECT_SURFACE_FAILURE": "0"}, timeout=120)
+    check(p.returncode == 3, f"a failure after the patch rounds exited {p.returncode}")
+    check(p.stderr.count("injected failure") == 1,
+          "a failure after the patch rounds: not one message:\n" + p.stderr)
+    check(seconds < 60, f"a failure after the patch rounds took {seconds:.0f} s")
+
+    # Block cuts that pass close to the sphere make sized patches cross; the repair gives those
+    # places back their fine triangles, the same on any number of ranks.
+    cut = {}
+    for n in (1, 2):
+        prefix = os.path.join(work, f"cut{n}")
+        p, _ = run(mpi(n) + [seistet, "mesh", "builtin:sphere", "--blocks", "3,2,2", "-o", prefix],
+                   timeout=120)
+        check(p.returncode == 0, f"sphere --blocks 3,2,2 on {n} ranks: exit {p.returncode}:\n{p.stderr}")
+        cut[n] = prefix + ".h5" if p.returncode == 0 else None
+    check(cut[1] is not None and cut[2] is not None and filecmp.cmp(cut[1], cut[2], shallow=False),
+          "sphere --blocks 3,2,2: the .h5 differs on 1 and 2 ranks")
 
     # Bad input: every rank exits 2, one message.
     p, _ = run(mpi(2) + [seistet, "mesh", os.path.join(work, "missing.rsf"), "-o",

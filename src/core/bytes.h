@@ -27,6 +27,8 @@ class ByteWriter {
   void put_vector(const std::vector<T>& values) {
     static_assert(std::is_trivially_copyable_v<T>);
     put<std::uint64_t>(values.size());
+    // An empty vector's data() may be null; pointer arithmetic on it is best left undone.
+    if (values.empty()) return;
     const auto* p = reinterpret_cast<const std::uint8_t*>(values.data());
     bytes_.insert(bytes_.end(), p, p + values.size() * sizeof(T));
   }
@@ -58,7 +60,9 @@ class ByteReader {
     const auto n = get<std::uint64_t>();
     if (n > (size_ - offset_) / sizeof(T)) throw std::runtime_error("byte buffer truncated");
     std::vector<T> values(n);
-    std::memcpy(values.data(), take(n * sizeof(T)), n * sizeof(T));
+    // memcpy with a null pointer is undefined even for zero bytes, and an empty vector's
+    // data() (or an empty buffer's) may be null.
+    if (n > 0) std::memcpy(values.data(), take(n * sizeof(T)), n * sizeof(T));
     return values;
   }
   std::string get_string() {

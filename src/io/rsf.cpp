@@ -8,6 +8,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -31,9 +32,23 @@ constexpr std::size_t kDataMarkerLength = 3;
 constexpr std::size_t kMaxHeaderBytes = std::size_t{16} << 20;
 constexpr std::uint64_t kMaxNodes = 4'000'000'000;
 constexpr std::uint64_t kBytesPerValue = 4;
-// Velocities of real models in m/s lie well inside these bounds.
+// Geometry bounds (metres), documented in rsf.h: beyond them a header is corrupt or in other
+// units, and the mesher would overflow or run for hours on what looks like a tiny grid.
+constexpr double kMinSpacing = 1e-3;
+constexpr double kMaxSpacing = 1e5;
+constexpr double kMaxOrigin = 1e8;
+constexpr double kMaxExtent = 1e7;
+// Velocities of real models in m/s lie well inside these bounds: the fastest rocks in the
+// mantle are below 14000 m/s, and a model whose fastest node is below 20 (slower than any
+// soil) is in km/s. Positive values below 1 are air markers or corrupt data; they would ask
+// for elements far smaller than the grid, on which surface remeshing does not converge.
 constexpr float kKilometresPerSecondBound = 20.0f;
-constexpr float kImplausiblyFastBound = 20000.0f;
+constexpr float kMinVelocity = 1.0f;
+constexpr float kMaxVelocity = 20000.0f;
+// Magnitudes that a sample of a velocity model (in m/s or km/s) can have; read in the wrong
+// byte order, the same bytes are almost always far outside (1500 m/s swapped is 1.2e-38).
+constexpr float kMinPlausibleMagnitude = 1e-3f;
+constexpr float kMaxPlausibleMagnitude = 1e7f;
 
 [[noreturn]] void fail(const std::string& file, const std::string& message) {
   throw InputError(file + ": " + message);
@@ -45,15 +60,39 @@ struct HeaderFile {
   std::optional<std::uint64_t> data_offset;
 };
 
-HeaderFile read_header_file(const std::string& path) {
+/// Why `path` cannot be read as a file, or nothing when it is a regular file.
+std::optional<std::string> not_a_regular_file(const std::string& path) {
   std::error_code error;
-  if (!fs::is_regular_file(path, error)) fail(path, "RSF header file not found");
+  const fs::file_status status = fs::status(path, error);
+  if (!fs::exists(status)) return "not found";
+  if (fs::is_directory(status)) return "is a directory";
+  if (!fs::is_regular_file(status)) return "is not a regular file";
+  return std::nullopt;
+}
+
+/// A header is text: a NUL or another control byte means a binary file (often the data file
+/// given as the header) or a corrupted header, whose fields would be garbage.
+bool is_binary_byte(char c) {
+  const auto u = static_cast<unsigned char>(c);
+  return (u < 0x20 && c != '\t' && c != '\n' && c != '\r') || u == 0x7f;
+}
+
+[[noreturn]] void fail_binary_byte(const std::string& path, char c, std::size_t offset) {
+  char hex[8];
+  std::snprintf(hex, sizeof hex, "0x%02x", static_cast<unsigned char>(c));
+  fail(path, std::string("binary byte ") + hex + " at byte offset " + std::to_string(offset) +
+                 " of the header text; an RSF header is text (is this the data file?)");
+}
+
+HeaderFile read_header_file(const std::string& path) {
+  if (const auto problem = not_a_regular_file(path)) fail(path, "RSF header file " + *problem);
   std::ifstream in(path, std::ios::binary);
   if (!in) fail(path, "cannot open RSF header file");
   HeaderFile header;
   std::istreambuf_iterator<char> it(in), end;
   for (; it != end; ++it) {
-    header.text += *it;
+    const char c = *it;
+    header.text += c;
     if (header.text.size() >= kDataMarkerLength &&
         header.text.compare(header.text.size() - kDataMarkerLength, kDataMarkerLength,
                             kDataMarker) == 0) {
@@ -61,12 +100,21 @@ HeaderFile read_header_file(const std::string& path) {
       header.data_offset = header.text.size() + kDataMarkerLength;
       break;
     }
+    // Stop at the first binary byte rather than reading a large data file up to the limit;
+    // the marker's own bytes can only be judged once it is known whether the marker follows.
+    if (is_binary_byte(c) && c != kDataMarker[0] && c != kDataMarker[2]) {
+      fail_binary_byte(path, c, header.text.size() - 1);
+    }
     if (header.text.size() > kMaxHeaderBytes) {
       fail(path, "not an RSF header (no end of header within " + std::to_string(kMaxHeaderBytes) +
                      " bytes)");
     }
   }
   if (in.bad()) fail(path, "read error in RSF header file");
+  const auto binary = std::find_if(header.text.begin(), header.text.end(), is_binary_byte);
+  if (binary != header.text.end()) {
+    fail_binary_byte(path, *binary, static_cast<std::size_t>(binary - header.text.begin()));
+  }
   return header;
 }
 
@@ -105,6 +153,15 @@ std::map<std::string, std::string> parse_fields(const std::string& text) {
   return fields;
 }
 
+/// `x` as a message shows it: 6 significant digits, 1e+09 rather than 1000000000.
+std::string format_number(double x) {
+  std::ostringstream out;
+  out << x;
+  return out.str();
+}
+
+const char* axis_name(int axis) { return axis == 1 ? "z" : axis == 2 ? "x" : "y"; }
+
 class Header {
  public:
   Header(std::string path, std::map<std::string, std::string> fields)
@@ -140,6 +197,22 @@ class Header {
     return n;
   }
 
+  /// Length of model axis 1, 2 or 3 (a missing n2 or n3 means 1, as in Madagascar). A grid one
+  /// node thick along any axis spans no volume, so it is rejected here rather than producing
+  /// an empty mesh after all the stages.
+  std::int64_t model_axis_length(int axis) const {
+    const std::string key = "n" + std::to_string(axis);
+    const std::int64_t n =
+        axis_length(axis, axis == 1 ? std::nullopt : std::optional<std::int64_t>(1));
+    if (n == 1) {
+      const std::string problem = "the grid is one node thick along axis " + std::to_string(axis) +
+                                  " (" + axis_name(axis) + "); nothing three-dimensional to mesh";
+      if (find(key)) fail_field(key, problem);
+      fail(path_, key + "=1 (" + key + " is missing): " + problem);
+    }
+    return n;
+  }
+
   std::optional<double> real(const std::string& key) const {
     const std::string* value = find(key);
     if (!value) return std::nullopt;
@@ -150,21 +223,55 @@ class Header {
     return x;
   }
 
-  /// Spacing d<axis>: required where the axis has more than one node, 1 otherwise.
+  /// Spacing d<axis> of an axis with n nodes, checked against the bounds in rsf.h.
   double spacing(int axis, std::int64_t n) const {
     const std::string key = "d" + std::to_string(axis);
     const std::optional<double> d = real(key);
     if (!d) {
-      if (n > 1)
-        fail(path_, "missing field " + key + " (axis " + std::to_string(axis) + " has " +
-                        std::to_string(n) + " nodes)");
-      return 1.0;
+      fail(path_, "missing field " + key + " (axis " + std::to_string(axis) + " has " +
+                      std::to_string(n) + " nodes)");
     }
     if (*d <= 0) fail_field(key, "spacing must be positive");
+    if (*d < kMinSpacing || *d > kMaxSpacing) {
+      fail_field(key, "spacing outside [" + format_number(kMinSpacing) + ", " +
+                          format_number(kMaxSpacing) + "] m (another unit, or a corrupt header?)");
+    }
+    const double extent = static_cast<double>(n - 1) * *d;
+    if (extent > kMaxExtent) {
+      const std::string axis_text = std::to_string(axis);
+      fail(path_, "n" + axis_text + "=" + std::to_string(n) + " " + key + "=" + *find(key) +
+                      ": axis " + axis_text + " (" + axis_name(axis) + ") spans (n" + axis_text +
+                      "-1)*" + key + " = " + format_number(extent) + " m, more than " +
+                      format_number(kMaxExtent) + " m");
+    }
     return *d;
   }
 
-  double origin(int axis) const { return real("o" + std::to_string(axis)).value_or(0.0); }
+  double origin(int axis) const {
+    const std::string key = "o" + std::to_string(axis);
+    const double o = real(key).value_or(0.0);
+    if (std::abs(o) > kMaxOrigin) {
+      fail_field(key, "origin beyond " + format_number(kMaxOrigin) +
+                          " m from 0 (another unit, or a corrupt header?)");
+    }
+    return o;
+  }
+
+  /// unit<axis> names the unit of d<axis> and o<axis>. Madagascar models in km are common;
+  /// read as metres they would give a mesh 1000 times too small.
+  void require_metres(int axis) const {
+    const std::string axis_text = std::to_string(axis);
+    const std::string key = "unit" + axis_text;
+    const std::string* unit = find(key);
+    if (!unit) return;
+    std::string lower(unit->size(), ' ');
+    std::transform(unit->begin(), unit->end(), lower.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    if (lower == "km" || lower == "kilometers" || lower == "kilometres") {
+      fail_field(key, "seistet expects metres (multiply d" + axis_text + " and o" + axis_text +
+                          " by 1000)");
+    }
+  }
 
  private:
   std::string path_;
@@ -178,25 +285,76 @@ bool host_is_big_endian() {
   return first_byte == 0;
 }
 
-void swap_bytes(std::vector<float>& values) {
-  for (float& value : values) {
-    unsigned char bytes[4];
-    std::memcpy(bytes, &value, 4);
-    std::swap(bytes[0], bytes[3]);
-    std::swap(bytes[1], bytes[2]);
-    std::memcpy(&value, bytes, 4);
-  }
+float byte_swapped(float value) {
+  unsigned char bytes[4];
+  std::memcpy(bytes, &value, 4);
+  std::swap(bytes[0], bytes[3]);
+  std::swap(bytes[1], bytes[2]);
+  std::memcpy(&value, bytes, 4);
+  return value;
 }
 
-/// True for xdr_float (big-endian), false for native_float.
-bool data_is_big_endian(const Header& header) {
+const char* byte_order_name(bool big_endian) { return big_endian ? "big-endian" : "little-endian"; }
+
+struct DataFormat {
+  std::string name;       // native_float or xdr_float
+  bool declared = false;  // by data_format=, not by default
+  bool big_endian = false;
+};
+
+DataFormat data_format(const Header& header) {
   if (const std::string* esize = header.find("esize"); esize && *esize != "4") {
     header.fail_field("esize", "only 4-byte floats are supported");
   }
   const std::string* format = header.find("data_format");
-  if (!format || *format == "native_float") return host_is_big_endian();
-  if (*format == "xdr_float") return true;
+  if (!format || *format == "native_float") {
+    return {"native_float", format != nullptr, host_is_big_endian()};
+  }
+  if (*format == "xdr_float") return {"xdr_float", true, true};
   header.fail_field("data_format", "unsupported (use native_float or xdr_float)");
+}
+
+/// Finite nonzero samples, and those of them with a magnitude a velocity can have.
+struct Plausibility {
+  std::uint64_t plausible = 0, nonzero = 0;
+
+  void add(float v) {
+    if (!std::isfinite(v) || v == 0) return;
+    ++nonzero;
+    const float magnitude = std::abs(v);
+    if (magnitude >= kMinPlausibleMagnitude && magnitude <= kMaxPlausibleMagnitude) ++plausible;
+  }
+  bool mostly_plausible() const { return 2 * plausible > nonzero; }
+};
+
+/// `values` in the byte order `format` says. Rejects data in the other byte order: then most
+/// samples are tiny, denormal or huge as read, and plausible swapped. The velocity bounds
+/// would reject such data too, but with a message that hides the cause.
+void check_byte_order(const Header& header, const DataFormat& format,
+                      const std::vector<float>& values) {
+  Plausibility as_read, swapped;
+  for (const float v : values) {
+    as_read.add(v);
+    swapped.add(byte_swapped(v));
+  }
+  if (as_read.mostly_plausible() || !swapped.mostly_plausible()) return;
+  const char* declared_order = byte_order_name(format.big_endian);
+  const char* other_order = byte_order_name(!format.big_endian);
+  std::string message = format.declared ? "data_format=" : "no data_format, so ";
+  message += format.name + " (" + declared_order + "), but the samples look " + other_order +
+             ": of the finite nonzero samples, " + std::to_string(as_read.plausible) + " of " +
+             std::to_string(as_read.nonzero) + " have a magnitude in [" +
+             format_number(kMinPlausibleMagnitude) + ", " + format_number(kMaxPlausibleMagnitude) +
+             "] read as " + declared_order + ", " + std::to_string(swapped.plausible) + " of " +
+             std::to_string(swapped.nonzero) + " read as " + other_order + "; ";
+  if (!format.big_endian) {
+    message += "set data_format=xdr_float";
+  } else if (host_is_big_endian()) {
+    message += "byte-swap the data";  // little-endian data has no RSF name on this host
+  } else {
+    message += "set data_format=native_float";
+  }
+  fail(header.path(), message);
 }
 
 std::uint64_t checked_node_count(const Header& header, const std::int64_t (&n)[3]) {
@@ -221,7 +379,12 @@ void reject_higher_dimensions(const Header& header) {
   }
 }
 
-void read_values(const Header& header, const HeaderFile& file, std::vector<float>& values) {
+/// Reads `count` samples, as stored, from the data file named by in=. The file's size is
+/// checked before anything is allocated, so a corrupt n cannot ask for gigabytes. Bytes after
+/// the samples are ignored with a warning (Madagascar does the same; they often mean the wrong
+/// n or esize).
+std::vector<float> read_values(const Header& header, const HeaderFile& file, std::uint64_t count,
+                               std::vector<std::string>* warnings) {
   const std::string* in = header.find("in");
   if (!in) fail(header.path(), "missing field in (the data file)");
   std::string data_path;
@@ -237,44 +400,69 @@ void read_values(const Header& header, const HeaderFile& file, std::vector<float
     data_path = in_path.is_absolute() ? in_path.string()
                                       : (fs::path(header.path()).parent_path() / in_path).string();
   }
-  std::error_code error;
-  if (!fs::is_regular_file(data_path, error)) {
-    fail(header.path(), "data file " + data_path + " (in=" + *in + ") not found");
+  if (const auto problem = not_a_regular_file(data_path)) {
+    fail(header.path(), "data file " + data_path + " (in=" + *in + ") " + *problem);
   }
+  std::error_code error;
   const std::uint64_t size = fs::file_size(data_path, error);
   if (error) fail(header.path(), "cannot stat data file " + data_path);
-  const std::uint64_t expected = values.size() * kBytesPerValue;
+  const std::uint64_t expected = count * kBytesPerValue;
   const std::uint64_t available = size - std::min(size, offset);
   if (available < expected) {
     fail(header.path(), "data file " + data_path + " is too short: expected " +
                             std::to_string(expected) + " bytes, found " +
                             std::to_string(available));
   }
+  if (available > expected && warnings) {
+    warnings->push_back(header.path() + ": data file " + data_path + " has " +
+                        std::to_string(available - expected) + " trailing bytes after the " +
+                        std::to_string(count) + " samples of n1*n2*n3 (ignored)");
+  }
+  std::vector<float> values(count);
   std::ifstream data(data_path, std::ios::binary);
+  if (!data) fail(header.path(), "cannot open data file " + data_path);
   data.seekg(static_cast<std::streamoff>(offset));
   data.read(reinterpret_cast<char*>(values.data()), static_cast<std::streamsize>(expected));
   if (!data || static_cast<std::uint64_t>(data.gcount()) != expected) {
     fail(header.path(), "read error in data file " + data_path);
   }
+  return values;
 }
 
-void check_velocities(const std::string& path, const std::vector<float>& values,
-                      std::vector<std::string>* warnings) {
+std::string node_name(const Grid& grid, std::size_t i) {
+  const auto [ix, iy, iz] = grid.node_of(i);
+  return "node (i1,i2,i3) = (" + std::to_string(iz) + "," + std::to_string(ix) + "," +
+         std::to_string(iy) + ")";
+}
+
+/// Velocities must be m/s within the bounds above; NaN and values <= 0 are air.
+void check_velocities(const std::string& path, const Grid& grid) {
   float max_velocity = 0;
-  for (const float v : values) {
-    if (std::isinf(v)) fail(path, "infinite velocity in the data");
+  for (std::size_t i = 0; i < grid.velocity.size(); ++i) {
+    const float v = grid.velocity[i];
+    if (std::isinf(v)) {
+      fail(path, "infinite velocity " + format_number(v) + " at " + node_name(grid, i));
+    }
+    if (v > kMaxVelocity) {
+      fail(path, "implausible velocity " + format_number(v) + " m/s at " + node_name(grid, i) +
+                     ": no rock is faster than " + format_number(kMaxVelocity) +
+                     " m/s (wrong units or corrupt data?)");
+    }
     if (!Grid::is_air(v)) max_velocity = std::max(max_velocity, v);
   }
   if (max_velocity == 0) fail(path, "every node is air (velocity <= 0 or NaN)");
-  if (!warnings) return;
-  std::ostringstream message;
-  message << path << ": maximum velocity " << max_velocity;
   if (max_velocity < kKilometresPerSecondBound) {
-    message << " looks like km/s; seistet expects m/s (multiply by 1000)";
-    warnings->push_back(message.str());
-  } else if (max_velocity > kImplausiblyFastBound) {
-    message << " m/s is implausibly high for seismic velocities; check the units";
-    warnings->push_back(message.str());
+    fail(path, "maximum velocity " + format_number(max_velocity) +
+                   ": the velocities look like km/s; seistet expects m/s (multiply the data by "
+                   "1000)");
+  }
+  for (std::size_t i = 0; i < grid.velocity.size(); ++i) {
+    const float v = grid.velocity[i];
+    if (v > 0 && v < kMinVelocity) {
+      fail(path, "implausible velocity " + format_number(v) + " m/s at " + node_name(grid, i) +
+                     ": below " + format_number(kMinVelocity) +
+                     " m/s (air is marked by velocity <= 0 or NaN)");
+    }
   }
 }
 
@@ -311,11 +499,11 @@ Grid read_rsf(const std::string& header_path, std::vector<std::string>* warnings
   const HeaderFile file = read_header_file(header_path);
   const Header header(header_path, parse_fields(file.text));
 
-  const std::int64_t n[3] = {header.axis_length(1, std::nullopt), header.axis_length(2, 1),
-                             header.axis_length(3, 1)};
+  const std::int64_t n[3] = {header.model_axis_length(1), header.model_axis_length(2),
+                             header.model_axis_length(3)};
   reject_higher_dimensions(header);
   const std::uint64_t node_count = checked_node_count(header, n);
-  const bool big_endian = data_is_big_endian(header);
+  const DataFormat format = data_format(header);
 
   Grid grid;
   grid.nz = n[0];
@@ -327,10 +515,13 @@ Grid read_rsf(const std::string& header_path, std::vector<std::string>* warnings
   grid.oz = header.origin(1);
   grid.ox = header.origin(2);
   grid.oy = header.origin(3);
-  grid.velocity.resize(node_count);
-  read_values(header, file, grid.velocity);
-  if (big_endian != host_is_big_endian()) swap_bytes(grid.velocity);
-  check_velocities(header_path, grid.velocity, warnings);
+  for (int axis = 1; axis <= 3; ++axis) header.require_metres(axis);
+  grid.velocity = read_values(header, file, node_count, warnings);
+  if (format.big_endian != host_is_big_endian()) {
+    for (float& v : grid.velocity) v = byte_swapped(v);
+  }
+  check_byte_order(header, format, grid.velocity);
+  check_velocities(header_path, grid);
   return grid;
 }
 

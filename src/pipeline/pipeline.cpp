@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <numeric>
@@ -195,8 +196,9 @@ PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, S
     const std::string problem = interfaces::check_region_shells(sized, block_count);
     if (!problem.empty()) throw MeshingError("sized surfaces: " + problem);
   }
-  // TetGen cannot recover from an intersecting boundary: find it first and say where.
-  const auto intersections = interfaces::find_self_intersections(sized, 1);
+  // TetGen cannot recover from an intersecting boundary: remesh_complex repairs every crossing
+  // it can and names what is left.
+  const auto& intersections = model.surface.intersections;
   if (!intersections.empty()) {
     const auto& x = intersections.front();
     const auto a = sized.sides[x.first], b = sized.sides[x.second];
@@ -224,12 +226,14 @@ PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, S
   const auto& worst = model.surface.worst_triangle_at;
   log.end(fmt::format(
       "{} triangles in {} patches, min angle {:.1f} deg ({}|{} at {:.0f},{:.0f},{:.0f}), "
-      "{} below 20 deg, edge/h p50 {:.2f}, {} curve vertices after {} rounds",
+      "{} below 20 deg, edge/h p50 {:.2f}, {} curve vertices after {} rounds, {} fine "
+      "vertices kept in {} repair rounds",
       sized.triangle_count(), model.surface.patches, model.surface.min_angle_deg,
       model.surface.worst_triangle_sides.below, model.surface.worst_triangle_sides.above,
       worst[0] + grid.ox, worst[1] + grid.oy, worst[2] + grid.oz,
       model.surface.triangles_below_20_deg, model.surface.edge_ratio_p50,
-      model.surface.curve_vertices_kept, model.surface.curve_rounds));
+      model.surface.curve_vertices_kept, model.surface.curve_rounds,
+      model.surface.frozen_vertices, model.surface.repair_rounds));
   return model;
 }
 
@@ -355,6 +359,8 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
                    {"curves", r.surface.curves},
                    {"curve_vertices_kept", r.surface.curve_vertices_kept},
                    {"curve_rounds", r.surface.curve_rounds},
+                   {"repair_rounds", r.surface.repair_rounds},
+                   {"frozen_vertices", r.surface.frozen_vertices},
                    {"patch_seconds", r.surface.patch_seconds},
                    {"patch_critical_seconds", r.surface.patch_critical_seconds},
                    {"triangles_below_20_deg", r.surface.triangles_below_20_deg},

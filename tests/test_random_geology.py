@@ -1,0 +1,65 @@
+#!/usr/bin/python3
+# SPDX-License-Identifier: AGPL-3.0-or-later
+"""Property test: seistet meshes seeded random geology (tests/geology/random_geology.py) --
+folds, overturned folds, faults, pinch-outs, lenses, salt, water, topography, anisotropic
+spacing -- validly, conformingly, without a tet straddling two materials, with size ratio
+p99 <= 1.5 and minimum dihedral angle >= 5 degrees.
+
+  test_random_geology.py SEISTET WORKDIR [--models 30] [--start-seed 1] [--keep]
+
+Elements span 2-8 grid cells (cycling over the models). Prints one line per model and a
+summary; exit 1 when any model fails (listing them). A failing model leaves its RSF, mesh and
+stderr in WORKDIR: `seistet mesh WORKDIR/rgSEED.rsf ...` (the command is in summary.json).
+"""
+import argparse
+import json
+import os
+import shutil
+import sys
+import time
+
+sys.dont_write_bytecode = True  # no __pycache__ in the source tree
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "geology"))
+import harness  # noqa: E402
+
+CELLS = (2, 3, 4, 5, 6, 8)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("seistet")
+    parser.add_argument("workdir")
+    parser.add_argument("--models", type=int, default=30)
+    parser.add_argument("--start-seed", type=int, default=1)
+    parser.add_argument("--timeout", type=float, default=60, help="seconds per model")
+    parser.add_argument("--keep", action="store_true", help="keep the meshes of passing models")
+    args = parser.parse_args()
+    shutil.rmtree(args.workdir, ignore_errors=True)
+    os.makedirs(args.workdir)
+    records, start = [], time.monotonic()
+    for k in range(args.models):
+        seed = args.start_seed + k
+        rec = harness.run_model(args.seistet, seed, CELLS[k % len(CELLS)], args.workdir,
+                                timeout=args.timeout, keep=args.keep)
+        records.append(rec)
+        print(harness.format_line(rec), flush=True)
+    total = time.monotonic() - start
+    failed = [r for r in records if not r["ok"]]
+    with open(os.path.join(args.workdir, "summary.json"), "w") as f:
+        json.dump({"models": len(records), "failed": len(failed), "seconds": round(total, 1),
+                   "records": records}, f, indent=1)
+    ok = [r for r in records if r["min_dihedral"] is not None]
+    print(f"{len(records) - len(failed)}/{len(records)} models passed in {total:.1f} s"
+          + (f"; worst min dihedral {min(r['min_dihedral'] for r in ok):.2f} deg, worst size "
+             f"ratio p99 {max(r['size_ratio_p99'] for r in ok):.3f}" if ok else ""))
+    if failed:
+        print("FAILED seeds: " + " ".join(str(r["seed"]) for r in failed))
+        for r in failed:
+            print(f"  seed {r['seed']} [{r['features']}]: {r['cause']}")
+        return 1
+    print("OK")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
