@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <functional>
 #include <limits>
+#include <map>
 #include <queue>
 #include <sstream>
 #include <stdexcept>
@@ -148,6 +149,151 @@ std::int32_t label_components(const Grid& grid, double jump, std::vector<std::in
     }
   }
   return count;
+}
+
+
+// ---- Thin parts ----------------------------------------------------------------------------
+
+/// A node's way out of a thin run: the run's thickness (m) and the neighbour it goes to.
+struct ThinExit {
+  double thickness = std::numeric_limits<double>::infinity();
+  std::int32_t to = kAir;
+};
+
+/// Calls visit(first node, stride, count) for every grid line along `axis` (0 z, 1 x, 2 y).
+template <typename Visit>
+void for_each_line(const Grid& grid, int axis, Visit&& visit) {
+  const Index n[3] = {grid.nz, grid.nx, grid.ny};
+  const Index stride[3] = {1, grid.nz, grid.nz * grid.nx};
+  const int a = (axis + 1) % 3, b = (axis + 2) % 3;
+  for (Index j = 0; j < n[b]; ++j) {
+    for (Index i = 0; i < n[a]; ++i) {
+      visit(static_cast<std::size_t>(i * stride[a] + j * stride[b]), stride[axis], n[axis]);
+    }
+  }
+}
+
+/// One pass of the thin-part removal: every node in a run of one region along some axis that
+/// spans at most the limit, with a region on at least one side, goes to the nearer side's
+/// region (the closer velocity on a tie; a neighbour that is itself thin there only when the
+/// other is too). Computed from the labels before the pass, so the order of the scan does not
+/// matter. Returns the nodes moved, with their old labels in `from`.
+std::size_t move_thin_parts(const Grid& grid, const std::array<double, 3>& limit,
+                            std::vector<std::int32_t>& label, std::vector<std::int32_t>& from) {
+  const std::array<double, 3> spacing{grid.dz, grid.dx, grid.dy};
+  const float* v = grid.velocity.data();
+  // Pass 1: which nodes are thin at all.
+  std::vector<std::uint8_t> thin(label.size(), 0);
+  auto for_each_run = [&](int axis, auto&& run) {
+    for_each_line(grid, axis, [&](std::size_t first, Index stride, Index count) {
+      for (Index i0 = 0; i0 < count;) {
+        const std::int32_t r = label[first + i0 * stride];
+        Index i1 = i0;
+        while (i1 + 1 < count && label[first + (i1 + 1) * stride] == r) ++i1;
+        if (r != kAir && (i0 > 0 || i1 + 1 < count) &&
+            static_cast<double>(i1 - i0 + 1) * spacing[axis] <= limit[axis]) {
+          run(first, stride, count, i0, i1);
+        }
+        i0 = i1 + 1;
+      }
+    });
+  };
+  for (int axis = 0; axis < 3; ++axis) {
+    if (!(limit[axis] > 0)) continue;
+    for_each_run(axis, [&](std::size_t first, Index stride, Index, Index i0, Index i1) {
+      for (Index i = i0; i <= i1; ++i) thin[first + i * stride] = 1;
+    });
+  }
+  // Pass 2: where each thin node goes, through its thinnest run with a region beside it.
+  std::vector<ThinExit> exit(label.size());
+  for (int axis = 0; axis < 3; ++axis) {
+    if (!(limit[axis] > 0)) continue;
+    for_each_run(axis, [&](std::size_t first, Index stride, Index count, Index i0, Index i1) {
+      const std::size_t before = first + (i0 - 1) * stride, after = first + (i1 + 1) * stride;
+      const bool has_before = i0 > 0 && label[before] != kAir;
+      const bool has_after = i1 + 1 < count && label[after] != kAir;
+      if (!has_before && !has_after) return;
+      const double thickness = static_cast<double>(i1 - i0 + 1) * spacing[axis];
+      for (Index i = i0; i <= i1; ++i) {
+        const std::size_t node = first + i * stride;
+        if (!(thickness < exit[node].thickness)) continue;
+        bool to_before = has_before;
+        if (has_before && has_after) {
+          const Index d_before = i - i0 + 1, d_after = i1 - i + 1;
+          if (thin[before] != thin[after]) {
+            to_before = !thin[before];
+          } else if (d_before != d_after) {
+            to_before = d_before < d_after;
+          } else {
+            const double gap_before = std::abs(double(v[node]) - v[before]);
+            const double gap_after = std::abs(double(v[node]) - v[after]);
+            to_before = gap_before != gap_after ? gap_before < gap_after
+                                                : label[before] < label[after];
+          }
+        }
+        exit[node] = {thickness, label[to_before ? before : after]};
+      }
+    });
+  }
+  std::size_t moved = 0;
+  for (std::size_t i = 0; i < label.size(); ++i) {
+    if (exit[i].to == kAir || exit[i].to == label[i]) continue;
+    if (from[i] == kAir) from[i] = label[i];
+    label[i] = exit[i].to;
+    ++moved;
+  }
+  return moved;
+}
+
+/// Thin-part removal (see SegmentationOptions::min_thickness) in a few passes: a pass can leave
+/// new thin parts (two thin beds side by side). `from` receives each moved node's first label.
+void remove_thin_parts(const Grid& grid, double min_thickness, std::vector<std::int32_t>& label,
+                       std::vector<std::int32_t>& from) {
+  constexpr int kPasses = 3;
+  const std::array<double, 3> limit =
+      min_thickness < 0 ? std::array<double, 3>{grid.dz, grid.dx, grid.dy}
+                        : std::array<double, 3>{min_thickness, min_thickness, min_thickness};
+  from.assign(label.size(), kAir);
+  for (int pass = 0; pass < kPasses; ++pass) {
+    if (move_thin_parts(grid, limit, label, from) == 0) break;
+  }
+}
+
+/// The thin-part transfers in final ids: the giving region is identified by the final label
+/// most of its remaining nodes carry.
+std::vector<ThinTransfer> thin_transfers(const Grid& grid, const std::vector<std::int32_t>& first,
+                                         const std::vector<std::int32_t>& from,
+                                         const std::vector<std::int32_t>& final_label) {
+  std::map<std::pair<std::int32_t, std::int32_t>, std::int64_t> votes;  // (first, final)
+  for (std::size_t i = 0; i < first.size(); ++i) {
+    if (from[i] == kAir && first[i] != kAir && final_label[i] != kAir) {
+      ++votes[{first[i], final_label[i]}];
+    }
+  }
+  std::map<std::int32_t, std::pair<std::int64_t, std::int32_t>> survivor;  // first -> best
+  for (const auto& [key, count] : votes) {
+    auto& best = survivor.try_emplace(key.first, 0, -1).first->second;
+    if (count > best.first) best = {count, key.second};
+  }
+  std::map<std::pair<std::int32_t, std::int32_t>, ThinTransfer> by_pair;
+  for_each_node_volume(grid, [&](std::size_t i, double volume) {
+    if (from[i] == kAir || final_label[i] == kAir) return;
+    const auto it = survivor.find(from[i]);
+    const std::int32_t giver = it == survivor.end() ? -1 : it->second.second;
+    if (giver == final_label[i]) return;  // given back by the later stages
+    ThinTransfer& t = by_pair[{giver, final_label[i]}];
+    t.from = giver;
+    t.to = final_label[i];
+    t.from_velocity += grid.velocity[i];
+    ++t.nodes;
+    t.volume += volume;
+  });
+  std::vector<ThinTransfer> out;
+  for (auto& [key, t] : by_pair) {
+    t.from_velocity /= static_cast<double>(t.nodes);
+    out.push_back(t);
+  }
+  return out;
 }
 
 // ---- Small-region merging ----------------------------------------------------------------
@@ -650,6 +796,10 @@ Segmentation segment(const Grid& grid, const SegmentationOptions& options) {
     msg << "--jump must be a finite relative jump > 0 (got " << options.jump << ")";
     throw InputError(msg.str());
   }
+  if (std::isnan(options.min_thickness) || std::isinf(options.min_thickness)) {
+    throw InputError("--min-thickness must be a finite length (got " +
+                     std::to_string(options.min_thickness) + ")");
+  }
   if (!(options.min_region_volume >= 0) || std::isinf(options.min_region_volume)) {
     std::ostringstream msg;
     msg << "--min-region must be finite and >= 0 (got " << options.min_region_volume << ")";
@@ -667,11 +817,19 @@ Segmentation segment(const Grid& grid, const SegmentationOptions& options) {
   if (region_count == 0) {
     throw InputError("velocity grid holds no velocity node (every value is <= 0 or NaN)");
   }
+  std::vector<std::int32_t> first_label, moved_from;
+  if (options.min_thickness != 0) {
+    first_label = result.label;
+    remove_thin_parts(grid, options.min_thickness, result.label, moved_from);
+  }
   if (options.min_region_volume > 0) {
     merge_small_regions(grid, region_count, options.min_region_volume, result.label);
   }
   make_manifold(grid, result.label);
   result.regions = recompute_regions(grid, result.label);
+  if (!first_label.empty()) {
+    result.thin_transfers = thin_transfers(grid, first_label, moved_from, result.label);
+  }
   return result;
 }
 

@@ -18,6 +18,20 @@ struct SegmentationOptions {
   /// Regions whose volume (m^3) is below this are merged into the neighbour they share most
   /// grid faces with. 0 keeps every region.
   double min_region_volume = 0;
+  /// Parts of a region thinner than this (m) go to the neighbour across the nearer interface:
+  /// a node whose run of same-region nodes along some grid axis spans at most this (a run of
+  /// n nodes spans n spacings). Negative: one grid spacing along each axis (the one-node
+  /// parts: pinch-out tips, one-node beds); 0 keeps everything.
+  double min_thickness = -1;
+};
+
+/// Volume given from one region to another by the thin-part removal, in final region ids;
+/// `from` is -1 when nothing of the giving region remained.
+struct ThinTransfer {
+  std::int32_t from = 0, to = 0;
+  double from_velocity = 0;  ///< mean velocity of the moved nodes (m/s)
+  std::int64_t nodes = 0;
+  double volume = 0;  ///< m^3
 };
 
 struct Region {
@@ -37,9 +51,12 @@ struct Segmentation {
   std::vector<std::int32_t> label;
   /// regions[i].id == i. Ids are canonical: ordered by the smallest node index they hold.
   std::vector<Region> regions;
+  /// What the thin-part removal moved, by (from, to); empty when nothing was thin.
+  std::vector<ThinTransfer> thin_transfers;
 };
 
-/// Connected components of jump-free 6-neighbour links (union-find), small regions merged,
+/// Connected components of jump-free 6-neighbour links (union-find), thin parts given to their
+/// neighbours (SegmentationOptions::min_thickness), small regions merged,
 /// labels made manifold (make_manifold), ids renumbered canonically, statistics computed.
 /// Throws InputError when the grid holds no velocity node.
 Segmentation segment(const Grid& grid, const SegmentationOptions& options);

@@ -462,7 +462,10 @@ std::string check_region_shells(const SurfaceComplex& complex, std::int32_t regi
     if (i + 1 < directed.size() && directed[i] == directed[i + 1]) {
       std::ostringstream msg;
       msg << "region " << std::get<0>(directed[i]) << ": edge " << std::get<1>(directed[i]) << "->"
-          << std::get<2>(directed[i]) << " used twice in one direction";
+          << std::get<2>(directed[i]) << " used twice in one direction, at (";
+      const std::uint32_t a = std::get<1>(directed[i]);
+      msg << complex.points[3 * a] << ", " << complex.points[3 * a + 1] << ", "
+          << complex.points[3 * a + 2] << ") in local coordinates";
       return msg.str();
     }
     const auto reverse = std::make_tuple(std::get<0>(directed[i]), std::get<2>(directed[i]),

@@ -560,6 +560,12 @@ class PatchRemesher {
   }
 
   // --- isotropic remeshing with springs ---------------------------------------------------
+  bool is_flat(FaceIndex f, double len) const {
+    if (f == Mesh::null_face()) return false;
+    const Vector n = face_normal(f, Mesh::null_vertex(), Point());
+    return n.squared_length() < 1e-12 * len * len * len * len;
+  }
+
   void split_long_edges() {
     // Splits converge (each halves an edge) unless the mesh is corrupt: bound them anyway.
     const std::size_t limit = 16 * mesh_.num_edges() + 1024;
@@ -569,6 +575,9 @@ class PatchRemesher {
       if (mesh_.is_removed(e) || is_constrained(e)) continue;
       const double len = length(e);
       const HalfedgeIndex h = mesh_.halfedge(e);
+      // An edge of a flat (collinear) face is not split: the new edge to its apex would be as
+      // long as this one, and splitting it again would never end.
+      if (is_flat(mesh_.face(h), len) || is_flat(mesh_.face(mesh_.opposite(h)), len)) continue;
       Point mid = CGAL::midpoint(mesh_.point(mesh_.source(h)), mesh_.point(mesh_.target(h)));
       // The new vertex's anchor: its surface point when projected, else an end's.
       Anchor anchor = anchor_[mesh_.source(h)];
@@ -902,6 +911,29 @@ SurfaceComplex assemble_sized(const SurfaceComplex& fine, const CurveNetwork& ne
   return out;
 }
 
+/// Pairs of triangles that give one region the same directed edge: two patches that chose the
+/// same chord between curve vertices, which coincide (sorted by triangle).
+std::vector<TriangleIntersection> find_doubled_edges(const SurfaceComplex& c) {
+  std::vector<std::array<std::uint32_t, 4>> directed;  // region, a, b, triangle
+  for (std::uint32_t t = 0; t < c.triangle_count(); ++t) {
+    for (const std::int32_t region : {c.sides[t].below, c.sides[t].above}) {
+      if (region < 0) continue;
+      for (int k = 0; k < 3; ++k) {
+        std::uint32_t a = c.triangles[3 * t + k], b = c.triangles[3 * t + (k + 1) % 3];
+        if (region == c.sides[t].above) std::swap(a, b);
+        directed.push_back({static_cast<std::uint32_t>(region), a, b, t});
+      }
+    }
+  }
+  std::sort(directed.begin(), directed.end());
+  std::vector<TriangleIntersection> out;
+  for (std::size_t i = 0; i + 1 < directed.size(); ++i) {
+    const auto &x = directed[i], &y = directed[i + 1];
+    if (x[0] == y[0] && x[1] == y[1] && x[2] == y[2]) out.push_back({x[3], y[3], {0, 0, 0}});
+  }
+  return out;
+}
+
 /// The fallback toward the fine surface where sized triangles cross: every fine vertex within a
 /// box around each crossing pair (their bounding box grown by their longest edge times
 /// 2^repair_round) is frozen; a frozen curve vertex is also kept (`newly_kept`), so every patch
@@ -1217,6 +1249,8 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
       // The curves are settled: the patches fit together; check that they do not cross.
       out = assemble_sized(fine, network, keep, patches, results);
       crossings = find_self_intersections(out, kMaxCrossings);
+      const auto doubled = find_doubled_edges(out);
+      crossings.insert(crossings.end(), doubled.begin(), doubled.end());
       if (crossings.empty() || repair_round == kMaxRepairRounds) break;
       if (!freeze_around(out, crossings, fine, network, repair_round, vertex_patch, frozen,
                          newly_kept, dirty)) {

@@ -294,14 +294,15 @@ TEST(Segmentation, SmallBlobMergesIntoHost) {
   const Grid grid = make_grid(9, 9, 9, 1, 1, 1, [](Index ix, Index iy, Index iz) {
     return ix == 4 && iy == 4 && (iz == 4 || iz == 5) ? 3000.0f : 2000.0f;
   });
-  const Segmentation kept = segment(grid, {});
+  // The blob is one node wide: min_thickness 0 keeps it for the merging to decide.
+  const Segmentation kept = segment(grid, {0.1, 0, 0});
   ASSERT_EQ(kept.regions.size(), 2u);
   EXPECT_EQ(kept.regions[1].volume, 2.0);
 
   // "Below" is strict: a blob of exactly the minimum volume stays.
-  EXPECT_EQ(segment(grid, {0.1, 2.0}).regions.size(), 2u);
+  EXPECT_EQ(segment(grid, {0.1, 2.0, 0}).regions.size(), 2u);
 
-  const Segmentation merged = segment(grid, {0.1, 2.5});
+  const Segmentation merged = segment(grid, {0.1, 2.5, 0});
   ASSERT_EQ(merged.regions.size(), 1u);
   EXPECT_EQ(merged.regions[0].volume, box_volume(grid));
   for (const std::int32_t l : merged.label) EXPECT_EQ(l, 0);
@@ -317,16 +318,61 @@ TEST(Segmentation, SmallBlobMergesIntoNeighbourSharingMostFaces) {
   };
   // Three nodes: 5 faces with the upper layer, 9 with the lower one.
   const Grid three = grid_with_blob(7);
-  const Segmentation s3 = segment(three, {0.1, 5});
+  const Segmentation s3 = segment(three, {0.1, 5, 0});
   ASSERT_EQ(s3.regions.size(), 2u);
   EXPECT_EQ(s3.label[three.index(4, 4, 4)], s3.label[three.index(0, 0, 9)]);
 
   // Two nodes: 5 faces each, the tie goes to the lower id (the upper layer).
   const Grid two = grid_with_blob(6);
-  const Segmentation s2 = segment(two, {0.1, 5});
+  const Segmentation s2 = segment(two, {0.1, 5, 0});
   ASSERT_EQ(s2.regions.size(), 2u);
   EXPECT_EQ(s2.label[two.index(4, 4, 5)], 0);
   EXPECT_EQ(s2.regions[0].node_count, 9 * 9 * 5 + 1);  // the layer lost one node, won two
+}
+
+// Layers 2000 (iz < 4) and 4000 (iz >= 5 + extra), with a bed at iz = 4 .. 4 + extra of
+// `bed` m/s between them; spacing 10 m in depth, 20 m across.
+Grid bedded(float bed, Index extra) {
+  return make_grid(6, 6, 12, 20, 20, 10, [bed, extra](Index, Index, Index iz) {
+    if (iz < 4) return 2000.0f;
+    return iz <= 4 + extra ? bed : 4000.0f;
+  });
+}
+
+TEST(Segmentation, OneNodeBedGoesToTheNeighbourOfCloserVelocity) {
+  const Grid grid = bedded(3300, 0);
+  const Segmentation s = segment(grid, {});
+  ASSERT_EQ(s.regions.size(), 2u);
+  EXPECT_EQ(s.label[grid.index(2, 2, 4)], s.label[grid.index(2, 2, 11)]);  // 3300 is nearer 4000
+  ASSERT_EQ(s.thin_transfers.size(), 1u);
+  const ThinTransfer& t = s.thin_transfers[0];
+  EXPECT_EQ(t.from, -1);  // nothing of the bed is left
+  EXPECT_EQ(t.to, s.label[grid.index(2, 2, 11)]);
+  EXPECT_EQ(t.nodes, 36);
+  EXPECT_DOUBLE_EQ(t.volume, 100.0 * 100.0 * 10.0);  // the node cells clipped to the box
+  EXPECT_FLOAT_EQ(t.from_velocity, 3300.0f);
+
+  // 0 keeps the bed; a bed two nodes thick is not thin at one spacing, but is at 25 m.
+  EXPECT_EQ(segment(grid, {0.1, 0, 0}).regions.size(), 3u);
+  EXPECT_EQ(segment(bedded(3300, 1), {}).regions.size(), 3u);
+  const Grid thick = bedded(3300, 1);
+  const Segmentation at25 = segment(thick, {0.1, 0, 25});
+  ASSERT_EQ(at25.regions.size(), 2u);
+  // Each node of the two-node bed goes to the nearer side.
+  EXPECT_EQ(at25.label[thick.index(1, 1, 4)], at25.label[thick.index(1, 1, 0)]);
+  EXPECT_EQ(at25.label[thick.index(1, 1, 5)], at25.label[thick.index(1, 1, 11)]);
+}
+
+TEST(Segmentation, ThinPartsNeverGoToAirAndKeepTheirRegionWhereOnlyAirIsBeside) {
+  // Rock at iz >= 6 under air; a one-node crust at iz = 2 with air on both sides.
+  const Grid grid = make_grid(5, 5, 10, 1, 1, 1, [](Index, Index, Index iz) {
+    if (iz == 2) return 2500.0f;
+    return iz >= 6 ? 3000.0f : 0.0f;
+  });
+  const Segmentation s = segment(grid, {});
+  ASSERT_EQ(s.regions.size(), 2u);
+  EXPECT_NE(s.label[grid.index(2, 2, 2)], kAir);
+  EXPECT_TRUE(s.thin_transfers.empty());
 }
 
 TEST(Segmentation, SmallRegionSurroundedByAirIsKept) {

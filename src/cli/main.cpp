@@ -69,6 +69,7 @@ seistet::Grid load_model(const std::string& spec) {
 struct MeshCommand {
   seistet::mpi::MeshJob job;
   std::string min_region = "auto";
+  std::string min_thickness = "auto";
   std::string blocks = "auto";
   std::string formats = "h5";
 };
@@ -86,6 +87,18 @@ void finish_options(MeshCommand& cmd) {
     } catch (const std::logic_error&) {
       throw seistet::InputError("--min-region must be 'auto' or a volume >= 0 in m^3 (got " +
                                 cmd.min_region + ")");
+    }
+  }
+  if (cmd.min_thickness != "auto") {
+    try {
+      std::size_t used = 0;
+      const double v = std::stod(cmd.min_thickness, &used);
+      if (used != cmd.min_thickness.size() || !(v >= 0) || !std::isfinite(v))
+        throw std::invalid_argument("");
+      options.segmentation.min_thickness = v;
+    } catch (const std::logic_error&) {
+      throw seistet::InputError(
+          "--min-thickness must be 'auto' or a length >= 0 in m (got " + cmd.min_thickness + ")");
     }
   }
   if (cmd.blocks != "auto") {
@@ -150,7 +163,14 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   mesh_cmd
       ->add_option("--min-region", mesh.min_region,
-                   "Regions below this volume (m^3) merge into a neighbour; auto = (2 hmin)^3")
+                   "Regions below this volume (m^3) merge into a neighbour; auto = hmin^3, the "
+                   "volume of a cube of the smallest target edge (before the thickness bound)")
+      ->capture_default_str();
+  mesh_cmd
+      ->add_option("--min-thickness", mesh.min_thickness,
+                   "Region parts at most this thick (m) along a grid axis go to the neighbour "
+                   "across the nearer interface; auto = one grid spacing along each axis (the "
+                   "one-node parts), 0 keeps everything; the report lists the volume moved")
       ->capture_default_str();
   mesh_cmd
       ->add_option("--blocks", mesh.blocks,

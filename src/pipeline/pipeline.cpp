@@ -128,11 +128,16 @@ PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, S
   log.begin("segmentation");
   interfaces::SegmentationOptions seg_options = options.segmentation;
   if (seg_options.min_region_volume < 0) {
-    seg_options.min_region_volume = std::pow(2 * size.min_size(), 3.0);
+    seg_options.min_region_volume = std::pow(size.min_size(), 3.0);
   }
   model.seg = interfaces::segment(grid, seg_options);
   const interfaces::Segmentation& seg = model.seg;
-  log.end(fmt::format("{} regions (jump {:.2f})", seg.regions.size(), seg_options.jump));
+  double thin_volume = 0, domain_volume = 0;
+  for (const auto& t : seg.thin_transfers) thin_volume += t.volume;
+  for (const auto& region : seg.regions) domain_volume += region.volume;
+  log.end(fmt::format("{} regions (jump {:.2f}), {:.3g} m^3 ({:.2f} %) of thin parts moved",
+                      seg.regions.size(), seg_options.jump, thin_volume,
+                      domain_volume > 0 ? 100 * thin_volume / domain_volume : 0.0));
 
   log.begin("thickness");
   if (options.size.thickness_factor > 0) {
@@ -262,6 +267,9 @@ void summarise(const Grid& grid, const PreparedModel& model,
                MeshResult& result) {
   result.subdomains = subdomains;
   result.block_cuts = model.blocks.cuts;
+  result.thin_transfers = model.seg.thin_transfers;
+  result.domain_volume = 0;
+  for (const auto& region : model.seg.regions) result.domain_volume += region.volume;
   const double origin_of_axis[3] = {grid.ox, grid.oy, grid.oz};
   for (auto& cut : result.block_cuts)
     cut.position += origin_of_axis[cut.axis];  // model coordinates
@@ -349,10 +357,25 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
       {"hmax", std::isfinite(o.size.hmax) ? json(o.size.hmax) : json(nullptr)},
       {"grading", o.size.grading},
       {"jump", o.segmentation.jump},
+      {"min_thickness",
+       o.segmentation.min_thickness < 0 ? json("auto") : json(o.segmentation.min_thickness)},
       {"threads", o.threads},
       {"blocks",
        o.blocks.counts == std::array<int, 3>{0, 0, 0} ? json("auto") : json(o.blocks.counts)}};
   j["quality"] = json::parse(quality::to_json(r.quality));
+  json moved = json::array();
+  double moved_volume = 0;
+  for (const auto& t : r.thin_transfers) {
+    moved.push_back({{"from_region", t.from >= 0 ? json(t.from) : json(nullptr)},
+                     {"to_region", t.to},
+                     {"from_velocity", t.from_velocity},
+                     {"nodes", t.nodes},
+                     {"volume_m3", t.volume}});
+    moved_volume += t.volume;
+  }
+  j["thin_parts"] = {{"moved", moved},
+                     {"moved_volume_m3", moved_volume},
+                     {"moved_fraction", r.domain_volume > 0 ? moved_volume / r.domain_volume : 0.0}};
   j["surfaces"] = {{"fine_triangles", r.fine_triangles},
                    {"sized_triangles", r.sized_triangles},
                    {"patches", r.surface.patches},

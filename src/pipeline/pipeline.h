@@ -25,7 +25,7 @@ namespace seistet {
 /// One options struct per stage; defaults give a good mesh for a 5 Hz survey at 4 elements per
 /// wavelength.
 struct MeshOptions {
-  interfaces::SegmentationOptions segmentation;  ///< min_region_volume < 0: (2 h_min)^3
+  interfaces::SegmentationOptions segmentation;  ///< min_region_volume < 0: h_min^3
   interfaces::SizeOptions size;
   interfaces::SurfaceNetsOptions surface_nets;
   interfaces::RemeshOptions remesh;
@@ -77,6 +77,8 @@ struct MeshResult {
   std::vector<SubdomainSummary> subdomains;  ///< canonical order
   std::vector<RankSummary> ranks;            ///< filled by the MPI driver
   std::vector<interfaces::BlockCut> block_cuts;  ///< positions in model coordinates
+  std::vector<interfaces::ThinTransfer> thin_transfers;  ///< by --min-thickness
+  double domain_volume = 0;                              ///< of the grid nodes' cells, m^3
   std::size_t fine_triangles = 0, sized_triangles = 0;
   /// Tets holding, strictly inside, grid nodes of another region farther than one grid spacing
   /// from the discontinuity, and such nodes (checked only with `check`; -1 otherwise).
