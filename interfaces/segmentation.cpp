@@ -37,6 +37,10 @@ void check_grid(const Grid& grid) {
     msg << "velocity grid has no nodes (" << grid.nx << " x " << grid.ny << " x " << grid.nz << ")";
     throw InputError(msg.str());
   }
+  if (!grid.material.empty() && grid.material.size() != grid.node_count()) {
+    throw InputError("material volume holds " + std::to_string(grid.material.size()) +
+                     " labels for " + std::to_string(grid.node_count()) + " nodes");
+  }
   if (grid.velocity.size() != grid.node_count()) {
     std::ostringstream msg;
     msg << "velocity grid holds " << grid.velocity.size() << " values for " << grid.node_count()
@@ -118,8 +122,10 @@ std::int32_t label_components(const Grid& grid, double jump, std::vector<std::in
   for (std::size_t i = 0; i < n; ++i) label[i] = static_cast<std::int32_t>(i);
 
   const float* v = grid.velocity.data();
+  const bool by_material = !grid.material.empty();
   const auto joins = [&](std::size_t a, std::size_t b) {
     if (Grid::is_air(v[b])) return false;
+    if (by_material) return grid.material[a] == grid.material[b];
     const double va = v[a], vb = v[b];
     return std::abs(va - vb) / std::min(va, vb) <= jump;
   };
@@ -875,6 +881,16 @@ std::vector<Region> recompute_regions(const Grid& grid, std::vector<std::int32_t
     region.v_max = std::max(region.v_max, v);
     region.v_mean += v;
   });
+  if (!grid.material.empty()) {
+    std::map<std::pair<std::int32_t, std::int32_t>, std::int64_t> count;  // (region, material)
+    for (std::size_t i = 0; i < label.size(); ++i) {
+      if (label[i] != kAir) ++count[{label[i], grid.material[i]}];
+    }
+    std::vector<std::int64_t> best(regions.size(), 0);
+    for (const auto& [key, c] : count) {
+      if (c > best[key.first]) best[key.first] = c, regions[key.first].material = key.second;
+    }
+  }
   for (std::int32_t r = 0; r < region_count; ++r) {
     Region& region = regions[r];
     if (velocity_nodes[r] == 0) {

@@ -44,6 +44,8 @@ struct Region {
   /// may give a region a few air nodes); 0 when there are none.
   float v_min = 0, v_max = 0;
   double v_mean = 0;
+  /// The material (Grid::material) most of the region's nodes carry; -1 without a volume.
+  std::int32_t material = -1;
 };
 
 struct Segmentation {
@@ -55,7 +57,8 @@ struct Segmentation {
   std::vector<ThinTransfer> thin_transfers;
 };
 
-/// Connected components of jump-free 6-neighbour links (union-find), thin parts given to their
+/// Connected components of jump-free 6-neighbour links (union-find; of equal-material links when
+/// the grid has a material volume), thin parts given to their
 /// neighbours (SegmentationOptions::min_thickness), small regions merged,
 /// labels made manifold (make_manifold), ids renumbered canonically, statistics computed.
 /// Throws InputError when the grid holds no velocity node.

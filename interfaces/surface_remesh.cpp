@@ -46,6 +46,12 @@ const double kMinCollapseAngleCos = std::cos(12.0 * M_PI / 180.0);
 /// Valence flips may not make a triangle's smallest angle drop below 20 deg.
 const double kMinValenceFlipAngleCos = std::cos(20.0 * M_PI / 180.0);
 
+/// Splitting that does not end (a folded or degenerate place of a patch): the patch falls back
+/// to its fine triangles.
+struct SplitRunaway : MeshingError {
+  using MeshingError::MeshingError;
+};
+
 /// The target size h: from the whole size field or from a window of it (the same values).
 struct SizeSampler {
   const SizeField* field = nullptr;
@@ -563,20 +569,33 @@ class PatchRemesher {
   bool is_flat(FaceIndex f, double len) const {
     if (f == Mesh::null_face()) return false;
     const Vector n = face_normal(f, Mesh::null_vertex(), Point());
-    return n.squared_length() < 1e-12 * len * len * len * len;
+    return n.squared_length() < 1e-6 * len * len * len * len;  // apex within len / 1000
   }
 
   void split_long_edges() {
-    // Splits converge (each halves an edge) unless the mesh is corrupt: bound them anyway.
-    const std::size_t limit = 16 * mesh_.num_edges() + 1024;
+    // Splits converge (each halves an edge) unless the mesh is corrupt: bound them anyway, by
+    // the edges the patch has and those its area needs at the target size (a coarse lateral
+    // grid under slow water can need many times the fine edges).
+    double needed = 0;
+    for (FaceIndex f : mesh_.faces()) {
+      const HalfedgeIndex h = mesh_.halfedge(f);
+      const Point &a = mesh_.point(mesh_.source(h)), &b = mesh_.point(mesh_.target(h)),
+                  &c = mesh_.point(mesh_.target(mesh_.next(h)));
+      const double area = 0.5 * std::sqrt(CGAL::cross_product(b - a, c - a).squared_length());
+      const double hc = in_.size.at(CGAL::centroid(a, b, c));
+      if (hc > 0) needed += 1.5 * area / (0.433 * hc * hc);  // 3/2 edges per equilateral face
+    }
+    const std::size_t limit =
+        16 * mesh_.num_edges() + static_cast<std::size_t>(std::min(16 * needed, 1e12)) + 1024;
     for (std::size_t i = 0; i < mesh_.num_edges(); ++i) {
-      if (i > limit) throw MeshingError("surface remeshing: edge splits do not converge");
+      if (i > limit) throw SplitRunaway("surface remeshing: edge splits do not converge");
       const EdgeIndex e(static_cast<Mesh::size_type>(i));
       if (mesh_.is_removed(e) || is_constrained(e)) continue;
       const double len = length(e);
       const HalfedgeIndex h = mesh_.halfedge(e);
-      // An edge of a flat (collinear) face is not split: the new edge to its apex would be as
-      // long as this one, and splitting it again would never end.
+      // An edge of a flat face (its apex within a thousandth of its length of the edge's line)
+      // is not split: the new vertex would sit on the apex and the new edges would be as long
+      // as the old ones, again and again.
       if (is_flat(mesh_.face(h), len) || is_flat(mesh_.face(mesh_.opposite(h)), len)) continue;
       Point mid = CGAL::midpoint(mesh_.point(mesh_.source(h)), mesh_.point(mesh_.target(h)));
       // The new vertex's anchor: its surface point when projected, else an end's.
@@ -1030,8 +1049,22 @@ PatchResult remesh_patch(const PatchTask& task, PatchSnapshots* snapshots) {
   const std::shared_ptr<const Mesh> snapshot =
       snapshots ? snapshots->store().find({task.patch, task.generation}) : nullptr;
   std::shared_ptr<const Mesh> made;
-  PatchResult result = PatchRemesher(in, task.sides, triangles, snapshot.get())
-                           .run(snapshots && !snapshot ? &made : nullptr);
+  PatchResult result;
+  try {
+    result = PatchRemesher(in, task.sides, triangles, snapshot.get())
+                 .run(snapshots && !snapshot ? &made : nullptr);
+  } catch (const SplitRunaway&) {
+    // Where the remeshing runs away the fine patch is kept (every inner vertex frozen): it is
+    // valid by construction; only its curves are coarsened like everywhere else.
+    made.reset();
+    std::vector<std::uint8_t> all_frozen(task.frozen.size(), 1);
+    for (std::size_t v = 0; v < all_frozen.size(); ++v) {
+      if (task.network.on_curve[v]) all_frozen[v] = task.frozen[v];
+    }
+    const SharedInput fallback{task.fine, task.network,  size,          task.options,
+                               task.keep, all_frozen,    vertex_curves, task.box_extent};
+    result = PatchRemesher(fallback, task.sides, triangles, nullptr).run(nullptr);
+  }
   if (made) snapshots->store().put({task.patch, task.generation}, std::move(made));
   // Back to fine-complex numbering.
   for (auto& [is_fine, id] : result.corners) {

@@ -56,12 +56,13 @@ void restart_with_huge_pages(char** argv) {
 constexpr int kExitBadInput = 2;
 constexpr int kExitMeshingFailed = 3;
 
-seistet::Grid load_model(const std::string& spec) {
+seistet::Grid load_model(const std::string& spec, const std::string& labels) {
   const std::string prefix = "builtin:";
-  if (spec.rfind(prefix, 0) == 0)
-    return seistet::models::make_builtin_model(spec.substr(prefix.size()));
   std::vector<std::string> warnings;
-  seistet::Grid grid = seistet::io::read_rsf(spec, &warnings);
+  seistet::Grid grid = spec.rfind(prefix, 0) == 0
+                           ? seistet::models::make_builtin_model(spec.substr(prefix.size()))
+                           : seistet::io::read_rsf(spec, &warnings);
+  if (!labels.empty()) seistet::io::read_labels(labels, grid, &warnings);
   for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   return grid;
 }
@@ -70,6 +71,7 @@ struct MeshCommand {
   seistet::mpi::MeshJob job;
   std::string min_region = "auto";
   std::string min_thickness = "auto";
+  std::string labels;  ///< a label volume on the model's grid (--labels)
   std::string blocks = "auto";
   std::string formats = "h5";
 };
@@ -166,6 +168,10 @@ int main(int argc, char** argv) {
                    "Regions below this volume (m^3) merge into a neighbour; auto = hmin^3, the "
                    "volume of a cube of the smallest target edge (before the thickness bound)")
       ->capture_default_str();
+  mesh_cmd->add_option(
+      "--labels", mesh.labels,
+      "Material volume on the model's grid (RSF, integer ids stored as floats, negative = air): "
+      "the regions are its materials; velocities still come from MODEL");
   mesh_cmd
       ->add_option("--min-thickness", mesh.min_thickness,
                    "Region parts at most this thick (m) along a grid axis go to the neighbour "
@@ -225,7 +231,8 @@ int main(int argc, char** argv) {
       if (root) std::fprintf(stderr, "error: %s\n", e.what());
       return kExitBadInput;
     }
-    return seistet::mpi::run_mesh_job(MPI_COMM_WORLD, job, [&] { return load_model(job.model); });
+    return seistet::mpi::run_mesh_job(MPI_COMM_WORLD, job,
+                                      [&] { return load_model(job.model, mesh.labels); });
   }
   if (!root) return 0;  // writing a model is rank 0's job
   try {

@@ -19,6 +19,9 @@ struct Grid {
   /// Velocity in m/s, size nx*ny*nz, element (ix, iy, iz) at index(ix, iy, iz).
   /// Values <= 0 or NaN mark air (outside the domain).
   std::vector<float> velocity;
+  /// Optional material label per node (a --labels volume): when given, the regions are its
+  /// materials (connected parts of one label) instead of the velocity jumps; < 0 is air.
+  std::vector<std::int32_t> material;
 
   std::size_t node_count() const { return static_cast<std::size_t>(nx * ny * nz); }
   std::size_t index(std::int64_t ix, std::int64_t iy, std::int64_t iz) const {

@@ -495,7 +495,8 @@ void write_atomically(const std::string& path, const char* bytes, std::size_t co
 
 }  // namespace
 
-Grid read_rsf(const std::string& header_path, std::vector<std::string>* warnings) {
+Grid read_rsf(const std::string& header_path, std::vector<std::string>* warnings,
+              RsfContent content) {
   const HeaderFile file = read_header_file(header_path);
   const Header header(header_path, parse_fields(file.text));
 
@@ -521,8 +522,44 @@ Grid read_rsf(const std::string& header_path, std::vector<std::string>* warnings
     for (float& v : grid.velocity) v = byte_swapped(v);
   }
   check_byte_order(header, format, grid.velocity);
-  check_velocities(header_path, grid);
+  if (content == RsfContent::kVelocity) check_velocities(header_path, grid);
   return grid;
+}
+
+void read_labels(const std::string& header_path, Grid& grid, std::vector<std::string>* warnings) {
+  const Grid labels = read_rsf(header_path, warnings, RsfContent::kLabels);
+  const std::int64_t n[3] = {labels.nz, labels.nx, labels.ny}, want[3] = {grid.nz, grid.nx, grid.ny};
+  const double d[3] = {labels.dz, labels.dx, labels.dy}, want_d[3] = {grid.dz, grid.dx, grid.dy};
+  const double o[3] = {labels.oz, labels.ox, labels.oy}, want_o[3] = {grid.oz, grid.ox, grid.oy};
+  for (int k = 0; k < 3; ++k) {
+    const std::string axis = std::to_string(k + 1);
+    if (n[k] != want[k]) {
+      fail(header_path, "n" + axis + "=" + std::to_string(n[k]) + " but the velocity model has n" +
+                            axis + "=" + std::to_string(want[k]) + ": labels must be on its grid");
+    }
+    if (std::abs(d[k] - want_d[k]) > 1e-6 * want_d[k] ||
+        std::abs(o[k] - want_o[k]) > 1e-6 * std::max(want_d[k], std::abs(want_o[k]))) {
+      fail(header_path, "d" + axis + "/o" + axis + " = " + format_number(d[k]) + "/" +
+                            format_number(o[k]) + " but the velocity model has " +
+                            format_number(want_d[k]) + "/" + format_number(want_o[k]) +
+                            ": labels must be on its grid");
+    }
+  }
+  grid.material.resize(grid.node_count());
+  for (std::size_t i = 0; i < grid.node_count(); ++i) {
+    const float l = labels.velocity[i];
+    if (!(std::abs(l) < 1e9f) || l != std::nearbyint(l)) {
+      fail(header_path, "label " + format_number(l) + " at " + node_name(grid, i) +
+                            " is not an integer material id");
+    }
+    grid.material[i] = l < 0 ? -1 : static_cast<std::int32_t>(l);
+    if (grid.material[i] < 0) {
+      grid.velocity[i] = 0;  // air
+    } else if (Grid::is_air(grid.velocity[i])) {
+      fail(header_path, "material " + std::to_string(grid.material[i]) + " at " +
+                            node_name(grid, i) + " has no positive velocity in the model");
+    }
+  }
 }
 
 void write_rsf(const Grid& grid, const std::string& header_path) {

@@ -29,7 +29,18 @@ namespace seistet::io {
 ///   (velocity <= 0 or NaN, which mark air); a maximum velocity below 20, i.e. km/s; a
 ///   positive velocity below 1 m/s.
 /// Appends human-readable warnings (trailing bytes after the samples) to `warnings`.
-Grid read_rsf(const std::string& header_path, std::vector<std::string>* warnings = nullptr);
+/// What an RSF file holds: velocities (checked to be plausible m/s) or material labels
+/// (integer ids stored as floats, negative = air; read_labels checks them).
+enum class RsfContent { kVelocity, kLabels };
+
+Grid read_rsf(const std::string& header_path, std::vector<std::string>* warnings = nullptr,
+              RsfContent content = RsfContent::kVelocity);
+
+/// Reads a label volume for `grid` (same n, d, o) into grid.material and makes its air
+/// (labels < 0) air in grid.velocity. Throws InputError naming the file, key or node when the
+/// grids differ, a label is not an integer, or a non-air label has no positive velocity.
+void read_labels(const std::string& header_path, Grid& grid,
+                 std::vector<std::string>* warnings = nullptr);
 
 /// Writes `header_path` and its binary data next to it (`<header_path>@`, native_float),
 /// each under a temporary name renamed on success. Throws InputError on I/O failure.

@@ -128,7 +128,8 @@ PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, S
   log.begin("segmentation");
   interfaces::SegmentationOptions seg_options = options.segmentation;
   if (seg_options.min_region_volume < 0) {
-    seg_options.min_region_volume = std::pow(size.min_size(), 3.0);
+    // A given material volume is the user's regions: none is merged away unless asked.
+    seg_options.min_region_volume = grid.material.empty() ? std::pow(size.min_size(), 3.0) : 0;
   }
   model.seg = interfaces::segment(grid, seg_options);
   const interfaces::Segmentation& seg = model.seg;
@@ -285,6 +286,7 @@ void summarise(const Grid& grid, const PreparedModel& model,
     RegionSummary& s = result.regions[r];
     s.id = r;
     s.grid_volume = model.seg.regions[r].volume;
+    s.material = model.seg.regions[r].material;
     s.v_min = model.seg.regions[r].v_min;
     s.v_max = model.seg.regions[r].v_max;
   }
@@ -409,6 +411,7 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
   json regions = json::array();
   for (const auto& s : r.regions) {
     regions.push_back({{"region", s.id},
+                       {"material", s.material >= 0 ? json(s.material) : json(nullptr)},
                        {"tets", s.tets},
                        {"v_min", s.v_min},
                        {"v_max", s.v_max},

@@ -59,6 +59,7 @@ struct RankSummary {
 
 struct RegionSummary {
   std::int32_t id = 0;
+  std::int32_t material = -1;  ///< its --labels material, -1 without one
   double grid_volume = 0;   ///< volume of the region's node cells
   double shell_volume = 0;  ///< volume enclosed by its sized boundary
   double mesh_volume = 0;   ///< volume of its tets
