@@ -251,18 +251,16 @@ std::size_t move_thin_parts(const Grid& grid, const std::array<double, 3>& limit
   return moved;
 }
 
-/// Thin-part removal (see SegmentationOptions::min_thickness) in a few passes: a pass can leave
-/// new thin parts (two thin beds side by side). `from` receives each moved node's first label.
+/// Thin-part removal (see SegmentationOptions::min_thickness), one pass: further passes eat into
+/// what the first one enlarged (random-geology seed 1: 7.1 % of the volume moved instead of
+/// 6.6 %, and a mesh that was not conforming). `from` receives each moved node's label.
 void remove_thin_parts(const Grid& grid, double min_thickness, std::vector<std::int32_t>& label,
                        std::vector<std::int32_t>& from) {
-  constexpr int kPasses = 3;
   const std::array<double, 3> limit =
       min_thickness < 0 ? std::array<double, 3>{grid.dz, grid.dx, grid.dy}
                         : std::array<double, 3>{min_thickness, min_thickness, min_thickness};
   from.assign(label.size(), kAir);
-  for (int pass = 0; pass < kPasses; ++pass) {
-    if (move_thin_parts(grid, limit, label, from) == 0) break;
-  }
+  move_thin_parts(grid, limit, label, from);
 }
 
 /// The thin-part transfers in final ids: the giving region is identified by the final label

@@ -953,6 +953,63 @@ std::vector<TriangleIntersection> find_doubled_edges(const SurfaceComplex& c) {
   return out;
 }
 
+/// The triangles of every region's closed shell that encloses almost nothing (its volume below
+/// a millionth of a sphere's of the same area): a small body whose sized surface has collapsed
+/// flat, which TetGen cannot tell inside from outside. Listed as pairs (t, t).
+std::vector<TriangleIntersection> find_flat_shells(const SurfaceComplex& c) {
+  // (region, triangle) records, outward for the region; shells by edges two records share.
+  std::vector<std::pair<std::int32_t, std::uint32_t>> records;
+  for (std::uint32_t t = 0; t < c.triangle_count(); ++t) {
+    for (const std::int32_t region : {c.sides[t].below, c.sides[t].above}) {
+      if (region >= 0) records.emplace_back(region, t);
+    }
+  }
+  std::vector<std::uint32_t> parent(records.size());
+  std::iota(parent.begin(), parent.end(), 0u);
+  const auto find = [&](std::uint32_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  std::vector<std::array<std::uint32_t, 4>> edges;  // region, a, b, record
+  for (std::uint32_t r = 0; r < records.size(); ++r) {
+    const std::uint32_t* v = &c.triangles[3 * records[r].second];
+    for (int k = 0; k < 3; ++k) {
+      edges.push_back({static_cast<std::uint32_t>(records[r].first), std::min(v[k], v[(k + 1) % 3]),
+                       std::max(v[k], v[(k + 1) % 3]), r});
+    }
+  }
+  std::sort(edges.begin(), edges.end());
+  for (std::size_t i = 0; i < edges.size();) {
+    std::size_t j = i;
+    while (j < edges.size() && edges[j][0] == edges[i][0] && edges[j][1] == edges[i][1] &&
+           edges[j][2] == edges[i][2]) {
+      ++j;
+    }
+    if (j - i == 2) parent[find(edges[i + 1][3])] = find(edges[i][3]);
+    i = j;
+  }
+  std::vector<double> volume(records.size(), 0), area(records.size(), 0);
+  for (std::uint32_t r = 0; r < records.size(); ++r) {
+    const std::uint32_t* v = &c.triangles[3 * records[r].second];
+    const Point a(c.points[3 * v[0]], c.points[3 * v[0] + 1], c.points[3 * v[0] + 2]);
+    const Point b(c.points[3 * v[1]], c.points[3 * v[1] + 1], c.points[3 * v[1] + 2]);
+    const Point d(c.points[3 * v[2]], c.points[3 * v[2] + 1], c.points[3 * v[2] + 2]);
+    const Vector n = CGAL::cross_product(b - a, d - a);
+    const double sign = records[r].first == c.sides[records[r].second].below ? 1 : -1;
+    volume[find(r)] += sign * ((a - CGAL::ORIGIN) * n) / 6;
+    area[find(r)] += 0.5 * std::sqrt(n.squared_length());
+  }
+  std::vector<TriangleIntersection> out;
+  for (std::uint32_t r = 0; r < records.size(); ++r) {
+    const std::uint32_t root = find(r);
+    const double sphere = area[root] * std::sqrt(area[root] / M_PI) / 6;  // volume, same area
+    if (std::abs(volume[root]) < 1e-6 * sphere) {
+      out.push_back({records[r].second, records[r].second, {0, 0, 0}});
+    }
+  }
+  return out;
+}
+
 /// The fallback toward the fine surface where sized triangles cross: every fine vertex within a
 /// box around each crossing pair (their bounding box grown by their longest edge times
 /// 2^repair_round) is frozen; a frozen curve vertex is also kept (`newly_kept`), so every patch
@@ -1282,8 +1339,9 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
       // The curves are settled: the patches fit together; check that they do not cross.
       out = assemble_sized(fine, network, keep, patches, results);
       crossings = find_self_intersections(out, kMaxCrossings);
-      const auto doubled = find_doubled_edges(out);
-      crossings.insert(crossings.end(), doubled.begin(), doubled.end());
+      for (const auto& defects : {find_doubled_edges(out), find_flat_shells(out)}) {
+        crossings.insert(crossings.end(), defects.begin(), defects.end());
+      }
       if (crossings.empty() || repair_round == kMaxRepairRounds) break;
       if (!freeze_around(out, crossings, fine, network, repair_round, vertex_patch, frozen,
                          newly_kept, dirty)) {

@@ -42,10 +42,14 @@ std::vector<std::uint32_t> triangle_components(const std::vector<std::uint32_t>&
     }
   }
   std::sort(edges.begin(), edges.end());
-  for (std::size_t i = 1; i < edges.size(); ++i) {
-    if (edges[i][0] == edges[i - 1][0] && edges[i][1] == edges[i - 1][1]) {
-      parent[find(edges[i][2])] = find(edges[i - 1][2]);
-    }
+  // Triangles join across an edge that exactly two of them use: where a small body touches
+  // the region's other boundary along an edge (four triangles there), its shell stays a
+  // component of its own, so its cavity is found and gets its hole point.
+  for (std::size_t i = 0; i < edges.size();) {
+    std::size_t j = i;
+    while (j < edges.size() && edges[j][0] == edges[i][0] && edges[j][1] == edges[i][1]) ++j;
+    if (j - i == 2) parent[find(edges[i + 1][2])] = find(edges[i][2]);
+    i = j;
   }
   std::vector<std::uint32_t> component(n);
   for (std::uint32_t t = 0; t < n; ++t) component[t] = find(t);

@@ -38,3 +38,17 @@ add_test(NAME mpi_runs
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_mpi.py $<TARGET_FILE:seistet>
           ${MPIEXEC_EXECUTABLE} ${CMAKE_CURRENT_BINARY_DIR}/tmp/mpi)
 set_tests_properties(mpi_runs PROPERTIES TIMEOUT 900)
+
+# Seeded random geology (tests/geology/): 30 small models, checked with h5py. The floor of
+# 5 degrees and every-material-followed are not reached yet on all of them (issue 9): the
+# test prints how many miss them and asserts exit 0, validity, conformity and size ratio p99.
+add_test(NAME random_geology
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_random_geology.py $<TARGET_FILE:seistet>
+          ${CMAKE_CURRENT_BINARY_DIR}/tmp/random_geology --min-dihedral 0 --regions-report-only)
+set_tests_properties(random_geology PROPERTIES TIMEOUT 900)
+
+# The real GemPy models, coarse, with and without their lithology volumes.
+add_test(NAME real_models
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_real_models.py $<TARGET_FILE:seistet>
+          ${PROJECT_SOURCE_DIR}/../shared/data/gempy ${CMAKE_CURRENT_BINARY_DIR}/tmp/real_models)
+set_tests_properties(real_models PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)

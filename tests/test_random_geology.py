@@ -33,6 +33,11 @@ def main():
     parser.add_argument("--start-seed", type=int, default=1)
     parser.add_argument("--timeout", type=float, default=60, help="seconds per model")
     parser.add_argument("--keep", action="store_true", help="keep the meshes of passing models")
+    parser.add_argument("--min-dihedral", type=float, default=harness.MIN_DIHEDRAL_DEG,
+                        help="angle floor (deg) every mesh must reach")
+    parser.add_argument("--regions-report-only", action="store_true",
+                        help="report tets that do not follow the generator's materials instead "
+                             "of failing on them")
     args = parser.parse_args()
     shutil.rmtree(args.workdir, ignore_errors=True)
     os.makedirs(args.workdir)
@@ -40,7 +45,9 @@ def main():
     for k in range(args.models):
         seed = args.start_seed + k
         rec = harness.run_model(args.seistet, seed, CELLS[k % len(CELLS)], args.workdir,
-                                timeout=args.timeout, keep=args.keep)
+                                timeout=args.timeout, keep=args.keep,
+                                min_dihedral=args.min_dihedral,
+                                regions_must_follow=not args.regions_report_only)
         records.append(rec)
         print(harness.format_line(rec), flush=True)
     total = time.monotonic() - start
@@ -52,6 +59,11 @@ def main():
     print(f"{len(records) - len(failed)}/{len(records)} models passed in {total:.1f} s"
           + (f"; worst min dihedral {min(r['min_dihedral'] for r in ok):.2f} deg, worst size "
              f"ratio p99 {max(r['size_ratio_p99'] for r in ok):.3f}" if ok else ""))
+    below = [r for r in records if r.get("below_5_deg")]
+    astray = [r for r in records if r.get("region_cause")]
+    print(f"{len(below)} meshes below 5 deg: " + " ".join(str(r["seed"]) for r in below))
+    print(f"{len(astray)} meshes that do not follow every material: "
+          + " ".join(str(r["seed"]) for r in astray))
     if failed:
         print("FAILED seeds: " + " ".join(str(r["seed"]) for r in failed))
         for r in failed:

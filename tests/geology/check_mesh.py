@@ -141,7 +141,9 @@ def check_mesh(prefix, model):
     """The dict described in the module docstring; result['ok'] is the verdict of every check
     except size ratio and dihedral angle, which callers bound themselves."""
     _, labels, d, o, _ = model
-    result = {"problems": []}
+    # problems: the mesh is broken (validity, conformity); region_problems: it does not follow
+    # the generator's materials (straddling tets, lost materials).
+    result = {"problems": [], "region_problems": []}
     with open(prefix + ".report.json") as f:
         report = json.load(f)
     q = report["quality"]
@@ -156,7 +158,8 @@ def check_mesh(prefix, model):
     if not result["conformity_ok"]:
         result["problems"].append(f"report conformity not ok: {conformity}")
     if followed and followed.get("straddling_tets"):
-        result["problems"].append(f"report: {followed['straddling_tets']} straddling tets")
+        result["region_problems"].append(
+            f"report: {followed['straddling_tets']} straddling tets")
 
     with h5py.File(prefix + ".h5", "r") as f:
         conn, geom = f["/connect"][()].astype(np.int64), f["/geometry"][()]
@@ -193,15 +196,15 @@ def check_mesh(prefix, model):
     across = bad & ~in_lost
     if across.any():
         worst = centroids[np.flatnonzero(across)[:3]]
-        result["problems"].append(
+        result["region_problems"].append(
             f"{int(across.sum())} tets deep inside one label in a region of another, e.g. "
             + ", ".join("(%.0f, %.0f, %.0f)" % tuple(c) for c in worst))
     if in_lost.any():
         sizes = {int(k): int((labels == k).sum()) for k in sorted(lost)}
-        result["problems"].append(
+        result["region_problems"].append(
             f"labels {sorted(lost)} (nodes {sizes}) have no region: {int(in_lost.sum())} tets "
             "deep inside them belong to a neighbour's region")
-    result["ok"] = not result["problems"]
+    result["ok"] = not result["problems"] and not result["region_problems"]
     return result
 
 

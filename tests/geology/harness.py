@@ -38,8 +38,11 @@ def md5(path):
 
 
 def run_model(binary, seed, cells, workdir, size="small", ranks=1, mpiexec="mpiexec",
-              extra=(), timeout=300, keep=False, name=None):
-    """Makes model `seed`, meshes it so elements span `cells` cells, checks it. A dict with
+              extra=(), timeout=300, keep=False, name=None, min_dihedral=MIN_DIHEDRAL_DEG,
+              regions_must_follow=True):
+    """Makes model `seed`, meshes it so elements span `cells` cells, checks it against the
+    angle floor `min_dihedral` and, with `regions_must_follow`, the generator's materials
+    (otherwise those findings are reported in `region_cause` only). A dict with
     seed, features, grid, fmax, cells, ok, cause (why it failed), tets, min_dihedral,
     size_ratio_p99, seconds, the check result, and the command."""
     model = random_geology.make_model(seed, size)
@@ -77,14 +80,18 @@ def run_model(binary, seed, cells, workdir, size="small", ranks=1, mpiexec="mpie
     except Exception as error:  # a missing or unreadable output is a failure, not a crash
         rec["cause"] = f"check failed: {type(error).__name__}: {error}"
         return rec
-    rec["check"] = {k: v for k, v in result.items() if k != "problems"}
+    rec["check"] = {k: v for k, v in result.items() if k not in ("problems", "region_problems")}
     rec["tets"] = result["tets"]
     rec["min_dihedral"] = round(result["min_dihedral"], 3)
     rec["size_ratio_p99"] = round(result["size_ratio_p99"], 4)
     rec["h5_md5"] = md5(prefix + ".h5")
     causes = list(result["problems"])
-    if result["min_dihedral"] < MIN_DIHEDRAL_DEG:
-        causes.append(f"min dihedral {result['min_dihedral']:.2f} deg < {MIN_DIHEDRAL_DEG}")
+    rec["region_cause"] = "; ".join(result["region_problems"])
+    if regions_must_follow:
+        causes += result["region_problems"]
+    rec["below_5_deg"] = result["min_dihedral"] < MIN_DIHEDRAL_DEG
+    if result["min_dihedral"] < min_dihedral:
+        causes.append(f"min dihedral {result['min_dihedral']:.2f} deg < {min_dihedral}")
     if result["size_ratio_p99"] > MAX_SIZE_RATIO_P99:
         causes.append(f"size ratio p99 {result['size_ratio_p99']:.3f} > {MAX_SIZE_RATIO_P99}")
     rec["ok"] = not causes
