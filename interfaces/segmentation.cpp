@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "core/errors.h"
+#include "core/parallel.h"
 
 namespace seistet::interfaces {
 namespace {
@@ -160,138 +161,170 @@ std::int32_t label_components(const Grid& grid, double jump, std::vector<std::in
 
 // ---- Thin parts ----------------------------------------------------------------------------
 
-/// A node's way out of a thin run: the run's thickness (m) and the neighbour it goes to.
-struct ThinExit {
-  double thickness = std::numeric_limits<double>::infinity();
-  std::int32_t to = kAir;
+/// A run of one region's nodes along a grid axis: nodes first + i * stride for i in [i0, i1] of
+/// a line of `count` nodes.
+struct ThinRun {
+  std::size_t first = 0;
+  Index stride = 0, count = 0, i0 = 0, i1 = 0;
+  double thickness = 0;  ///< (i1 - i0 + 1) spacings
 };
 
-/// Calls visit(first node, stride, count) for every grid line along `axis` (0 z, 1 x, 2 y).
-template <typename Visit>
-void for_each_line(const Grid& grid, int axis, Visit&& visit) {
+/// Every run along `axis` (0 z, 1 x, 2 y) of a region (not air) that spans at most `limit`
+/// and does not fill its whole line. The grid is read in memory order, with the state of the
+/// open run kept per line, so the strided axes cost what the contiguous one does.
+void find_thin_runs(const Grid& grid, const std::vector<std::int32_t>& label, int axis,
+                    double limit, std::vector<ThinRun>& runs) {
   const Index n[3] = {grid.nz, grid.nx, grid.ny};
   const Index stride[3] = {1, grid.nz, grid.nz * grid.nx};
-  const int a = (axis + 1) % 3, b = (axis + 2) % 3;
-  for (Index j = 0; j < n[b]; ++j) {
-    for (Index i = 0; i < n[a]; ++i) {
-      visit(static_cast<std::size_t>(i * stride[a] + j * stride[b]), stride[axis], n[axis]);
+  const double spacing[3] = {grid.dz, grid.dx, grid.dy};
+  const auto max_nodes = static_cast<Index>(std::floor(limit / spacing[axis] + 1e-9));
+  if (max_nodes < 1) return;
+  // Lines along `axis` are identified by the node's index with the axis coordinate removed;
+  // `start[line]` is where the open run began.
+  const Index lines = static_cast<Index>(label.size()) / n[axis];
+  std::vector<Index> start(static_cast<std::size_t>(lines), 0);
+  std::size_t i = 0;
+  for (Index iy = 0; iy < grid.ny; ++iy) {
+    for (Index ix = 0; ix < grid.nx; ++ix) {
+      for (Index iz = 0; iz < grid.nz; ++iz, ++i) {
+        const Index c[3] = {iz, ix, iy};
+        const Index along = c[axis];
+        const Index line = axis == 0 ? ix + grid.nx * iy : axis == 1 ? iz + grid.nz * iy
+                                                                     : iz + grid.nz * ix;
+        Index& s = start[static_cast<std::size_t>(line)];
+        const bool ends = along + 1 == n[axis] || label[i + stride[axis]] != label[i];
+        if (along == 0) s = 0;
+        if (!ends) continue;
+        const Index i0 = s, i1 = along;
+        s = along + 1;
+        if (label[i] == kAir || (i0 == 0 && i1 + 1 == n[axis]) || i1 - i0 + 1 > max_nodes) continue;
+        runs.push_back({i - static_cast<std::size_t>(along * stride[axis]), stride[axis], n[axis],
+                        i0, i1, static_cast<double>(i1 - i0 + 1) * spacing[axis]});
+      }
     }
   }
 }
 
-/// One pass of the thin-part removal: every node in a run of one region along some axis that
-/// spans at most the limit, with a region on at least one side, goes to the nearer side's
-/// region (the closer velocity on a tie; a neighbour that is itself thin there only when the
-/// other is too). Computed from the labels before the pass, so the order of the scan does not
-/// matter. Returns the nodes moved, with their old labels in `from`.
-std::size_t move_thin_parts(const Grid& grid, const std::array<double, 3>& limit,
-                            std::vector<std::int32_t>& label, std::vector<std::int32_t>& from) {
-  const std::array<double, 3> spacing{grid.dz, grid.dx, grid.dy};
-  const float* v = grid.velocity.data();
-  // Pass 1: which nodes are thin at all.
-  std::vector<std::uint8_t> thin(label.size(), 0);
-  auto for_each_run = [&](int axis, auto&& run) {
-    for_each_line(grid, axis, [&](std::size_t first, Index stride, Index count) {
-      for (Index i0 = 0; i0 < count;) {
-        const std::int32_t r = label[first + i0 * stride];
-        Index i1 = i0;
-        while (i1 + 1 < count && label[first + (i1 + 1) * stride] == r) ++i1;
-        if (r != kAir && (i0 > 0 || i1 + 1 < count) &&
-            static_cast<double>(i1 - i0 + 1) * spacing[axis] <= limit[axis]) {
-          run(first, stride, count, i0, i1);
-        }
-        i0 = i1 + 1;
-      }
-    });
+/// The thin-part removal (see SegmentationOptions::min_thickness): every node of a thin run
+/// (find_thin_runs) with a region on at least one side goes, through its thinnest such run,
+/// to the nearer side's region (the closer velocity on a tie; a neighbour that is itself thin
+/// there only when the other is too). One pass, computed from the labels before it, so the
+/// order of the scan does not matter: further passes eat into what the first one enlarged
+/// (random-geology seed 1: 7.1 % of the volume moved instead of 6.6 %, and a mesh that was not
+/// conforming). Returns (node, old label) for every moved node, by node.
+std::vector<std::pair<std::size_t, std::int32_t>> remove_thin_parts(
+    const Grid& grid, double min_thickness, int threads, std::vector<std::int32_t>& label) {
+  const double spacing[3] = {grid.dz, grid.dx, grid.dy};
+  std::vector<ThinRun> by_axis[3];
+  run_parallel(std::vector<std::size_t>{0, 1, 2}, threads, [&](std::size_t axis) {
+    find_thin_runs(grid, label, static_cast<int>(axis),
+                   min_thickness < 0 ? spacing[axis] : min_thickness,
+                   by_axis[axis]);
+  });
+  std::vector<ThinRun> runs;  // in axis order, whatever the threads did
+  for (const auto& r : by_axis) runs.insert(runs.end(), r.begin(), r.end());
+  if (runs.empty()) return {};
+  std::vector<std::size_t> thin;  // sorted: the nodes of every thin run
+  for (const ThinRun& r : runs) {
+    for (Index i = r.i0; i <= r.i1; ++i) thin.push_back(r.first + i * r.stride);
+  }
+  std::sort(thin.begin(), thin.end());
+  thin.erase(std::unique(thin.begin(), thin.end()), thin.end());
+  const auto is_thin = [&](std::size_t node) {
+    return std::binary_search(thin.begin(), thin.end(), node);
   };
-  for (int axis = 0; axis < 3; ++axis) {
-    if (!(limit[axis] > 0)) continue;
-    for_each_run(axis, [&](std::size_t first, Index stride, Index, Index i0, Index i1) {
-      for (Index i = i0; i <= i1; ++i) thin[first + i * stride] = 1;
-    });
-  }
-  // Pass 2: where each thin node goes, through its thinnest run with a region beside it.
-  std::vector<ThinExit> exit(label.size());
-  for (int axis = 0; axis < 3; ++axis) {
-    if (!(limit[axis] > 0)) continue;
-    for_each_run(axis, [&](std::size_t first, Index stride, Index count, Index i0, Index i1) {
-      const std::size_t before = first + (i0 - 1) * stride, after = first + (i1 + 1) * stride;
-      const bool has_before = i0 > 0 && label[before] != kAir;
-      const bool has_after = i1 + 1 < count && label[after] != kAir;
-      if (!has_before && !has_after) return;
-      const double thickness = static_cast<double>(i1 - i0 + 1) * spacing[axis];
-      for (Index i = i0; i <= i1; ++i) {
-        const std::size_t node = first + i * stride;
-        if (!(thickness < exit[node].thickness)) continue;
-        bool to_before = has_before;
-        if (has_before && has_after) {
-          const Index d_before = i - i0 + 1, d_after = i1 - i + 1;
-          if (thin[before] != thin[after]) {
-            to_before = !thin[before];
-          } else if (d_before != d_after) {
-            to_before = d_before < d_after;
-          } else {
-            const double gap_before = std::abs(double(v[node]) - v[before]);
-            const double gap_after = std::abs(double(v[node]) - v[after]);
-            to_before = gap_before != gap_after ? gap_before < gap_after
-                                                : label[before] < label[after];
-          }
+  struct Exit {
+    double thickness = std::numeric_limits<double>::infinity();
+    std::int32_t to = kAir;
+  };
+  std::vector<Exit> exit(thin.size());
+  const float* v = grid.velocity.data();
+  for (const ThinRun& r : runs) {  // axis order, then memory order: deterministic
+    const std::size_t before = r.first + (r.i0 - 1) * r.stride;
+    const std::size_t after = r.first + (r.i1 + 1) * r.stride;
+    const bool has_before = r.i0 > 0 && label[before] != kAir;
+    const bool has_after = r.i1 + 1 < r.count && label[after] != kAir;
+    if (!has_before && !has_after) continue;
+    for (Index i = r.i0; i <= r.i1; ++i) {
+      const std::size_t node = r.first + i * r.stride;
+      Exit& e = exit[std::lower_bound(thin.begin(), thin.end(), node) - thin.begin()];
+      if (!(r.thickness < e.thickness)) continue;
+      bool to_before = has_before;
+      if (has_before && has_after) {
+        const Index d_before = i - r.i0 + 1, d_after = r.i1 - i + 1;
+        const bool thin_before = is_thin(before), thin_after = is_thin(after);
+        if (thin_before != thin_after) {
+          to_before = !thin_before;
+        } else if (d_before != d_after) {
+          to_before = d_before < d_after;
+        } else {
+          const double gap_before = std::abs(double(v[node]) - v[before]);
+          const double gap_after = std::abs(double(v[node]) - v[after]);
+          to_before = gap_before != gap_after ? gap_before < gap_after
+                                              : label[before] < label[after];
         }
-        exit[node] = {thickness, label[to_before ? before : after]};
       }
-    });
+      e = {r.thickness, label[to_before ? before : after]};
+    }
   }
-  std::size_t moved = 0;
-  for (std::size_t i = 0; i < label.size(); ++i) {
-    if (exit[i].to == kAir || exit[i].to == label[i]) continue;
-    if (from[i] == kAir) from[i] = label[i];
-    label[i] = exit[i].to;
-    ++moved;
+  std::vector<std::pair<std::size_t, std::int32_t>> moved;
+  for (std::size_t k = 0; k < thin.size(); ++k) {
+    if (exit[k].to != kAir && exit[k].to != label[thin[k]]) moved.emplace_back(thin[k], label[thin[k]]);
+  }
+  for (std::size_t k = 0, m = 0; k < thin.size(); ++k) {
+    if (m < moved.size() && moved[m].first == thin[k]) {
+      label[thin[k]] = exit[k].to;
+      ++m;
+    }
   }
   return moved;
 }
 
-/// Thin-part removal (see SegmentationOptions::min_thickness), one pass: further passes eat into
-/// what the first one enlarged (random-geology seed 1: 7.1 % of the volume moved instead of
-/// 6.6 %, and a mesh that was not conforming). `from` receives each moved node's label.
-void remove_thin_parts(const Grid& grid, double min_thickness, std::vector<std::int32_t>& label,
-                       std::vector<std::int32_t>& from) {
-  const std::array<double, 3> limit =
-      min_thickness < 0 ? std::array<double, 3>{grid.dz, grid.dx, grid.dy}
-                        : std::array<double, 3>{min_thickness, min_thickness, min_thickness};
-  from.assign(label.size(), kAir);
-  move_thin_parts(grid, limit, label, from);
-}
-
-/// The thin-part transfers in final ids: the giving region is identified by the final label
-/// most of its remaining nodes carry.
-std::vector<ThinTransfer> thin_transfers(const Grid& grid, const std::vector<std::int32_t>& first,
-                                         const std::vector<std::int32_t>& from,
+/// The thin-part transfers in final ids. `kept` are the labels right after the removal; the
+/// giving region is the final label most of the giver's remaining nodes carry.
+std::vector<ThinTransfer> thin_transfers(const Grid& grid,
+                                         const std::vector<std::pair<std::size_t, std::int32_t>>& moved,
+                                         const std::vector<std::int32_t>& kept,
                                          const std::vector<std::int32_t>& final_label) {
-  std::map<std::pair<std::int32_t, std::int32_t>, std::int64_t> votes;  // (first, final)
-  for (std::size_t i = 0; i < first.size(); ++i) {
-    if (from[i] == kAir && first[i] != kAir && final_label[i] != kAir) {
-      ++votes[{first[i], final_label[i]}];
+  std::vector<std::uint8_t> is_giver;
+  for (const auto& m : moved) {
+    if (static_cast<std::size_t>(m.second) >= is_giver.size()) is_giver.resize(m.second + 1, 0);
+    is_giver[m.second] = 1;
+  }
+  std::map<std::pair<std::int32_t, std::int32_t>, std::int64_t> votes;  // (giver, final)
+  auto next_moved = moved.begin();  // by node: the moved nodes do not vote
+  for (std::size_t i = 0; i < kept.size(); ++i) {
+    if (next_moved != moved.end() && next_moved->first == i) {
+      ++next_moved;
+      continue;
+    }
+    if (kept[i] != kAir && final_label[i] != kAir &&
+        static_cast<std::size_t>(kept[i]) < is_giver.size() && is_giver[kept[i]]) {
+      ++votes[{kept[i], final_label[i]}];
     }
   }
-  std::map<std::int32_t, std::pair<std::int64_t, std::int32_t>> survivor;  // first -> best
+  std::map<std::int32_t, std::pair<std::int64_t, std::int32_t>> survivor;  // giver -> best
   for (const auto& [key, count] : votes) {
     auto& best = survivor.try_emplace(key.first, 0, -1).first->second;
     if (count > best.first) best = {count, key.second};
   }
+  const std::vector<double> lx = axis_cell_lengths(grid.nx, grid.dx);
+  const std::vector<double> ly = axis_cell_lengths(grid.ny, grid.dy);
+  const std::vector<double> lz = axis_cell_lengths(grid.nz, grid.dz);
   std::map<std::pair<std::int32_t, std::int32_t>, ThinTransfer> by_pair;
-  for_each_node_volume(grid, [&](std::size_t i, double volume) {
-    if (from[i] == kAir || final_label[i] == kAir) return;
-    const auto it = survivor.find(from[i]);
+  for (const auto& [node, from] : moved) {
+    if (final_label[node] == kAir) continue;
+    const auto it = survivor.find(from);
     const std::int32_t giver = it == survivor.end() ? -1 : it->second.second;
-    if (giver == final_label[i]) return;  // given back by the later stages
-    ThinTransfer& t = by_pair[{giver, final_label[i]}];
+    if (giver == final_label[node]) continue;  // given back by the later stages
+    const auto [ix, iy, iz] = grid.node_of(node);
+    ThinTransfer& t = by_pair[{giver, final_label[node]}];
     t.from = giver;
-    t.to = final_label[i];
-    t.from_velocity += grid.velocity[i];
+    t.to = final_label[node];
+    t.from_velocity += grid.velocity[node];
     ++t.nodes;
-    t.volume += volume;
-  });
+    t.volume += lx[ix] * ly[iy] * lz[iz];
+  }
   std::vector<ThinTransfer> out;
   for (auto& [key, t] : by_pair) {
     t.from_velocity /= static_cast<double>(t.nodes);
@@ -821,19 +854,18 @@ Segmentation segment(const Grid& grid, const SegmentationOptions& options) {
   if (region_count == 0) {
     throw InputError("velocity grid holds no velocity node (every value is <= 0 or NaN)");
   }
-  std::vector<std::int32_t> first_label, moved_from;
+  std::vector<std::pair<std::size_t, std::int32_t>> moved;
+  std::vector<std::int32_t> after_thin;
   if (options.min_thickness != 0) {
-    first_label = result.label;
-    remove_thin_parts(grid, options.min_thickness, result.label, moved_from);
+    moved = remove_thin_parts(grid, options.min_thickness, options.threads, result.label);
+    if (!moved.empty()) after_thin = result.label;
   }
   if (options.min_region_volume > 0) {
     merge_small_regions(grid, region_count, options.min_region_volume, result.label);
   }
   make_manifold(grid, result.label);
   result.regions = recompute_regions(grid, result.label);
-  if (!first_label.empty()) {
-    result.thin_transfers = thin_transfers(grid, first_label, moved_from, result.label);
-  }
+  if (!moved.empty()) result.thin_transfers = thin_transfers(grid, moved, after_thin, result.label);
   return result;
 }
 

@@ -21,8 +21,11 @@ struct SegmentationOptions {
   /// Parts of a region thinner than this (m) go to the neighbour across the nearer interface:
   /// a node whose run of same-region nodes along some grid axis spans at most this (a run of
   /// n nodes spans n spacings). Negative: one grid spacing along each axis (the one-node
-  /// parts: pinch-out tips, one-node beds); 0 keeps everything.
-  double min_thickness = -1;
+  /// parts: pinch-out tips, one-node beds); 0 (the default) keeps everything. One spacing was
+  /// measured to cost angle, not win it: seed at 5 Hz 6.25 -> 4.02 deg (it shaves the salt
+  /// cap's rim), 60 unseen random-geology runs 47 -> 49 meshes below 5 deg.
+  double min_thickness = 0;
+  int threads = 1;  ///< for the thin-part scans (the result does not depend on it)
 };
 
 /// Volume given from one region to another by the thin-part removal, in final region ids;

@@ -47,8 +47,8 @@ add_test(NAME random_geology
           ${CMAKE_CURRENT_BINARY_DIR}/tmp/random_geology --min-dihedral 0 --regions-report-only)
 set_tests_properties(random_geology PROPERTIES TIMEOUT 900)
 
-# The real GemPy models, coarse, with and without their lithology volumes.
+# The real GemPy models (coarse) and the repro models, with and without their material volumes.
 add_test(NAME real_models
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_real_models.py $<TARGET_FILE:seistet>
-          ${PROJECT_SOURCE_DIR}/../shared/data/gempy ${CMAKE_CURRENT_BINARY_DIR}/tmp/real_models)
+          ${PROJECT_SOURCE_DIR}/../shared/data ${CMAKE_CURRENT_BINARY_DIR}/tmp/real_models)
 set_tests_properties(real_models PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)

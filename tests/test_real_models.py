@@ -1,11 +1,13 @@
 #!/usr/bin/python3
 # SPDX-License-Identifier: AGPL-3.0-or-later
-"""The real GemPy models of ../shared/data/gempy (see its SOURCES.md), coarse: each meshes with
---check (valid, conforming), without and with --labels; with --labels every lithology is a
-region. Tets straddling a region (seistet's own count) fail the run with --strict, else they
+"""The real GemPy models of ../shared/data/gempy (see its SOURCES.md), coarse, and the repro
+models of ../shared/data/repro (which failed before the surface repair) at the size they failed
+at: each meshes with --check (valid, conforming), without and with --labels, in the right place
+(the mesh spans the grid's nodes from its origin: x and y fully, z to the bottom); with
+--labels every lithology is a region. Tets straddling a region (seistet's own count) fail the run with --strict, else they
 are printed: gempy2 with its labels at 0.3 Hz still has one (issue 9).
 
-  test_real_models.py SEISTET DATA_DIR WORKDIR [--strict]
+  test_real_models.py SEISTET SHARED_DATA_DIR WORKDIR [--strict]
 """
 import json
 import os
@@ -15,7 +17,8 @@ import sys
 MPI_ENV = {"OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1"}
 # Coarse versions of the issue's runs (gempy1 --fmax 3, gempy2 --fmax 2): gempy2 has beds two
 # nodes (100 m) thick, so even at 0.3 Hz the thickness bound asks for 1.6 M tets (30 s).
-CASES = (("gempy1", 1.0), ("gempy2", 0.3))
+CASES = (("gempy/gempy1", 1.0), ("gempy/gempy2", 0.3), ("repro/rg2001", 6.32),
+         ("repro/rg2005", 3.1), ("repro/rg2008", 1.59), ("repro/rg2010", 2.0))
 SKIPPED = 77  # ctest's SKIP_RETURN_CODE
 
 
@@ -23,6 +26,32 @@ def lithologies(labels_path):
     import numpy as np
     values = np.fromfile(labels_path + "@", dtype="<f4")
     return sorted(int(v) for v in np.unique(values) if v >= 0)
+
+
+def header_axes(path):
+    """(n, d, o) per RSF axis 1..3 from a header (the last value of a key wins)."""
+    fields = {}
+    for word in open(path).read().split():
+        if "=" in word:
+            key, value = word.split("=", 1)
+            fields[key] = value.strip('"')
+    return [(int(fields[f"n{a}"]), float(fields.get(f"d{a}", 1)), float(fields.get(f"o{a}", 0)))
+            for a in (1, 2, 3)]
+
+
+def placement_problems(prefix, model):
+    """The mesh must span x (axis 2) and y (axis 3) from o to o + (n-1) d, and reach the
+    bottom of the grid (axis 1): a wrong origin or a lost offset moves it."""
+    import h5py
+    with h5py.File(prefix + ".h5", "r") as f:
+        geometry = f["/geometry"][()]
+    lo, hi = geometry.min(axis=0), geometry.max(axis=0)
+    (n1, d1, o1), (n2, d2, o2), (n3, d3, o3) = header_axes(model)
+    want = {"x min": (lo[0], o2), "x max": (hi[0], o2 + (n2 - 1) * d2),
+            "y min": (lo[1], o3), "y max": (hi[1], o3 + (n3 - 1) * d3),
+            "z max": (hi[2], o1 + (n1 - 1) * d1)}
+    return [f"{k} {got:.6g}, grid {expected:.6g}" for k, (got, expected) in want.items()
+            if abs(got - expected) > 1e-6 * max(1.0, abs(expected))]
 
 
 def main():
@@ -36,10 +65,11 @@ def main():
     for name, fmax in CASES:
         model = os.path.join(data, name + ".rsf")
         labels = os.path.join(data, name + ".labels.rsf")
+        tag = os.path.basename(name)
         for extra in ([], ["--labels", labels]):
-            prefix = os.path.join(work, name + ("-labels" if extra else ""))
-            cmd = [seistet, "mesh", model, "-o", prefix, "--fmax", str(fmax), "--threads", "2",
-                   "--check"] + extra
+            prefix = os.path.join(work, tag + ("-labels" if extra else ""))
+            cmd = [seistet, "mesh", model, "-o", prefix, "--fmax", str(fmax), "--epw", "4",
+                   "--threads", "2", "--check"] + extra
             p = subprocess.run(cmd, capture_output=True, text=True, timeout=600,
                                env=dict(os.environ, **MPI_ENV))
             what = " ".join(cmd[1:])
@@ -48,7 +78,7 @@ def main():
                 failures += 1
                 continue
             report = json.load(open(prefix + ".report.json"))
-            problems = []
+            problems = placement_problems(prefix, model)
             if not report["conformity"]["ok"]:
                 problems.append(f"not conforming: {report['conformity']}")
             straddling = report["interfaces_followed"]["straddling_tets"]

@@ -445,6 +445,46 @@ TEST(Rsf, RejectsImplausibleVelocities) {
   EXPECT_EQ(read_with(7, -1e9f).velocity[7], -1e9f);  // negative: air
 }
 
+TEST(Rsf, LabelsMakeAirAndMustMatchTheGrid) {
+  const std::string dir = test_directory();
+  write_file(dir + "/model.rsf", "n1=2 n2=3 n3=4 d1=1 d2=1 d3=1 in=data.bin\n");
+  write_file(dir + "/data.bin", native_bytes(ramp()));
+  const auto read_with_labels = [&](const std::string& header, std::vector<float> labels) {
+    write_file(dir + "/labels.rsf", header);
+    write_file(dir + "/labels.bin", native_bytes(labels));
+    Grid grid = read_rsf(dir + "/model.rsf");
+    read_labels(dir + "/labels.rsf", grid);
+    return grid;
+  };
+  const std::string same = "n1=2 n2=3 n3=4 d1=1 d2=1 d3=1 in=labels.bin\n";
+  std::vector<float> labels(24, 1.0f);
+  labels[5] = -1;  // air whatever the velocity
+  labels[6] = 0;   // label 0 is a material, not air
+  const Grid grid = read_with_labels(same, labels);
+  ASSERT_EQ(grid.material.size(), 24u);
+  EXPECT_EQ(grid.material[5], -1);
+  EXPECT_TRUE(Grid::is_air(grid.velocity[5]));
+  EXPECT_EQ(grid.material[6], 0);
+  EXPECT_FALSE(Grid::is_air(grid.velocity[6]));
+
+  expect_input_error([&] { read_with_labels("n1=2 n2=3 n3=5 d1=1 d2=1 d3=1 in=labels.bin\n",
+                                            std::vector<float>(30, 1.0f)); },
+                     {"labels.rsf", "n3=5", "n3=4"});
+  expect_input_error([&] { read_with_labels("n1=2 n2=3 n3=4 d1=1 d2=2 d3=1 in=labels.bin\n",
+                                            labels); },
+                     {"labels.rsf", "d2/o2"});
+  std::vector<float> fractional = labels;
+  fractional[7] = 2.5f;
+  expect_input_error([&] { read_with_labels(same, fractional); },
+                     {"label 2.5 at node (i1,i2,i3) = (1,0,1)", "not an integer"});
+  // A material where the model has air.
+  std::vector<float> velocities = ramp();
+  velocities[7] = 0;
+  write_file(dir + "/data.bin", native_bytes(velocities));
+  expect_input_error([&] { read_with_labels(same, labels); },
+                     {"material 1 at node (i1,i2,i3) = (1,0,1)", "no positive velocity"});
+}
+
 TEST(Rsf, RejectsKilometresPerSecond) {
   const std::string dir = test_directory();
   std::vector<float> values = ramp();

@@ -341,7 +341,7 @@ Grid bedded(float bed, Index extra) {
 
 TEST(Segmentation, OneNodeBedGoesToTheNeighbourOfCloserVelocity) {
   const Grid grid = bedded(3300, 0);
-  const Segmentation s = segment(grid, {});
+  const Segmentation s = segment(grid, {0.1, 0, -1});
   ASSERT_EQ(s.regions.size(), 2u);
   EXPECT_EQ(s.label[grid.index(2, 2, 4)], s.label[grid.index(2, 2, 11)]);  // 3300 is nearer 4000
   ASSERT_EQ(s.thin_transfers.size(), 1u);
@@ -352,9 +352,10 @@ TEST(Segmentation, OneNodeBedGoesToTheNeighbourOfCloserVelocity) {
   EXPECT_DOUBLE_EQ(t.volume, 100.0 * 100.0 * 10.0);  // the node cells clipped to the box
   EXPECT_FLOAT_EQ(t.from_velocity, 3300.0f);
 
-  // 0 keeps the bed; a bed two nodes thick is not thin at one spacing, but is at 25 m.
+  // 0 (the default) keeps the bed; a bed two nodes thick is not thin at one spacing, but is
+  // at 25 m.
   EXPECT_EQ(segment(grid, {0.1, 0, 0}).regions.size(), 3u);
-  EXPECT_EQ(segment(bedded(3300, 1), {}).regions.size(), 3u);
+  EXPECT_EQ(segment(bedded(3300, 1), {0.1, 0, -1}).regions.size(), 3u);
   const Grid thick = bedded(3300, 1);
   const Segmentation at25 = segment(thick, {0.1, 0, 25});
   ASSERT_EQ(at25.regions.size(), 2u);
@@ -369,7 +370,7 @@ TEST(Segmentation, ThinPartsNeverGoToAirAndKeepTheirRegionWhereOnlyAirIsBeside) 
     if (iz == 2) return 2500.0f;
     return iz >= 6 ? 3000.0f : 0.0f;
   });
-  const Segmentation s = segment(grid, {});
+  const Segmentation s = segment(grid, {0.1, 0, -1});
   ASSERT_EQ(s.regions.size(), 2u);
   EXPECT_NE(s.label[grid.index(2, 2, 2)], kAir);
   EXPECT_TRUE(s.thin_transfers.empty());

@@ -70,7 +70,7 @@ seistet::Grid load_model(const std::string& spec, const std::string& labels) {
 struct MeshCommand {
   seistet::mpi::MeshJob job;
   std::string min_region = "auto";
-  std::string min_thickness = "auto";
+  std::string min_thickness = "0";
   std::string labels;  ///< a label volume on the model's grid (--labels)
   std::string blocks = "auto";
   std::string formats = "h5";
@@ -91,7 +91,9 @@ void finish_options(MeshCommand& cmd) {
                                 cmd.min_region + ")");
     }
   }
-  if (cmd.min_thickness != "auto") {
+  if (cmd.min_thickness == "auto") {
+    options.segmentation.min_thickness = -1;  // one grid spacing along each axis
+  } else {
     try {
       std::size_t used = 0;
       const double v = std::stod(cmd.min_thickness, &used);
@@ -176,7 +178,8 @@ int main(int argc, char** argv) {
       ->add_option("--min-thickness", mesh.min_thickness,
                    "Region parts at most this thick (m) along a grid axis go to the neighbour "
                    "across the nearer interface; auto = one grid spacing along each axis (the "
-                   "one-node parts), 0 keeps everything; the report lists the volume moved")
+                   "one-node parts: pinch-out tips, one-node beds), 0 keeps everything; the "
+                   "report lists the volume moved")
       ->capture_default_str();
   mesh_cmd
       ->add_option("--blocks", mesh.blocks,

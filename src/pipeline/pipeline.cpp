@@ -127,6 +127,7 @@ PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, S
 
   log.begin("segmentation");
   interfaces::SegmentationOptions seg_options = options.segmentation;
+  seg_options.threads = options.threads;
   if (seg_options.min_region_volume < 0) {
     // A given material volume is the user's regions: none is merged away unless asked.
     seg_options.min_region_volume = grid.material.empty() ? std::pow(size.min_size(), 3.0) : 0;
