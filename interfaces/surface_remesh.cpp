@@ -1268,7 +1268,7 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     std::sort(list.begin(), list.end());
     list.erase(std::unique(list.begin(), list.end()), list.end());
   }
-  // Where fine vertices are frozen (see repair_crossings); the generation of each patch's set.
+  // Where fine vertices are frozen (see freeze_around); the generation of each patch's set.
   std::vector<std::uint8_t> frozen(fine.vertex_count(), 0);
   std::vector<std::uint32_t> generation(patches.size(), 0);
   std::vector<std::uint32_t> vertex_patch(fine.vertex_count(), kNoFineVertex);  // inner vertices
