@@ -333,6 +333,94 @@ std::vector<ThinTransfer> thin_transfers(const Grid& grid,
   return out;
 }
 
+// ---- Point contacts ------------------------------------------------------------------------
+
+/// Two regions that touch through a single grid face, with no other face between them nearby
+/// (a layer thinning out between them leaves such a node pair), would give a patch smaller
+/// than a grid cell, bounded by a closed curve of a few vertices: the tets there are slivers.
+/// The node of such a contact whose neighbours hold a third region most often goes to that
+/// region (ties: the lower id); computed from the labels before, so the scan order does not
+/// matter. Returns the number of relabelled nodes.
+std::size_t remove_point_contacts(const Grid& grid, std::vector<std::int32_t>& label) {
+  const Index n[3] = {grid.nz, grid.nx, grid.ny};
+  const Index stride[3] = {1, grid.nz, grid.nz * grid.nx};
+  const auto node_at = [&](const std::array<Index, 3>& c) {
+    return static_cast<std::size_t>(c[0] + grid.nz * (c[1] + grid.nx * c[2]));
+  };
+  const auto inside = [&](const std::array<Index, 3>& c) {
+    return c[0] >= 0 && c[1] >= 0 && c[2] >= 0 && c[0] < n[0] && c[1] < n[1] && c[2] < n[2];
+  };
+  // True when some other face between labels a and b lies within one node of node p.
+  const auto other_contact_near = [&](const std::array<Index, 3>& p, std::int32_t a,
+                                      std::int32_t b, std::size_t skip_from, std::size_t skip_to) {
+    for (Index dy = -1; dy <= 1; ++dy) {
+      for (Index dx = -1; dx <= 1; ++dx) {
+        for (Index dz = -1; dz <= 1; ++dz) {
+          const std::array<Index, 3> q{p[0] + dz, p[1] + dx, p[2] + dy};
+          if (!inside(q)) continue;
+          const std::size_t i = node_at(q);
+          if (label[i] != a && label[i] != b) continue;
+          const std::int32_t other = label[i] == a ? b : a;
+          for (int axis = 0; axis < 3; ++axis) {
+            for (const Index step : {Index{-1}, Index{1}}) {
+              std::array<Index, 3> r = q;
+              r[axis] += step;
+              if (!inside(r)) continue;
+              const std::size_t j = node_at(r);
+              if (label[j] != other) continue;
+              if ((i == skip_from && j == skip_to) || (i == skip_to && j == skip_from)) continue;
+              return true;
+            }
+          }
+        }
+      }
+    }
+    return false;
+  };
+  std::vector<std::pair<std::size_t, std::int32_t>> moves;
+  std::size_t i = 0;
+  for (Index iy = 0; iy < grid.ny; ++iy) {
+    for (Index ix = 0; ix < grid.nx; ++ix) {
+      for (Index iz = 0; iz < grid.nz; ++iz, ++i) {
+        const std::int32_t a = label[i];
+        if (a == kAir) continue;
+        const std::array<Index, 3> p{iz, ix, iy};
+        for (int axis = 0; axis < 3; ++axis) {
+          if (p[axis] + 1 >= n[axis]) continue;
+          const std::size_t j = i + static_cast<std::size_t>(stride[axis]);
+          const std::int32_t b = label[j];
+          if (b == kAir || b == a) continue;
+          std::array<Index, 3> q = p;
+          q[axis] += 1;
+          if (other_contact_near(p, a, b, i, j) || other_contact_near(q, a, b, i, j)) continue;
+          // Which of the two nodes to move, and where: the most common third label beside it.
+          std::int32_t best_label = kAir;
+          int best_count = 0;
+          std::size_t best_node = i;
+          for (const auto& [node, c] : {std::make_pair(i, p), std::make_pair(j, q)}) {
+            std::map<std::int32_t, int> count;
+            for (int k = 0; k < 3; ++k) {
+              for (const Index step : {Index{-1}, Index{1}}) {
+                std::array<Index, 3> r = c;
+                r[k] += step;
+                if (!inside(r)) continue;
+                const std::int32_t l = label[node_at(r)];
+                if (l != kAir && l != a && l != b) ++count[l];
+              }
+            }
+            for (const auto& [l, k] : count) {
+              if (k > best_count) best_count = k, best_label = l, best_node = node;
+            }
+          }
+          if (best_label != kAir) moves.emplace_back(best_node, best_label);
+        }
+      }
+    }
+  }
+  for (const auto& [node, to] : moves) label[node] = to;
+  return moves.size();
+}
+
 // ---- Small-region merging ----------------------------------------------------------------
 
 struct SharedFaces {
@@ -863,6 +951,7 @@ Segmentation segment(const Grid& grid, const SegmentationOptions& options) {
   if (options.min_region_volume > 0) {
     merge_small_regions(grid, region_count, options.min_region_volume, result.label);
   }
+  remove_point_contacts(grid, result.label);
   make_manifold(grid, result.label);
   result.regions = recompute_regions(grid, result.label);
   if (!moved.empty()) result.thin_transfers = thin_transfers(grid, moved, after_thin, result.label);

@@ -364,6 +364,27 @@ TEST(Segmentation, OneNodeBedGoesToTheNeighbourOfCloserVelocity) {
   EXPECT_EQ(at25.label[thick.index(1, 1, 5)], at25.label[thick.index(1, 1, 11)]);
 }
 
+TEST(Segmentation, PointContactThroughALayerGoesToTheLayer) {
+  // 2000 below iz = 4, 4000 from iz = 6, a 3000 layer at iz = 4, 5 with a hole at (3, 3): 2000
+  // at iz = 4 and 4000 at iz = 5 there, so the outer regions touch through that one grid face.
+  const Grid grid = make_grid(7, 7, 10, 1, 1, 1, [](Index ix, Index iy, Index iz) {
+    if (ix == 3 && iy == 3 && iz == 4) return 2000.0f;
+    if (ix == 3 && iy == 3 && iz == 5) return 4000.0f;
+    return iz < 4 ? 2000.0f : iz < 6 ? 3000.0f : 4000.0f;
+  });
+  const Segmentation s = segment(grid, {0.1, 0, 0});
+  ASSERT_EQ(s.regions.size(), 3u);
+  const std::int32_t below = s.label[grid.index(0, 0, 0)], above = s.label[grid.index(0, 0, 9)];
+  for (std::size_t i = 0; i < s.label.size(); ++i) {
+    const auto [ix, iy, iz] = grid.node_of(i);
+    if (iz + 1 < grid.nz && s.label[i] == below) {
+      EXPECT_NE(s.label[grid.index(ix, iy, iz + 1)], above) << "contact left at " << i;
+    }
+  }
+  const std::int32_t layer = s.label[grid.index(0, 0, 4)];
+  EXPECT_TRUE(s.label[grid.index(3, 3, 4)] == layer || s.label[grid.index(3, 3, 5)] == layer);
+}
+
 TEST(Segmentation, ThinPartsNeverGoToAirAndKeepTheirRegionWhereOnlyAirIsBeside) {
   // Rock at iz >= 6 under air; a one-node crust at iz = 2 with air on both sides.
   const Grid grid = make_grid(5, 5, 10, 1, 1, 1, [](Index, Index, Index iz) {
