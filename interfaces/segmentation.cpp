@@ -158,7 +158,6 @@ std::int32_t label_components(const Grid& grid, double jump, std::vector<std::in
   return count;
 }
 
-
 // ---- Thin parts ----------------------------------------------------------------------------
 
 /// A run of one region's nodes along a grid axis: nodes first + i * stride for i in [i0, i1] of
@@ -189,8 +188,9 @@ void find_thin_runs(const Grid& grid, const std::vector<std::int32_t>& label, in
       for (Index iz = 0; iz < grid.nz; ++iz, ++i) {
         const Index c[3] = {iz, ix, iy};
         const Index along = c[axis];
-        const Index line = axis == 0 ? ix + grid.nx * iy : axis == 1 ? iz + grid.nz * iy
-                                                                     : iz + grid.nz * ix;
+        const Index line = axis == 0   ? ix + grid.nx * iy
+                           : axis == 1 ? iz + grid.nz * iy
+                                       : iz + grid.nz * ix;
         Index& s = start[static_cast<std::size_t>(line)];
         const bool ends = along + 1 == n[axis] || label[i + stride[axis]] != label[i];
         if (along == 0) s = 0;
@@ -218,8 +218,7 @@ std::vector<std::pair<std::size_t, std::int32_t>> remove_thin_parts(
   std::vector<ThinRun> by_axis[3];
   run_parallel(std::vector<std::size_t>{0, 1, 2}, threads, [&](std::size_t axis) {
     find_thin_runs(grid, label, static_cast<int>(axis),
-                   min_thickness < 0 ? spacing[axis] : min_thickness,
-                   by_axis[axis]);
+                   min_thickness < 0 ? spacing[axis] : min_thickness, by_axis[axis]);
   });
   std::vector<ThinRun> runs;  // in axis order, whatever the threads did
   for (const auto& r : by_axis) runs.insert(runs.end(), r.begin(), r.end());
@@ -260,32 +259,28 @@ std::vector<std::pair<std::size_t, std::int32_t>> remove_thin_parts(
         } else {
           const double gap_before = std::abs(double(v[node]) - v[before]);
           const double gap_after = std::abs(double(v[node]) - v[after]);
-          to_before = gap_before != gap_after ? gap_before < gap_after
-                                              : label[before] < label[after];
+          to_before =
+              gap_before != gap_after ? gap_before < gap_after : label[before] < label[after];
         }
       }
       e = {r.thickness, label[to_before ? before : after]};
     }
   }
+  // Each exit was decided from the labels before: relabelling as we go changes none of them.
   std::vector<std::pair<std::size_t, std::int32_t>> moved;
   for (std::size_t k = 0; k < thin.size(); ++k) {
-    if (exit[k].to != kAir && exit[k].to != label[thin[k]]) moved.emplace_back(thin[k], label[thin[k]]);
-  }
-  for (std::size_t k = 0, m = 0; k < thin.size(); ++k) {
-    if (m < moved.size() && moved[m].first == thin[k]) {
-      label[thin[k]] = exit[k].to;
-      ++m;
-    }
+    if (exit[k].to == kAir || exit[k].to == label[thin[k]]) continue;
+    moved.emplace_back(thin[k], label[thin[k]]);
+    label[thin[k]] = exit[k].to;
   }
   return moved;
 }
 
 /// The thin-part transfers in final ids. `kept` are the labels right after the removal; the
 /// giving region is the final label most of the giver's remaining nodes carry.
-std::vector<ThinTransfer> thin_transfers(const Grid& grid,
-                                         const std::vector<std::pair<std::size_t, std::int32_t>>& moved,
-                                         const std::vector<std::int32_t>& kept,
-                                         const std::vector<std::int32_t>& final_label) {
+std::vector<ThinTransfer> thin_transfers(
+    const Grid& grid, const std::vector<std::pair<std::size_t, std::int32_t>>& moved,
+    const std::vector<std::int32_t>& kept, const std::vector<std::int32_t>& final_label) {
   std::vector<std::uint8_t> is_giver;
   for (const auto& m : moved) {
     if (static_cast<std::size_t>(m.second) >= is_giver.size()) is_giver.resize(m.second + 1, 0);
@@ -340,8 +335,8 @@ std::vector<ThinTransfer> thin_transfers(const Grid& grid,
 /// than a grid cell, bounded by a closed curve of a few vertices: the tets there are slivers.
 /// The node of such a contact whose neighbours hold a third region most often goes to that
 /// region (ties: the lower id); computed from the labels before, so the scan order does not
-/// matter. Returns the number of relabelled nodes.
-std::size_t remove_point_contacts(const Grid& grid, std::vector<std::int32_t>& label) {
+/// matter.
+void remove_point_contacts(const Grid& grid, std::vector<std::int32_t>& label) {
   const Index n[3] = {grid.nz, grid.nx, grid.ny};
   const Index stride[3] = {1, grid.nz, grid.nz * grid.nx};
   const auto node_at = [&](const std::array<Index, 3>& c) {
@@ -351,8 +346,8 @@ std::size_t remove_point_contacts(const Grid& grid, std::vector<std::int32_t>& l
     return c[0] >= 0 && c[1] >= 0 && c[2] >= 0 && c[0] < n[0] && c[1] < n[1] && c[2] < n[2];
   };
   // True when some other face between labels a and b lies within one node of node p.
-  const auto other_contact_near = [&](const std::array<Index, 3>& p, std::int32_t a,
-                                      std::int32_t b, std::size_t skip_from, std::size_t skip_to) {
+  const auto other_contact_near = [&](const std::array<Index, 3>& p, std::int32_t a, std::int32_t b,
+                                      std::size_t skip_from, std::size_t skip_to) {
     for (Index dy = -1; dy <= 1; ++dy) {
       for (Index dx = -1; dx <= 1; ++dx) {
         for (Index dz = -1; dz <= 1; ++dz) {
@@ -418,7 +413,6 @@ std::size_t remove_point_contacts(const Grid& grid, std::vector<std::int32_t>& l
     }
   }
   for (const auto& [node, to] : moves) label[node] = to;
-  return moves.size();
 }
 
 // ---- Small-region merging ----------------------------------------------------------------

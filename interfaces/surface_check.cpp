@@ -63,9 +63,9 @@ bool triangles_intersect(const SurfaceComplex& c, std::uint32_t s, std::uint32_t
 
 }  // namespace
 
-std::vector<TriangleIntersection> find_self_intersections(
-    const SurfaceComplex& complex, std::size_t max_pairs,
-    const std::vector<std::uint32_t>* among) {
+std::vector<TriangleIntersection> find_self_intersections(const SurfaceComplex& complex,
+                                                          std::size_t max_pairs,
+                                                          const std::vector<std::uint32_t>* among) {
   std::vector<Box> boxes;
   boxes.reserve(among ? among->size() : complex.triangle_count());
   const auto count = static_cast<std::uint32_t>(among ? among->size() : complex.triangle_count());

@@ -67,7 +67,6 @@ auto by_y_slab(std::int64_t ny, int threads, Slab slab) {
   return results;
 }
 
-
 /// Smoothing within the cells can fold triangles across each other where sheets meet at a
 /// feature curve. With every vertex at the centre of its (box-clipped) cell the complex is a set
 /// of faces of a rectilinear grid, which cannot cross; so a vertex of a crossing triangle goes

@@ -779,7 +779,7 @@ struct WholeComplex {
   const SizeField& size;
   const RemeshOptions& options;
   const std::vector<std::uint8_t>& keep;
-  const std::vector<std::uint8_t>& frozen;      ///< per fine vertex
+  const std::vector<std::uint8_t>& frozen;       ///< per fine vertex
   const std::vector<std::uint32_t>& generation;  ///< per patch
   const std::vector<std::pair<std::uint32_t, std::uint32_t>>& vertex_curves;
   std::array<double, 3> box_extent;
@@ -1017,8 +1017,9 @@ std::vector<TriangleIntersection> find_flat_shells(const SurfaceComplex& c) {
 /// Returns false when nothing new could be frozen.
 bool freeze_around(const SurfaceComplex& sized, const std::vector<TriangleIntersection>& crossings,
                    const SurfaceComplex& fine, const CurveNetwork& network, int repair_round,
-                   const std::vector<std::uint32_t>& vertex_patch, std::vector<std::uint8_t>& frozen,
-                   std::vector<std::uint32_t>& newly_kept, std::vector<char>& dirty) {
+                   const std::vector<std::uint32_t>& vertex_patch,
+                   std::vector<std::uint8_t>& frozen, std::vector<std::uint32_t>& newly_kept,
+                   std::vector<char>& dirty) {
   using Box = CGAL::Box_intersection_d::Box_with_info_d<double, 3, std::uint32_t>;
   std::vector<Box> zones;
   zones.reserve(crossings.size());
@@ -1031,9 +1032,9 @@ bool freeze_around(const SurfaceComplex& sized, const std::vector<TriangleInters
       for (int k = 0; k < 3; ++k) {
         const double* a = &sized.points[3 * sized.triangles[3 * t + k]];
         const double* b = &sized.points[3 * sized.triangles[3 * t + (k + 1) % 3]];
-        longest = std::max(longest, std::sqrt((a[0] - b[0]) * (a[0] - b[0]) +
-                                              (a[1] - b[1]) * (a[1] - b[1]) +
-                                              (a[2] - b[2]) * (a[2] - b[2])));
+        longest = std::max(longest,
+                           std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
+                                     (a[2] - b[2]) * (a[2] - b[2])));
         for (int j = 0; j < 3; ++j) lo[j] = std::min(lo[j], a[j]), hi[j] = std::max(hi[j], a[j]);
       }
     }
@@ -1099,8 +1100,8 @@ PatchResult remesh_patch(const PatchTask& task, PatchSnapshots* snapshots) {
   const auto start = std::chrono::steady_clock::now();
   const auto vertex_curves = curves_by_vertex(task.network);
   const SizeSampler size{task.size, task.size ? nullptr : &task.size_window};
-  const SharedInput in{task.fine,   task.network,  size,           task.options,
-                       task.keep,   task.frozen,   vertex_curves, task.box_extent};
+  const SharedInput in{task.fine, task.network, size,          task.options,
+                       task.keep, task.frozen,  vertex_curves, task.box_extent};
   std::vector<std::uint32_t> triangles(task.fine.triangle_count());
   std::iota(triangles.begin(), triangles.end(), 0u);
   const std::shared_ptr<const Mesh> snapshot =
@@ -1118,8 +1119,8 @@ PatchResult remesh_patch(const PatchTask& task, PatchSnapshots* snapshots) {
     for (std::size_t v = 0; v < all_frozen.size(); ++v) {
       if (task.network.on_curve[v]) all_frozen[v] = task.frozen[v];
     }
-    const SharedInput fallback{task.fine, task.network,  size,          task.options,
-                               task.keep, all_frozen,    vertex_curves, task.box_extent};
+    const SharedInput fallback{task.fine, task.network, size,          task.options,
+                               task.keep, all_frozen,   vertex_curves, task.box_extent};
     result = PatchRemesher(fallback, task.sides, triangles, nullptr).run(nullptr);
   }
   if (made) snapshots->store().put({task.patch, task.generation}, std::move(made));
@@ -1190,14 +1191,12 @@ PatchTask decode_patch_task(ByteReader& in) {
   task.options = in.get<RemeshOptions>();
   task.size_window = decode_model_window(in);
   const auto below = [&](std::uint32_t v) { return v < vertices; };
-  bool consistent =
-      task.fine.points.size() % 3 == 0 && task.fine.triangles.size() % 3 == 0 &&
-      task.network.on_curve.size() == vertices && task.keep.size() == vertices &&
-      task.frozen.size() == vertices &&
-      task.fine_vertex.size() == vertices &&
-      std::adjacent_find(task.fine_vertex.begin(), task.fine_vertex.end(),
-                         std::greater_equal<>()) == task.fine_vertex.end() &&
-      std::all_of(task.fine.triangles.begin(), task.fine.triangles.end(), below);
+  bool consistent = task.fine.points.size() % 3 == 0 && task.fine.triangles.size() % 3 == 0 &&
+                    task.network.on_curve.size() == vertices && task.keep.size() == vertices &&
+                    task.frozen.size() == vertices && task.fine_vertex.size() == vertices &&
+                    std::adjacent_find(task.fine_vertex.begin(), task.fine_vertex.end(),
+                                       std::greater_equal<>()) == task.fine_vertex.end() &&
+                    std::all_of(task.fine.triangles.begin(), task.fine.triangles.end(), below);
   for (const auto& chain : task.network.curves) {
     consistent = consistent && chain.size() >= 2 && std::all_of(chain.begin(), chain.end(), below);
   }
@@ -1353,11 +1352,10 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     for (std::uint32_t u : newly_kept) keep[u] = 1;
     std::sort(newly_kept.begin(), newly_kept.end());
     for (std::size_t p = 0; p < patches.size(); ++p) {
-      const bool touched =
-          std::any_of(patch_curve_vertices[p].begin(), patch_curve_vertices[p].end(),
-                      [&](std::uint32_t v) {
-                        return std::binary_search(newly_kept.begin(), newly_kept.end(), v);
-                      });
+      const bool touched = std::any_of(
+          patch_curve_vertices[p].begin(), patch_curve_vertices[p].end(), [&](std::uint32_t v) {
+            return std::binary_search(newly_kept.begin(), newly_kept.end(), v);
+          });
       // Frozen vertices change the rounds before the curves: older snapshots no longer apply.
       if (repairing && (touched || dirty[p])) ++generation[p];
       dirty[p] = dirty[p] || touched;
@@ -1367,7 +1365,8 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     }
   }
   std::size_t kept_count = 0;
-  for (std::uint32_t v = 0; v < fine.vertex_count(); ++v) kept_count += keep[v] && network.on_curve[v];
+  for (std::uint32_t v = 0; v < fine.vertex_count(); ++v)
+    kept_count += keep[v] && network.on_curve[v];
 
   if (stats) {
     stats->repair_rounds = repair_round;

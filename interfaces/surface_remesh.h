@@ -149,12 +149,13 @@ using PatchRunner = std::function<std::vector<PatchResult>(const PatchRound& rou
 /// First every feature curve is resampled once (resample_curves) and each patch collapses its
 /// curve vertices onto the kept ones, so neighbouring patches share the sized curves exactly;
 /// a curve vertex that some patch cannot remove safely is kept everywhere and the patches that
-/// hold it are redone in another round (from their snapshots). Then, with the curves fixed: edge split and collapse to the target length, valence
-/// flips, and the seismic paper's truss relaxation (each edge a spring with rest length h at its
-/// midpoint) with vertices projected back onto the fine patch. Sized vertices are numbered
-/// canonically: kept curve vertices by fine index, then each patch's vertices in patch order.
-/// Each round's patches run on `runner`, by default on options.threads threads; the result does
-/// not depend on it. Throws MeshingError when a patch cannot be built (non-manifold input).
+/// hold it are redone in another round (from their snapshots). Then, with the curves fixed: edge
+/// split and collapse to the target length, valence flips, and the seismic paper's truss relaxation
+/// (each edge a spring with rest length h at its midpoint) with vertices projected back onto the
+/// fine patch. Sized vertices are numbered canonically: kept curve vertices by fine index, then
+/// each patch's vertices in patch order. Each round's patches run on `runner`, by default on
+/// options.threads threads; the result does not depend on it. Throws MeshingError when a patch
+/// cannot be built (non-manifold input).
 SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& network,
                               const SizeField& size, const RemeshOptions& options,
                               RemeshStats* stats = nullptr, const PatchRunner& runner = {});

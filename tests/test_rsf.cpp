@@ -467,12 +467,15 @@ TEST(Rsf, LabelsMakeAirAndMustMatchTheGrid) {
   EXPECT_EQ(grid.material[6], 0);
   EXPECT_FALSE(Grid::is_air(grid.velocity[6]));
 
-  expect_input_error([&] { read_with_labels("n1=2 n2=3 n3=5 d1=1 d2=1 d3=1 in=labels.bin\n",
-                                            std::vector<float>(30, 1.0f)); },
-                     {"labels.rsf", "n3=5", "n3=4"});
-  expect_input_error([&] { read_with_labels("n1=2 n2=3 n3=4 d1=1 d2=2 d3=1 in=labels.bin\n",
-                                            labels); },
-                     {"labels.rsf", "d2/o2"});
+  expect_input_error(
+      [&] {
+        read_with_labels("n1=2 n2=3 n3=5 d1=1 d2=1 d3=1 in=labels.bin\n",
+                         std::vector<float>(30, 1.0f));
+      },
+      {"labels.rsf", "n3=5", "n3=4"});
+  expect_input_error(
+      [&] { read_with_labels("n1=2 n2=3 n3=4 d1=1 d2=2 d3=1 in=labels.bin\n", labels); },
+      {"labels.rsf", "d2/o2"});
   std::vector<float> fractional = labels;
   fractional[7] = 2.5f;
   expect_input_error([&] { read_with_labels(same, fractional); },

@@ -76,35 +76,28 @@ struct MeshCommand {
   std::string formats = "h5";
 };
 
+/// `text` as a finite number >= 0, else InputError "OPTION must be 'auto' or WHAT (got TEXT)".
+double non_negative(const std::string& text, const std::string& option, const std::string& what) {
+  try {
+    std::size_t used = 0;
+    const double v = std::stod(text, &used);
+    if (used == text.size() && v >= 0 && std::isfinite(v)) return v;
+  } catch (const std::logic_error&) {
+  }
+  throw seistet::InputError(option + " must be 'auto' or " + what + " (got " + text + ")");
+}
+
 /// The options CLI11 cannot check on its own, turned into the job.
 void finish_options(MeshCommand& cmd) {
   auto& options = cmd.job.options;
   if (cmd.min_region != "auto") {
-    try {
-      std::size_t used = 0;
-      const double v = std::stod(cmd.min_region, &used);
-      if (used != cmd.min_region.size() || !(v >= 0) || !std::isfinite(v))
-        throw std::invalid_argument("");
-      options.segmentation.min_region_volume = v;
-    } catch (const std::logic_error&) {
-      throw seistet::InputError("--min-region must be 'auto' or a volume >= 0 in m^3 (got " +
-                                cmd.min_region + ")");
-    }
+    options.segmentation.min_region_volume =
+        non_negative(cmd.min_region, "--min-region", "a volume >= 0 in m^3");
   }
-  if (cmd.min_thickness == "auto") {
-    options.segmentation.min_thickness = -1;  // one grid spacing along each axis
-  } else {
-    try {
-      std::size_t used = 0;
-      const double v = std::stod(cmd.min_thickness, &used);
-      if (used != cmd.min_thickness.size() || !(v >= 0) || !std::isfinite(v))
-        throw std::invalid_argument("");
-      options.segmentation.min_thickness = v;
-    } catch (const std::logic_error&) {
-      throw seistet::InputError(
-          "--min-thickness must be 'auto' or a length >= 0 in m (got " + cmd.min_thickness + ")");
-    }
-  }
+  options.segmentation.min_thickness =
+      cmd.min_thickness == "auto"
+          ? -1  // one grid spacing along each axis
+          : non_negative(cmd.min_thickness, "--min-thickness", "a length >= 0 in m");
   if (cmd.blocks != "auto") {
     std::array<int, 3> counts{0, 0, 0};
     char tail = 0;

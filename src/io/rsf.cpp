@@ -528,7 +528,8 @@ Grid read_rsf(const std::string& header_path, std::vector<std::string>* warnings
 
 void read_labels(const std::string& header_path, Grid& grid, std::vector<std::string>* warnings) {
   const Grid labels = read_rsf(header_path, warnings, RsfContent::kLabels);
-  const std::int64_t n[3] = {labels.nz, labels.nx, labels.ny}, want[3] = {grid.nz, grid.nx, grid.ny};
+  const std::int64_t n[3] = {labels.nz, labels.nx, labels.ny},
+                     want[3] = {grid.nz, grid.nx, grid.ny};
   const double d[3] = {labels.dz, labels.dx, labels.dy}, want_d[3] = {grid.dz, grid.dx, grid.dy};
   const double o[3] = {labels.oz, labels.ox, labels.oy}, want_o[3] = {grid.oz, grid.ox, grid.oy};
   for (int k = 0; k < 3; ++k) {

@@ -4,7 +4,6 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <numeric>
@@ -239,8 +238,8 @@ PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, S
       model.surface.worst_triangle_sides.below, model.surface.worst_triangle_sides.above,
       worst[0] + grid.ox, worst[1] + grid.oy, worst[2] + grid.oz,
       model.surface.triangles_below_20_deg, model.surface.edge_ratio_p50,
-      model.surface.curve_vertices_kept, model.surface.curve_rounds,
-      model.surface.frozen_vertices, model.surface.repair_rounds));
+      model.surface.curve_vertices_kept, model.surface.curve_rounds, model.surface.frozen_vertices,
+      model.surface.repair_rounds));
   return model;
 }
 
@@ -270,8 +269,6 @@ void summarise(const Grid& grid, const PreparedModel& model,
   result.subdomains = subdomains;
   result.block_cuts = model.blocks.cuts;
   result.thin_transfers = model.seg.thin_transfers;
-  result.domain_volume = 0;
-  for (const auto& region : model.seg.regions) result.domain_volume += region.volume;
   const double origin_of_axis[3] = {grid.ox, grid.oy, grid.oz};
   for (auto& cut : result.block_cuts)
     cut.position += origin_of_axis[cut.axis];  // model coordinates
@@ -367,7 +364,8 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
        o.blocks.counts == std::array<int, 3>{0, 0, 0} ? json("auto") : json(o.blocks.counts)}};
   j["quality"] = json::parse(quality::to_json(r.quality));
   json moved = json::array();
-  double moved_volume = 0;
+  double moved_volume = 0, domain_volume = 0;
+  for (const auto& s : r.regions) domain_volume += s.grid_volume;
   for (const auto& t : r.thin_transfers) {
     moved.push_back({{"from_region", t.from >= 0 ? json(t.from) : json(nullptr)},
                      {"to_region", t.to},
@@ -378,7 +376,7 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
   }
   j["thin_parts"] = {{"moved", moved},
                      {"moved_volume_m3", moved_volume},
-                     {"moved_fraction", r.domain_volume > 0 ? moved_volume / r.domain_volume : 0.0}};
+                     {"moved_fraction", domain_volume > 0 ? moved_volume / domain_volume : 0.0}};
   j["surfaces"] = {{"fine_triangles", r.fine_triangles},
                    {"sized_triangles", r.sized_triangles},
                    {"patches", r.surface.patches},

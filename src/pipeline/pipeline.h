@@ -79,7 +79,6 @@ struct MeshResult {
   std::vector<RankSummary> ranks;            ///< filled by the MPI driver
   std::vector<interfaces::BlockCut> block_cuts;  ///< positions in model coordinates
   std::vector<interfaces::ThinTransfer> thin_transfers;  ///< by --min-thickness
-  double domain_volume = 0;                              ///< of the grid nodes' cells, m^3
   std::size_t fine_triangles = 0, sized_triangles = 0;
   /// Tets holding, strictly inside, grid nodes of another region farther than one grid spacing
   /// from the discontinuity, and such nodes (checked only with `check`; -1 otherwise).
