@@ -42,18 +42,18 @@ def main():
     args = parser.parse_args()
     os.makedirs(args.workdir, exist_ok=True)
     models = [m.rsplit(":", 1) for m in args.models.split(",")]
-    runs = {(m, side): [] for m, _ in models for side in "ab"}
+    runs = {(m, f, side): [] for m, f in models for side in "ab"}
     for _ in range(args.repeats):
         for spec, fmax in models:
             for side, binary in (("a", args.a), ("b", args.b)):
                 name = os.path.basename(spec).replace(":", "-") + f"-{fmax}-{side}"
-                runs[(spec, side)].append(
+                runs[(spec, fmax, side)].append(
                     run(binary, spec, fmax, args.threads, os.path.join(args.workdir, name)))
     for spec, fmax in models:
         line = [f"{spec} at {fmax} Hz:"]
         medians = {}
         for side in "ab":
-            rs = runs[(spec, side)]
+            rs = runs[(spec, fmax, side)]
             medians[side] = statistics.median(r["seconds"] for r in rs)
             last = rs[-1]
             if "failed" in last:

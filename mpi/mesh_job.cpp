@@ -150,9 +150,7 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   // ---- volume: every rank, largest subdomains first.
   log.begin("volume");
   std::vector<subdomain::SubdomainResult> results;
-  // The root's children build its own tasks from their view of the prepared model.
-  subdomain::IsolatedMeshers meshers(job.options.volume,
-                                     [&](std::size_t s) { return make_task(grid, model, s); });
+  subdomain::IsolatedMeshers meshers(job.options.volume);
   std::mutex results_mutex;
   const auto store_result = [&](subdomain::SubdomainResult result) {
     std::lock_guard<std::mutex> lock(results_mutex);
@@ -162,7 +160,7 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   tasks.encode = [&](std::size_t s) { return subdomain::encode(make_task(grid, model, s)); };
   tasks.run_local = [&](std::size_t s) {
     inject_failure_if_asked("SEISTET_INJECT_FAILURE", s, me);
-    store_result(meshers.run_local(s, model.blocks.region.at(s)));
+    store_result(meshers.run(make_task(grid, model, s)));
   };
   tasks.run_encoded = [&](const std::vector<std::uint8_t>& task) {
     inject_failure_if_asked("SEISTET_INJECT_FAILURE", subdomain::encoded_task_header(task).first,

@@ -1,20 +1,23 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
-// Running tasks in child processes: TetGen 1.5 keeps process-wide state (concurrent calls in one
+// Running tasks in mesher processes: TetGen 1.5 keeps process-wide state (concurrent calls in one
 // process give different meshes) and crashes instead of throwing on some of its error paths, so
-// TetGen runs in children, one call at a time each; a crash becomes a MeshingError naming the
-// subdomain. Children are kept for the next task: a child forked per task from a process that
-// holds the whole model meshed slower (copy-on-write faults; 3.0 s instead of 2.2 s for the
-// largest seed task at 8 Hz) and took ~0.2 s more to fork and tear down. A child forked after
-// the model was prepared builds the process's own tasks from its copy-on-write view of it (only
-// the index crosses the pipe); tasks from other ranks arrive encoded and pass through as bytes.
+// TetGen runs in processes of its own (the seistet-mesher program), one call at a time each; a
+// crash becomes a MeshingError naming the subdomain. They are started with posix_spawn, not
+// fork: a child forked from a process that already runs threads inherits every lock as it was
+// at the fork, and one held by another thread (an allocator's, as the sanitizer allocator showed
+// in tetgenio's destructor) is never released in the child. A spawned program starts clean. A
+// mesher is kept for the next task; tasks travel as bytes through its standard input, results
+// through its standard output.
 
 #include <fcntl.h>
 #include <signal.h>
+#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <algorithm>
 #include <cerrno>
+#include <climits>
+#include <cstdlib>
 #include <cstring>
 #include <new>
 #include <stdexcept>
@@ -25,11 +28,13 @@
 #include "core/errors.h"
 #include "subdomain/task.h"
 
+extern char** environ;
+
 namespace seistet::subdomain {
 namespace {
 
-/// What a request holds: an encoded task, or the index of a task the child builds itself.
-enum class Request : std::uint8_t { kEncodedTask = 0, kLocalTask = 1 };
+/// What a message to a mesher holds: its options (once, first) or an encoded task.
+enum class Request : std::uint8_t { kOptions = 0, kTask = 1 };
 enum class Outcome : std::uint8_t { kResult = 0, kMeshingError = 1, kInputError = 2 };
 
 bool write_all(int fd, const std::uint8_t* data, std::size_t n) {
@@ -69,28 +74,37 @@ bool receive_message(int fd, std::uint8_t& kind, std::vector<std::uint8_t>& body
   return read_exactly(fd, body.data(), n);
 }
 
-/// The task a request stands for.
-SubdomainTask requested_task(Request kind, const std::vector<std::uint8_t>& body,
-                             const TaskSource& local) {
-  if (kind == Request::kEncodedTask) return decode_task(body);
-  if (kind != Request::kLocalTask) throw std::runtime_error("unknown mesher request");
-  ByteReader r(body);
-  return local(r.get<std::uint64_t>());
+/// The mesher program: SEISTET_MESHER when set, else seistet-mesher beside the running program
+/// (an installed or copied pair), else the one this build made (the tests' programs).
+std::string mesher_program() {
+  if (const char* path = std::getenv("SEISTET_MESHER"); path && *path) return path;
+  char self[PATH_MAX];
+  const ssize_t n = ::readlink("/proc/self/exe", self, sizeof self - 1);
+  if (n > 0) {
+    std::string beside(self, static_cast<std::size_t>(n));
+    beside = beside.substr(0, beside.rfind('/') + 1) + "seistet-mesher";
+    if (::access(beside.c_str(), X_OK) == 0) return beside;
+  }
+  return SEISTET_MESHER_BUILD_PATH;
 }
 
-/// The child: meshes the tasks it is sent until its input closes, answering each with an outcome
-/// byte and the encoded result or the error message. Leaves with _exit, so none of the parent's
-/// exit handlers (MPI, static destructors) run here.
-[[noreturn]] void serve_tasks(int in, int out, const VolumeOptions& options,
-                              const TaskSource& local) {
+}  // namespace
+
+int serve_mesher_requests(int in, int out) {
   std::uint8_t kind = 0;
   std::vector<std::uint8_t> request;
+  if (!receive_message(in, kind, request) || kind != static_cast<std::uint8_t>(Request::kOptions))
+    return 2;
+  ByteReader options_bytes(request);
+  const auto options = options_bytes.get<VolumeOptions>();
   while (receive_message(in, kind, request)) {
     Outcome outcome = Outcome::kResult;
     std::vector<std::uint8_t> reply;
     std::string error;
     try {
-      reply = encode(run_task(requested_task(static_cast<Request>(kind), request, local), options));
+      if (kind != static_cast<std::uint8_t>(Request::kTask))
+        throw std::runtime_error("unknown mesher request");
+      reply = encode(run_task(decode_task(request), options));
     } catch (const InputError& e) {
       outcome = Outcome::kInputError;
       error = e.what();
@@ -104,19 +118,17 @@ SubdomainTask requested_task(Request kind, const std::vector<std::uint8_t>& body
     if (outcome != Outcome::kResult) reply.assign(error.begin(), error.end());
     if (!send_message(out, static_cast<std::uint8_t>(outcome), reply)) break;
   }
-  ::_exit(0);
+  return 0;
 }
-
-}  // namespace
 
 struct IsolatedMeshers::Child {
   pid_t pid = -1;
   int to_child = -1, from_child = -1;
 };
 
-IsolatedMeshers::IsolatedMeshers(const VolumeOptions& options, TaskSource local_tasks)
-    : options_(options), local_tasks_(std::move(local_tasks)) {
-  // A child that died must not kill the parent when it writes the next task.
+IsolatedMeshers::IsolatedMeshers(const VolumeOptions& options)
+    : options_(options), program_(mesher_program()) {
+  // A mesher that died must not kill the parent when it writes the next task.
   ::signal(SIGPIPE, SIG_IGN);
 }
 
@@ -125,7 +137,7 @@ IsolatedMeshers::~IsolatedMeshers() {
 }
 
 void IsolatedMeshers::stop(Child& child, int* status) {
-  ::close(child.to_child);  // end of input: the child leaves
+  ::close(child.to_child);  // end of input: the mesher leaves
   ::close(child.from_child);
   int ignored = 0;
   while (::waitpid(child.pid, status ? status : &ignored, 0) < 0 && errno == EINTR) {
@@ -133,58 +145,56 @@ void IsolatedMeshers::stop(Child& child, int* status) {
 }
 
 IsolatedMeshers::Child IsolatedMeshers::start_child() {
+  // Close-on-exec, so that no other mesher inherits these ends (it would keep this one from
+  // seeing the end of its input).
   int down[2], up[2];
-  if (::pipe(down) != 0) throw MeshingError("cannot start a mesher process: pipe failed");
-  if (::pipe(up) != 0) {
+  if (::pipe2(down, O_CLOEXEC) != 0) throw MeshingError("cannot start a mesher process: pipe");
+  if (::pipe2(up, O_CLOEXEC) != 0) {
     ::close(down[0]);
     ::close(down[1]);
-    throw MeshingError("cannot start a mesher process: pipe failed");
+    throw MeshingError("cannot start a mesher process: pipe");
   }
-  const pid_t pid = ::fork();
-  if (pid < 0) {
-    for (int fd : {down[0], down[1], up[0], up[1]}) ::close(fd);
-    throw MeshingError(std::string("cannot start a mesher process: ") + std::strerror(errno));
-  }
-  if (pid == 0) {
-    // Hold no inherited descriptor but the two pipe ends: other children's pipes would keep
-    // them from seeing the end of their input, and MPI's sockets or the forwarded stdout and
-    // stderr would keep mpirun waiting for a child that outlives an aborted rank (it then ends
-    // after its task, when the reply finds the pipe closed). Errors travel in the reply.
-    const int in = down[0], out = up[1];
-    const int null = ::open("/dev/null", O_RDWR);
-    for (const int fd : {0, 1, 2}) ::dup2(null, fd);
-    const int low = std::min(in, out), high = std::max(in, out);
-    ::close_range(3, low - 1, 0);
-    ::close_range(low + 1, high - 1, 0);
-    ::close_range(high + 1, ~0U, 0);
-    serve_tasks(in, out, options_, local_tasks_);
-  }
+  // The mesher holds its two pipe ends as standard input and output, /dev/null as standard
+  // error and nothing else: MPI's sockets or the forwarded stdout and stderr would keep mpirun
+  // waiting for a mesher that outlives an aborted rank (it ends after its task, when the reply
+  // finds the pipe closed). Errors travel in the reply.
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_adddup2(&actions, down[0], 0);
+  posix_spawn_file_actions_adddup2(&actions, up[1], 1);
+  posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addclosefrom_np(&actions, 3);
+  char* argv[] = {program_.data(), nullptr};
+  pid_t pid = -1;
+  const int failed = ::posix_spawn(&pid, program_.c_str(), &actions, nullptr, argv, environ);
+  posix_spawn_file_actions_destroy(&actions);
   ::close(down[0]);
   ::close(up[1]);
-  // Results, and tasks from other ranks (with their model window), carry tens of MB: a 1 MiB
-  // pipe takes them in far fewer switches.
+  if (failed != 0) {
+    ::close(down[1]);
+    ::close(up[0]);
+    throw MeshingError("cannot start the mesher program " + program_ + ": " +
+                       std::strerror(failed));
+  }
+  // Results, and tasks with their model window, carry tens of MB: a 1 MiB pipe takes them in
+  // far fewer switches.
   for (const int fd : {down[1], up[0]}) ::fcntl(fd, F_SETPIPE_SZ, 1 << 20);
-  return Child{pid, down[1], up[0]};
+  Child child{pid, down[1], up[0]};
+  ByteWriter options;
+  options.put(options_);
+  if (!send_message(child.to_child, static_cast<std::uint8_t>(Request::kOptions), options.take())) {
+    int status = 0;
+    stop(child, &status);
+    throw MeshingError("the mesher program " + program_ + " did not start (exit status " +
+                       std::to_string(status) + ")");
+  }
+  return child;
 }
 
 SubdomainResult IsolatedMeshers::run_encoded(const std::vector<std::uint8_t>& task) {
   const auto [id, region] = encoded_task_header(task);
-  return run_message(
-      static_cast<std::uint8_t>(Request::kEncodedTask), task,
-      "subdomain " + std::to_string(id) + " (region " + std::to_string(region) + ")");
-}
-
-SubdomainResult IsolatedMeshers::run_local(std::size_t s, std::int32_t region) {
-  if (!local_tasks_) throw std::logic_error("IsolatedMeshers::run_local without a task source");
-  ByteWriter index;
-  index.put<std::uint64_t>(s);
-  return run_message(static_cast<std::uint8_t>(Request::kLocalTask), index.take(),
-                     "subdomain " + std::to_string(s) + " (region " + std::to_string(region) + ")");
-}
-
-SubdomainResult IsolatedMeshers::run_message(std::uint8_t kind,
-                                             const std::vector<std::uint8_t>& body,
-                                             const std::string& name) {
+  const std::string name =
+      "subdomain " + std::to_string(id) + " (region " + std::to_string(region) + ")";
   Child child;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -199,9 +209,9 @@ SubdomainResult IsolatedMeshers::run_message(std::uint8_t kind,
   std::vector<std::uint8_t> reply;
   bool answered = false;
   try {
-    answered = send_message(child.to_child, kind, body) &&
+    answered = send_message(child.to_child, static_cast<std::uint8_t>(Request::kTask), task) &&
                receive_message(child.from_child, outcome, reply);
-  } catch (...) {  // out of memory here: the child's state is unknown, end it
+  } catch (...) {  // out of memory here: the mesher's state is unknown, end it
     stop(child);
     throw;
   }
@@ -209,7 +219,7 @@ SubdomainResult IsolatedMeshers::run_message(std::uint8_t kind,
     int status = 0;
     stop(child, &status);
     if (WIFSIGNALED(status)) {
-      // Mostly TetGen; the child also builds local tasks and samples the model.
+      // Mostly TetGen; the mesher also decodes the task and samples the model.
       throw MeshingError("the mesher process crashed (" + std::string(strsignal(WTERMSIG(status))) +
                          ") on " + name);
     }

@@ -4,7 +4,6 @@
 // tets out. A task runs on any rank or thread and gives the same result; both travel as bytes.
 
 #include <cstdint>
-#include <functional>
 #include <mutex>
 #include <string>
 #include <utility>
@@ -67,18 +66,15 @@ SubdomainResult decode_result(const std::vector<std::uint8_t>& bytes);
 std::vector<std::uint8_t> encode(const quality::QualityReport& report);
 quality::QualityReport decode_quality(const std::vector<std::uint8_t>& bytes);
 
-/// Builds task s. Called in the mesher children, on their copy-on-write view of the process as
-/// it was when they were forked: what it reads must not change once meshing has started.
-using TaskSource = std::function<SubdomainTask(std::size_t s)>;
-
-/// run_task in child processes (forked on demand, one task at a time each, kept for the next):
-/// concurrent calls give the same meshes as serial ones, and a TetGen crash becomes a
-/// MeshingError naming the subdomain. Errors of a task are rethrown with their type (InputError,
-/// else MeshingError) and message. Thread-safe; children end with the object.
+/// run_task in mesher processes (the seistet-mesher program, started with posix_spawn on
+/// demand, one task at a time each, kept for the next): concurrent calls give the same meshes
+/// as serial ones, and a TetGen crash becomes a MeshingError naming the subdomain. Errors of a
+/// task are rethrown with their type (InputError, else MeshingError) and message. Thread-safe;
+/// the meshers end with the object. The program is $SEISTET_MESHER when set, else
+/// seistet-mesher beside the running program, else the one the build made.
 class IsolatedMeshers {
  public:
-  /// `local_tasks` serves run_local; without it only encoded tasks can be run.
-  explicit IsolatedMeshers(const VolumeOptions& options, TaskSource local_tasks = {});
+  explicit IsolatedMeshers(const VolumeOptions& options);
   ~IsolatedMeshers();
   IsolatedMeshers(const IsolatedMeshers&) = delete;
   IsolatedMeshers& operator=(const IsolatedMeshers&) = delete;
@@ -86,23 +82,21 @@ class IsolatedMeshers {
   /// A task as encode() gives it (as it arrives from another rank).
   SubdomainResult run_encoded(const std::vector<std::uint8_t>& task);
   SubdomainResult run(const SubdomainTask& task) { return run_encoded(encode(task)); }
-  /// Task s of the local source, built in the child: only s crosses the pipe, where an encoded
-  /// task would carry its model window (tens of MB; 2 s of encoding and pipe transfer for
-  /// seed at 8 Hz). `region` names the subdomain in errors.
-  SubdomainResult run_local(std::size_t s, std::int32_t region);
 
  private:
   struct Child;
   Child start_child();
   void stop(Child& child, int* status = nullptr);  // closes its pipes and waits for it
-  SubdomainResult run_message(std::uint8_t kind, const std::vector<std::uint8_t>& body,
-                              const std::string& name);
 
   VolumeOptions options_;
-  TaskSource local_tasks_;
+  std::string program_;  // the mesher program
   std::mutex mutex_;  // guards idle_
   std::vector<Child> idle_;
 };
+
+/// The mesher program's loop: reads VolumeOptions and then encoded tasks from `in`, and answers
+/// each on `out` with its encoded result or its error, until `in` closes. Returns the exit code.
+int serve_mesher_requests(int in, int out);
 
 /// The id and region at the head of an encoded task. Throws std::runtime_error if it is short.
 std::pair<std::uint32_t, std::int32_t> encoded_task_header(const std::vector<std::uint8_t>& bytes);

@@ -5,6 +5,7 @@ include(GoogleTest)
 function(seistet_test name)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest_main)
+  add_dependencies(${name} seistet-mesher)  # the tests that mesh volumes run it
   target_compile_definitions(${name} PRIVATE
     SEISTET_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data"
     SEISTET_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")

@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <map>
 #include <set>
 #include <string>
@@ -427,26 +428,17 @@ TEST(SubdomainTask, IsolatedRunsMatchAndATetGenCrashBecomesAMeshingError) {
   EXPECT_EQ(meshers.run(task).tets, here.tets);  // a new child replaces the crashed one
 }
 
-TEST(SubdomainTask, ALocalTaskIsBuiltInTheChildAndMeshesLikeAnEncodedOne) {
-  const SubdomainTask task = cube_task(4);
-  SubdomainTask broken = task;  // a duplicated facet: TetGen crashes (see above)
-  broken.input.triangles.insert(broken.input.triangles.end(), task.input.triangles.begin(),
-                                task.input.triangles.begin() + 3);
-  broken.input.neighbour.push_back(broken.input.neighbour.front());
-  IsolatedMeshers meshers(VolumeOptions{}, [&](std::size_t s) { return s == 0 ? task : broken; });
-  const SubdomainResult local = meshers.run_local(0, task.region);
-  const SubdomainResult encoded = meshers.run_encoded(encode(task));
-  EXPECT_EQ(local.id, task.id);
-  EXPECT_EQ(local.tets, encoded.tets);
-  EXPECT_EQ(local.interior_points, encoded.interior_points);
-  EXPECT_EQ(local.boundary, encoded.boundary);
+TEST(SubdomainTask, AMissingMesherProgramIsAMeshingErrorNamingIt) {
+  ::setenv("SEISTET_MESHER", "/nonexistent/seistet-mesher", 1);
+  IsolatedMeshers meshers(VolumeOptions{});
+  ::unsetenv("SEISTET_MESHER");
   try {
-    meshers.run_local(1, 7);
+    meshers.run(cube_task(1));
     ADD_FAILURE() << "no MeshingError";
   } catch (const MeshingError& e) {
-    EXPECT_NE(std::string(e.what()).find("subdomain 1 (region 7)"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/seistet-mesher"), std::string::npos)
+        << e.what();
   }
-  EXPECT_THROW(IsolatedMeshers(VolumeOptions{}).run_local(0, 0), std::logic_error);
 }
 
 TEST(SubdomainTask, AChildOutlivesTheThreadThatStartedIt) {

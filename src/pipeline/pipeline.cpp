@@ -318,10 +318,9 @@ MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& lo
 
   log.begin("volume");
   std::vector<subdomain::SubdomainResult> results(model.inputs.size());
-  subdomain::IsolatedMeshers meshers(options.volume,
-                                     [&](std::size_t s) { return make_task(grid, model, s); });
+  subdomain::IsolatedMeshers meshers(options.volume);
   run_parallel(model.order, options.threads,
-               [&](std::size_t s) { results[s] = meshers.run_local(s, model.blocks.region[s]); });
+               [&](std::size_t s) { results[s] = meshers.run(make_task(grid, model, s)); });
   std::size_t tet_count = 0;
   for (const auto& r : results) tet_count += r.tet_count();
   log.end(fmt::format("{} tets in {} subdomains", tet_count, results.size()));
