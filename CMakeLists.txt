@@ -9,6 +9,15 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+# AddressSanitizer + UndefinedBehaviorSanitizer over every target (scripts/test-sanitized.sh).
+# Undefined behaviour stops the program, so that a test cannot pass over it.
+option(SEISTET_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+if(SEISTET_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer -g1)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 find_package(MPI REQUIRED COMPONENTS C CXX)
 find_package(CGAL 5.5 REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -19,6 +19,15 @@ function(seistet_cli_test name)
   target_compile_definitions(${name} PRIVATE SEISTET_BINARY="$<TARGET_FILE:seistet>")
 endfunction()
 
+# A sanitized build runs 2-5 times slower: its per-model and per-test time limits are wider.
+if(SEISTET_SANITIZE)
+  set(model_timeout 300)
+  set(script_timeout 1800)
+else()
+  set(model_timeout 60)
+  set(script_timeout 900)
+endif()
+
 file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/tmp)
 seistet_test(test_quality seistet_quality nlohmann_json::nlohmann_json)
 seistet_test(test_vtu seistet_io)
@@ -38,18 +47,19 @@ seistet_test(test_blocks seistet_interfaces seistet_models)
 add_test(NAME mpi_runs
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_mpi.py $<TARGET_FILE:seistet>
           ${MPIEXEC_EXECUTABLE} ${CMAKE_CURRENT_BINARY_DIR}/tmp/mpi)
-set_tests_properties(mpi_runs PROPERTIES TIMEOUT 900)
+set_tests_properties(mpi_runs PROPERTIES TIMEOUT ${script_timeout})
 
 # Seeded random geology (tests/geology/): 30 small models, checked with h5py. The floor of
 # 5 degrees and every-material-followed are not reached yet on all of them (issue 9): the
 # test prints how many miss them and asserts exit 0, validity, conformity and size ratio p99.
 add_test(NAME random_geology
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_random_geology.py $<TARGET_FILE:seistet>
-          ${CMAKE_CURRENT_BINARY_DIR}/tmp/random_geology --min-dihedral 0 --regions-report-only)
-set_tests_properties(random_geology PROPERTIES TIMEOUT 900)
+          ${CMAKE_CURRENT_BINARY_DIR}/tmp/random_geology --min-dihedral 0 --regions-report-only
+          --timeout ${model_timeout})
+set_tests_properties(random_geology PROPERTIES TIMEOUT ${script_timeout})
 
 # The real GemPy models (coarse) and the repro models, with and without their material volumes.
 add_test(NAME real_models
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_real_models.py $<TARGET_FILE:seistet>
           ${PROJECT_SOURCE_DIR}/../shared/data ${CMAKE_CURRENT_BINARY_DIR}/tmp/real_models)
-set_tests_properties(real_models PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
+set_tests_properties(real_models PROPERTIES TIMEOUT ${script_timeout} SKIP_RETURN_CODE 77)
