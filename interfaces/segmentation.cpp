@@ -115,31 +115,79 @@ void unite(std::vector<std::int32_t>& parent, std::int32_t a, std::int32_t b) {
   }
 }
 
+/// (vb - va) / min(va, vb): the relative jump from a to b, signed.
+double signed_jump(double va, double vb) { return (vb - va) / std::min(va, vb); }
+
 /// Fills `label` with canonical component ids (kAir for air) and returns the component count.
 /// The union-find forest lives in `label` itself to keep the memory at one int per node.
-std::int32_t label_components(const Grid& grid, double jump, std::vector<std::int32_t>& label) {
+std::int32_t label_components(const Grid& grid, const SegmentationOptions& options,
+                              std::vector<std::int32_t>& label) {
   const std::size_t n = grid.node_count();
   label.resize(n);
   for (std::size_t i = 0; i < n; ++i) label[i] = static_cast<std::int32_t>(i);
 
   const float* v = grid.velocity.data();
   const bool by_material = !grid.material.empty();
-  const auto joins = [&](std::size_t a, std::size_t b) {
-    if (Grid::is_air(v[b])) return false;
-    if (by_material) return grid.material[a] == grid.material[b];
-    const double va = v[a], vb = v[b];
-    return std::abs(va - vb) / std::min(va, vb) <= jump;
+  const bool sharp_steps = options.sharp_jump > 0;
+  const std::array<Index, 3> nodes_along{grid.nz, grid.nx, grid.ny};  // axis 0 z, 1 x, 2 y
+  const std::array<std::size_t, 3> stride{1, static_cast<std::size_t>(grid.nz),
+                                          static_cast<std::size_t>(grid.nz * grid.nx)};
+  const auto calm = [&](std::size_t a, std::size_t b) {
+    return !Grid::is_air(v[b]) && std::abs(signed_jump(v[a], v[b])) < options.sharp_jump;
   };
-  const Index stride_x = grid.nz, stride_y = grid.nz * grid.nx;
+  // Whether node `i` at `at` has a link below sharp_jump along another axis than `axis`: then
+  // it is part of a body, not a spike.
+  const auto in_a_body = [&](std::size_t i, std::array<Index, 3> at, int axis) {
+    for (int other = 0; other < 3; ++other) {
+      if (other == axis) continue;
+      if (at[other] > 0 && calm(i, i - stride[other])) return true;
+      if (at[other] + 1 < nodes_along[other] && calm(i, i + stride[other])) return true;
+    }
+    return false;
+  };
+  // Whether the link from the node before `i` along `axis` to `i` (at `at`) joins: not across a
+  // jump above options.jump, nor across a sharp step.
+  const auto joins = [&](std::size_t i, std::array<Index, 3> at, int axis) {
+    const std::size_t step = stride[axis];
+    const std::size_t before = i - step;
+    if (Grid::is_air(v[before])) return false;
+    if (by_material) return grid.material[i] == grid.material[before];
+    const double jump = signed_jump(v[before], v[i]);
+    if (std::abs(jump) > options.jump) return false;
+    if (!sharp_steps || std::abs(jump) < options.sharp_jump) return true;
+    // The variation around: the larger neighbouring link on the line. A neighbouring step back
+    // of at least sharp_jump bounds a part one node thick along the line: where that node is
+    // part of a body (the rim of any body has such lines) it is the body's far face, not
+    // variation; a spike, a node alone, counts it. A missing neighbour (the line's end, air)
+    // tells nothing.
+    bool seen = false;
+    double around = 0;
+    const auto consider = [&](double side, std::size_t thin_node, Index thin_at) {
+      seen = true;
+      std::array<Index, 3> thin = at;
+      thin[axis] = thin_at;
+      const bool far_face = side * jump < 0 && std::abs(side) >= options.sharp_jump &&
+                            in_a_body(thin_node, thin, axis);
+      if (!far_face) around = std::max(around, std::abs(side));
+    };
+    const Index k = at[axis];
+    if (k >= 2 && !Grid::is_air(v[before - step]))
+      consider(signed_jump(v[before - step], v[before]), before, k - 1);
+    if (k + 1 < nodes_along[axis] && !Grid::is_air(v[i + step]))
+      consider(signed_jump(v[i], v[i + step]), i, k);
+    return !seen || std::abs(jump) < options.sharpness * around;
+  };
   std::size_t i = 0;
   for (Index iy = 0; iy < grid.ny; ++iy) {
     for (Index ix = 0; ix < grid.nx; ++ix) {
       for (Index iz = 0; iz < grid.nz; ++iz, ++i) {
         if (Grid::is_air(v[i])) continue;
         const auto node = static_cast<std::int32_t>(i);
-        if (iz > 0 && joins(i, i - 1)) unite(label, node, node - 1);
-        if (ix > 0 && joins(i, i - stride_x)) unite(label, node, node - stride_x);
-        if (iy > 0 && joins(i, i - stride_y)) unite(label, node, node - stride_y);
+        const std::array<Index, 3> at{iz, ix, iy};
+        for (int axis = 0; axis < 3; ++axis) {
+          if (at[axis] > 0 && joins(i, at, axis))
+            unite(label, node, node - static_cast<std::int32_t>(stride[axis]));
+        }
       }
     }
   }
@@ -915,6 +963,16 @@ Segmentation segment(const Grid& grid, const SegmentationOptions& options) {
     msg << "--jump must be a finite relative jump > 0 (got " << options.jump << ")";
     throw InputError(msg.str());
   }
+  if (!(options.sharp_jump >= 0) || std::isinf(options.sharp_jump)) {
+    std::ostringstream msg;
+    msg << "--sharp-jump must be a finite relative jump >= 0 (got " << options.sharp_jump << ")";
+    throw InputError(msg.str());
+  }
+  if (!(options.sharpness >= 1) || std::isinf(options.sharpness)) {
+    std::ostringstream msg;
+    msg << "--sharpness must be a finite ratio >= 1 (got " << options.sharpness << ")";
+    throw InputError(msg.str());
+  }
   if (std::isnan(options.min_thickness) || std::isinf(options.min_thickness)) {
     throw InputError("--min-thickness must be a finite length (got " +
                      std::to_string(options.min_thickness) + ")");
@@ -932,7 +990,7 @@ Segmentation segment(const Grid& grid, const SegmentationOptions& options) {
   }
 
   Segmentation result;
-  const std::int32_t region_count = label_components(grid, options.jump, result.label);
+  const std::int32_t region_count = label_components(grid, options, result.label);
   if (region_count == 0) {
     throw InputError("velocity grid holds no velocity node (every value is <= 0 or NaN)");
   }

@@ -13,7 +13,8 @@ namespace seistet::interfaces {
 inline constexpr std::int32_t kAir = -1;
 
 struct SegmentationOptions {
-  /// Two 6-neighbour nodes belong to one region when |va - vb| / min(va, vb) <= jump.
+  /// Two 6-neighbour nodes belong to one region when their relative jump
+  /// |va - vb| / min(va, vb) is at most `jump`, unless the link is a sharp step (below).
   double jump = 0.1;
   /// Regions whose volume (m^3) is below this are merged into the neighbour they share most
   /// grid faces with. 0 keeps every region.
@@ -25,6 +26,15 @@ struct SegmentationOptions {
   /// measured to cost angle, not win it: seed at 5 Hz 6.25 -> 4.02 deg (it shaves the salt
   /// cap's rim), 60 unseen random-geology runs 47 -> 49 meshes below 5 deg.
   double min_thickness = 0;
+  /// A sharp step: a link whose relative jump is at least `sharp_jump` and at least `sharpness`
+  /// times that of each link next to it on its grid line (one node on, either side; a step back
+  /// of at least `sharp_jump` there is the far face of a body one node thick, and not counted)
+  /// is an interface too. So a 5 % step between layers whose velocity changes by 0.25 % per node
+  /// separates them, while a gradient (neighbouring links alike), a step smoothed over a few
+  /// nodes, or noise (an isolated large link does not enclose anything) stays in one region.
+  /// 0 turns it off; ignored with a material volume.
+  double sharp_jump = 0.03;
+  double sharpness = 4;
   int threads = 1;  ///< for the thin-part scans (the result does not depend on it)
 };
 

@@ -138,6 +138,8 @@ TEST(Cli, BadInputExitsWithCodeTwoNamingTheProblemAndWritesNothing) {
       {"builtin:layers -o {out}/x --epw 0", "--epw"},
       {"builtin:layers -o {out}/x --hmin 100 --hmax 50", "--hmin must be <= --hmax"},
       {"builtin:layers -o {out}/x --jump -0.1", "--jump"},
+      {"builtin:layers -o {out}/x --sharp-jump -0.01", "--sharp-jump"},
+      {"builtin:layers -o {out}/x --sharpness 0.5", "--sharpness"},
       {"builtin:layers -o {out}/x --threads 0", "--threads"},
       {"builtin:nope -o {out}/x", "nope"},
       {"builtin:layers -o {out}/x --bogus", "--bogus"},

@@ -7,7 +7,9 @@ p99 <= 1.5 and minimum dihedral angle >= 5 degrees.
 
   test_random_geology.py SEISTET WORKDIR [--models 30] [--start-seed 1] [--keep]
 
-Elements span 2-8 grid cells (cycling over the models). Prints one line per model and a
+Elements span 2-8 grid cells (cycling over the models). Then a fixed model: salt whose contrast
+with the graded sediment around it is below --jump (random_geology.sharp_contrast_model) must
+keep its own region, whatever --regions-report-only says. Prints one line per model and a
 summary; exit 1 when any model fails (listing them). A failing model leaves its RSF, mesh and
 stderr in WORKDIR: `seistet mesh WORKDIR/rgSEED.rsf ...` (the command is in summary.json).
 """
@@ -21,6 +23,7 @@ import time
 sys.dont_write_bytecode = True  # no __pycache__ in the source tree
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "geology"))
 import harness  # noqa: E402
+import random_geology  # noqa: E402
 
 CELLS = (2, 3, 4, 5, 6, 8)
 
@@ -50,6 +53,11 @@ def main():
                                 regions_must_follow=not args.regions_report_only)
         records.append(rec)
         print(harness.format_line(rec), flush=True)
+    sharp = harness.run_given_model(args.seistet, random_geology.sharp_contrast_model(),
+                                    "sharp-contrast", 4, args.workdir, timeout=args.timeout,
+                                    keep=args.keep, min_dihedral=args.min_dihedral)
+    records.append(sharp)
+    print(harness.format_line(sharp), flush=True)
     total = time.monotonic() - start
     failed = [r for r in records if not r["ok"]]
     with open(os.path.join(args.workdir, "summary.json"), "w") as f:

@@ -205,6 +205,48 @@ TEST(Segmentation, SmoothGradientIsNotSplit) {
   EXPECT_EQ(s.regions[0].node_count, 4 * 4 * 20);
 }
 
+// Salt at 4.5 km/s inside a sediment graded from 4.0 km/s by 0.25 % per node: the 7-10 % jump
+// is below --jump but far above the variation around it, so the salt keeps its own region. The
+// salt is a ball: lines through its rim cross it in one node, whose far face must not count as
+// variation (the salt would leak into the sediment there).
+TEST(Segmentation, SharpSmallStepAmongGradientsIsAnInterface) {
+  const auto is_salt = [](Index ix, Index iy, Index iz) {
+    const double x = ix - 6.0, y = iy - 6.0, z = (iz - 14.0) / 1.5;
+    return x * x + y * y + z * z < 4.3 * 4.3;
+  };
+  std::int64_t salt_nodes = 0;
+  const auto salt_in_gradient = [&](Index ix, Index iy, Index iz) {
+    salt_nodes += is_salt(ix, iy, iz);
+    return static_cast<float>(
+        is_salt(ix, iy, iz) ? 4500.0 : 4000.0 * std::pow(1.0025, static_cast<double>(iz)));
+  };
+  const Grid grid = make_grid(13, 13, 28, 10, 10, 10, salt_in_gradient);
+  const Segmentation s = segment(grid, {});
+  ASSERT_EQ(s.regions.size(), 2u);
+  EXPECT_EQ(s.regions[1].node_count, salt_nodes);
+  EXPECT_FLOAT_EQ(s.regions[1].v_min, 4500.0f);
+  SegmentationOptions jump_only;
+  jump_only.sharp_jump = 0;
+  EXPECT_EQ(segment(grid, jump_only).regions.size(), 1u);
+}
+
+// A step smoothed over a few nodes is a gradient, and noise of 1 % per node encloses nothing
+// (a spike is a node alone, not a body: its faces are not sharp steps).
+TEST(Segmentation, SmoothedStepsAndNoiseStayOneRegion) {
+  const auto smoothed_step = [](Index, Index, Index iz) {
+    return static_cast<float>(3000.0 * (1.0 + 0.04 * (1.0 + std::tanh((iz - 15.0) / 2.0))));
+  };
+  EXPECT_EQ(segment(make_grid(6, 6, 30, 10, 10, 10, smoothed_step), {}).regions.size(), 1u);
+
+  std::mt19937 random(7);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  const auto noisy = [&](Index, Index, Index iz) {
+    return static_cast<float>(3000.0 * (1.0 + 0.002 * static_cast<double>(iz)) *
+                              (1.0 + noise(random)));
+  };
+  EXPECT_EQ(segment(make_grid(24, 24, 24, 10, 10, 10, noisy), {}).regions.size(), 1u);
+}
+
 TEST(Segmentation, SphereVolumeMatchesBall) {
   const Index n = 41;
   const double radius = 15;

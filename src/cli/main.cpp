@@ -159,6 +159,15 @@ int main(int argc, char** argv) {
                    "Relative velocity jump that makes an interface")
       ->capture_default_str();
   mesh_cmd
+      ->add_option("--sharp-jump", job.options.segmentation.sharp_jump,
+                   "A smaller jump, at least this, is an interface too where it is --sharpness "
+                   "times the jumps next to it on its grid line (a step among gradients); 0: off")
+      ->capture_default_str();
+  mesh_cmd
+      ->add_option("--sharpness", job.options.segmentation.sharpness,
+                   "How many times the neighbouring jumps a sharp step must be")
+      ->capture_default_str();
+  mesh_cmd
       ->add_option("--min-region", mesh.min_region,
                    "Regions below this volume (m^3) merge into a neighbour; auto = hmin^3, the "
                    "volume of a cube of the smallest target edge (before the thickness bound)")

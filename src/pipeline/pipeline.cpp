@@ -356,6 +356,8 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
       {"hmax", std::isfinite(o.size.hmax) ? json(o.size.hmax) : json(nullptr)},
       {"grading", o.size.grading},
       {"jump", o.segmentation.jump},
+      {"sharp_jump", o.segmentation.sharp_jump},
+      {"sharpness", o.segmentation.sharpness},
       {"min_thickness",
        o.segmentation.min_thickness < 0 ? json("auto") : json(o.segmentation.min_thickness)},
       {"threads", o.threads},

@@ -46,13 +46,20 @@ def run_model(binary, seed, cells, workdir, size="small", ranks=1, mpiexec="mpie
     seed, features, grid, fmax, cells, ok, cause (why it failed), tets, min_dihedral,
     size_ratio_p99, seconds, the check result, and the command."""
     model = random_geology.make_model(seed, size)
+    return run_given_model(binary, model, name or f"rg{seed}-c{cells:g}", cells, workdir, ranks,
+                           mpiexec, extra, timeout, keep, min_dihedral, regions_must_follow)
+
+
+def run_given_model(binary, model, name, cells, workdir, ranks=1, mpiexec="mpiexec", extra=(),
+                    timeout=300, keep=False, min_dihedral=MIN_DIHEDRAL_DEG,
+                    regions_must_follow=True):
+    """run_model for a model tuple as make_model gives it, written as NAME.rsf in `workdir`."""
     desc = model[4]
-    name = name or f"rg{seed}-c{cells:g}"
-    model_path = random_geology.write_model(os.path.join(workdir, f"rg{seed}"), model)
+    model_path = random_geology.write_model(os.path.join(workdir, f"rg{desc['seed']}"), model)
     prefix = os.path.join(workdir, name)
     fmax = random_geology.fmax_for(model, cells)
     cmd = command(binary, model_path, prefix, fmax, ranks, mpiexec, extra)
-    rec = {"seed": seed, "cells": cells, "features": " ".join(desc["features"]),
+    rec = {"seed": desc["seed"], "cells": cells, "features": " ".join(desc["features"]),
            "grid": "x".join(map(str, desc["grid"])),
            "spacing": "/".join(f"{v:g}" for v in desc["spacing"][:2]), "fmax": round(fmax, 4),
            "ranks": ranks, "ok": False, "cause": "", "tets": None, "min_dihedral": None,

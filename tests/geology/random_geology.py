@@ -399,6 +399,31 @@ def make_model(seed, size="small", **overrides):
     return vp, labels.astype(np.int32), d, o, description
 
 
+def sharp_contrast_model():
+    """Salt at 4.5 km/s in a folded sediment graded from 4.0 km/s by 0.25 % per node, on a grid
+    with a non-zero origin: the salt's 5-12 % contrast is below the default --jump (10 %) at
+    its base, yet it must keep its own region (the sharp-step rule). Same tuple as make_model;
+    seed is -1."""
+    n1, n2, n3 = 36, 30, 28
+    d, o = (20.0, 25.0, 25.0), (150.0, -4000.0, 12500.0)
+    z = np.arange(n1)[None, None, :] * d[0]
+    x = np.arange(n2)[None, :, None] * d[1]
+    y = np.arange(n3)[:, None, None] * d[2]
+    fold = 60.0 * np.sin(2 * np.pi * x / (n2 * d[1])) * np.cos(np.pi * y / (n3 * d[2]))
+    node = np.clip((z + fold) / d[0], 0, None)
+    vp = (4000.0 * 1.0025 ** node).astype(np.float32)
+    cx, cy = 0.5 * (n2 - 1) * d[1], 0.45 * (n3 - 1) * d[2]
+    salt = ((x - cx) / 200.0) ** 2 + ((y - cy) / 180.0) ** 2 + ((z - 420.0) / 170.0) ** 2 < 1
+    salt = np.broadcast_to(salt, vp.shape)
+    vp[salt] = 4500.0
+    labels = salt.astype(np.int32)
+    description = {"seed": -1, "size": "small", "grid": [n1, n2, n3], "spacing": list(d),
+                   "origin": list(o), "features": ["salt", "sharp-small-contrast", "origin"],
+                   "labels": 2, "air_nodes": 0,
+                   "min_contrast": round(min_contrast(vp, labels), 4)}
+    return vp, labels, d, o, description
+
+
 def feature_string(model):
     return " ".join(model[4]["features"])
 
