@@ -24,6 +24,23 @@ Vec3 point(const std::vector<double>& p, std::uint32_t i) {
   return {p[3 * i], p[3 * i + 1], p[3 * i + 2]};
 }
 
+/// The winding number of the closed, outward oriented surface (points, triangles) around `p`:
+/// 1 inside, 0 outside (the solid angles of the triangles over 4 pi; Van Oosterom and Strackee).
+double winding_number(const std::vector<double>& points, const std::vector<std::uint32_t>& tris,
+                      const Vec3& p) {
+  double solid_angle = 0;
+  for (std::size_t t = 0; t < tris.size() / 3; ++t) {
+    const Vec3 a = minus(point(points, tris[3 * t]), p);
+    const Vec3 b = minus(point(points, tris[3 * t + 1]), p);
+    const Vec3 c = minus(point(points, tris[3 * t + 2]), p);
+    const double la = norm(a), lb = norm(b), lc = norm(c);
+    const double det = dot(a, cross(b, c));
+    const double div = la * lb * lc + dot(a, b) * lc + dot(b, c) * la + dot(c, a) * lb;
+    solid_angle += 2 * std::atan2(det, div);
+  }
+  return solid_angle / (4 * M_PI);
+}
+
 /// Edge-connected components of a triangle set; returns a component id per triangle.
 std::vector<std::uint32_t> triangle_components(const std::vector<std::uint32_t>& tris) {
   const std::size_t n = tris.size() / 3;
@@ -54,6 +71,47 @@ std::vector<std::uint32_t> triangle_components(const std::vector<std::uint32_t>&
   std::vector<std::uint32_t> component(n);
   for (std::uint32_t t = 0; t < n; ++t) component[t] = find(t);
   return component;
+}
+
+/// A hole point for the cavity shell `root` of `sub` (written to `hole`): just beyond one of the
+/// shell's faces, into the cavity, a small fraction of the face's inradius away. A thin part of
+/// another region at that face could put the point back inside the region, where TetGen would
+/// carve the region itself away, so the point is kept only where the region's winding number
+/// says it is outside; the shell's largest faces are tried first, each at shrinking steps.
+bool find_cavity_point(const SubdomainInput& sub, const std::vector<std::uint32_t>& component,
+                       std::uint32_t root, double* hole) {
+  std::vector<std::pair<double, std::uint32_t>> faces;  // (-area, triangle)
+  for (std::uint32_t t = 0; t < component.size(); ++t) {
+    if (component[t] != root) continue;
+    const Vec3 a = point(sub.points, sub.triangles[3 * t]);
+    const Vec3 b = point(sub.points, sub.triangles[3 * t + 1]);
+    const Vec3 c = point(sub.points, sub.triangles[3 * t + 2]);
+    faces.push_back({-norm(cross(minus(b, a), minus(c, a))), t});
+  }
+  constexpr std::size_t kFacesTried = 8;
+  const std::size_t tried = std::min(faces.size(), kFacesTried);
+  std::partial_sort(faces.begin(), faces.begin() + static_cast<std::ptrdiff_t>(tried), faces.end());
+  for (std::size_t f = 0; f < tried; ++f) {
+    const std::uint32_t t = faces[f].second;
+    const Vec3 a = point(sub.points, sub.triangles[3 * t]);
+    const Vec3 b = point(sub.points, sub.triangles[3 * t + 1]);
+    const Vec3 c = point(sub.points, sub.triangles[3 * t + 2]);
+    const Vec3 n = cross(minus(b, a), minus(c, a));
+    const double perimeter = norm(minus(b, a)) + norm(minus(c, b)) + norm(minus(a, c));
+    const double inradius = norm(n) / perimeter;
+    for (const double fraction : {0.05, 0.01, 0.002}) {
+      const double step = fraction * inradius / norm(n);
+      const Vec3 candidate{(a.x + b.x + c.x) / 3 + n.x * step, (a.y + b.y + c.y) / 3 + n.y * step,
+                           (a.z + b.z + c.z) / 3 + n.z * step};
+      if (winding_number(sub.points, sub.triangles, candidate) < 0.5) {
+        hole[0] = candidate.x;
+        hole[1] = candidate.y;
+        hole[2] = candidate.z;
+        return true;
+      }
+    }
+  }
+  return false;
 }
 
 }  // namespace
@@ -95,36 +153,25 @@ std::vector<SubdomainInput> assemble_subdomains(const interfaces::SurfaceComplex
     // Signed volume per shell (divergence theorem); negative shells enclose cavities.
     const auto component = triangle_components(sub.triangles);
     std::vector<double> volume(component.size(), 0.0);
-    std::vector<std::uint32_t> largest(component.size(), 0);
-    std::vector<double> largest_area(component.size(), -1.0);
     for (std::uint32_t t = 0; t < component.size(); ++t) {
       const Vec3 a = point(sub.points, sub.triangles[3 * t]);
       const Vec3 b = point(sub.points, sub.triangles[3 * t + 1]);
       const Vec3 c = point(sub.points, sub.triangles[3 * t + 2]);
       volume[component[t]] += dot(a, cross(b, c)) / 6.0;
-      const double area = 0.5 * norm(cross(minus(b, a), minus(c, a)));
-      if (area > largest_area[component[t]]) {
-        largest_area[component[t]] = area;
-        largest[component[t]] = t;
-      }
     }
     for (std::uint32_t root = 0; root < component.size(); ++root) {
       if (component[root] != root) continue;
       sub.enclosed_volume += volume[root];
       if (volume[root] >= 0) continue;
-      // A point just beyond the shell's largest face, inside the cavity: a small fraction of the
-      // face's inradius away, so no other face of a valid (non-intersecting) complex is nearer.
-      const std::uint32_t t = largest[root];
-      const Vec3 a = point(sub.points, sub.triangles[3 * t]);
-      const Vec3 b = point(sub.points, sub.triangles[3 * t + 1]);
-      const Vec3 c = point(sub.points, sub.triangles[3 * t + 2]);
-      const Vec3 n = cross(minus(b, a), minus(c, a));
-      const double perimeter = norm(minus(b, a)) + norm(minus(c, b)) + norm(minus(a, c));
-      const double inradius = norm(n) / perimeter;
-      const double step = 0.05 * inradius / norm(n);
-      sub.holes.insert(sub.holes.end(), {(a.x + b.x + c.x) / 3 + n.x * step,
-                                         (a.y + b.y + c.y) / 3 + n.y * step,
-                                         (a.z + b.z + c.z) / 3 + n.z * step});
+      double hole[3];
+      if (find_cavity_point(sub, component, root, hole)) {
+        sub.holes.insert(sub.holes.end(), hole, hole + 3);
+      } else {
+        const Vec3 a = point(sub.points, sub.triangles[3 * root]);  // root is one of its faces
+        throw MeshingError("region " + std::to_string(r) +
+                           ": no point found inside its cavity near (" + std::to_string(a.x) +
+                           ", " + std::to_string(a.y) + ", " + std::to_string(a.z) + ")");
+      }
     }
   }
   return out;

@@ -1,11 +1,13 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 #include <tetgen.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <mutex>
 #include <string>
+#include <vector>
 
 #include "core/errors.h"
 #include "subdomain/subdomain.h"
@@ -66,6 +68,31 @@ std::string describe_tetgen_error(int code) {
   }
 }
 
+/// The closest pair of the points (3 per point) and their distance: what TetGen merges when it
+/// drops a vertex (points closer than its tolerance are one to it). Sweeps the points sorted by
+/// x, so it is fast on surfaces.
+struct ClosestPair {
+  std::size_t a = 0, b = 0;
+  double distance = INFINITY;
+};
+ClosestPair closest_pair(const std::vector<double>& points) {
+  const std::size_t n = points.size() / 3;
+  std::vector<std::size_t> order(n);
+  for (std::size_t i = 0; i < n; ++i) order[i] = i;
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t i, std::size_t j) { return points[3 * i] < points[3 * j]; });
+  ClosestPair best;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double* p = &points[3 * order[i]];
+    for (std::size_t j = i + 1; j < n && points[3 * order[j]] - p[0] < best.distance; ++j) {
+      const double* q = &points[3 * order[j]];
+      const double d = std::hypot(q[0] - p[0], q[1] - p[1], q[2] - p[2]);
+      if (d < best.distance) best = {order[i], order[j], d};
+    }
+  }
+  return best;
+}
+
 }  // namespace
 
 SubdomainMesh mesh_subdomain(const SubdomainInput& input, const SizeLookup& size,
@@ -119,7 +146,14 @@ SubdomainMesh mesh_subdomain(const SubdomainInput& input, const SizeLookup& size
 
   // -Y keeps the input points first, in input order; anything else would break the welding.
   if (out.numberofpoints < in.numberofpoints) {
-    throw MeshingError("TetGen dropped boundary vertices of the " + name);
+    const ClosestPair pair = closest_pair(input.points);
+    char where[160];
+    std::snprintf(where, sizeof where,
+                  " (the closest are %zu and %zu, %.3g m apart at %.6g, %.6g, %.6g)", pair.a,
+                  pair.b, pair.distance, input.points[3 * pair.a], input.points[3 * pair.a + 1],
+                  input.points[3 * pair.a + 2]);
+    throw MeshingError("TetGen dropped " + std::to_string(in.numberofpoints - out.numberofpoints) +
+                       " boundary vertices of the " + name + where);
   }
   for (std::size_t i = 0; i < input.points.size(); ++i) {
     if (out.pointlist[i] != input.points[i]) {

@@ -307,6 +307,45 @@ TEST(AssembleSubdomains, SphereSubdomainsMeshToTheirEnclosedVolumes) {
   }
 }
 
+/// Appends the box [lo, hi] to `c` as 12 triangles with outward normals, `inside` below them
+/// and `outside` above.
+void add_box(interfaces::SurfaceComplex& c, const std::array<double, 3>& lo,
+             const std::array<double, 3>& hi, std::int32_t inside, std::int32_t outside) {
+  const auto first = static_cast<std::uint32_t>(c.vertex_count());
+  for (int k = 0; k < 8; ++k) {
+    c.points.insert(c.points.end(),
+                    {(k & 1) ? hi[0] : lo[0], (k & 2) ? hi[1] : lo[1], (k & 4) ? hi[2] : lo[2]});
+  }
+  // Corner k has x = bit 0, y = bit 1, z = bit 2; each face counter-clockwise from outside.
+  constexpr std::uint32_t kFaces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                                          {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& q : kFaces) {
+    c.triangles.insert(c.triangles.end(), {first + q[0], first + q[1], first + q[2]});
+    c.triangles.insert(c.triangles.end(), {first + q[0], first + q[2], first + q[3]});
+    c.sides.insert(c.sides.end(), 2, interfaces::SidePair{inside, outside});
+  }
+}
+
+// A cavity thinner than the step the hole point used to take beyond the cavity's largest face
+// (0.05 of its inradius, 0.09 here): that point came out on the region's side again, and TetGen
+// carved the region itself away ("TetGen dropped boundary vertices", random geology seed 1119).
+TEST(AssembleSubdomains, AThinCavityGetsItsHolePointInsideIt) {
+  interfaces::SurfaceComplex c;
+  add_box(c, {0, 0, 0}, {10, 10, 10}, 0, interfaces::kBoxXMax);
+  constexpr double kThickness = 0.01;
+  add_box(c, {2, 2, 5}, {8, 8, 5 + kThickness}, 1, 0);
+  const auto inputs = assemble_subdomains(c, 2);
+  ASSERT_EQ(inputs[0].holes.size(), 3u);
+  const double* hole = inputs[0].holes.data();
+  EXPECT_GT(hole[2], 5);
+  EXPECT_LT(hole[2], 5 + kThickness);
+  EXPECT_TRUE(inputs[1].holes.empty());
+  const auto size = constant_size(160);  // h = 3.1 m
+  const SubdomainMesh mesh = mesh_subdomain(inputs[0], lookup(size), VolumeOptions{});
+  EXPECT_EQ(mesh.boundary_vertex_count, 16u);
+  EXPECT_NEAR(total_abs_volume(inputs[0], mesh), 1000 - 36 * kThickness, 1e-9);
+}
+
 // ---- tasks --------------------------------------------------------------------------------------
 
 /// The cube [0, 100]^3 (n x n squares per face) as a task: its bottom (z = 0, the top of the model
