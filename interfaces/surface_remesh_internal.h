@@ -1,0 +1,41 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+// Private to the surface remesher, which is split by job over surface_remesh.cpp (the rounds),
+// patch_remesher.cpp (one patch), patch_tasks.cpp (task extraction) and patch_wire.cpp: what
+// more than one of them uses. No CGAL here, so that task extraction builds without it; the
+// kernel types are in surface_remesh_geometry.h.
+
+#include <array>
+#include <cstdint>
+#include <utility>
+#include <vector>
+
+#include "interfaces/surface_remesh.h"
+
+namespace seistet::interfaces::detail {
+
+constexpr std::uint32_t kNoFineVertex = 0xffffffffu;
+
+/// (vertex, curve) for every vertex of every curve, sorted and unique.
+std::vector<std::pair<std::uint32_t, std::uint32_t>> curves_by_vertex(const CurveNetwork& network);
+
+/// What every patch task is cut from (whole-complex numbering).
+struct WholeComplex {
+  const SurfaceComplex& fine;
+  const CurveNetwork& network;
+  const SizeField& size;
+  const RemeshOptions& options;
+  const std::vector<std::uint8_t>& keep;
+  const std::vector<std::uint8_t>& frozen;       ///< per fine vertex
+  const std::vector<std::uint32_t>& generation;  ///< per patch
+  const std::vector<std::pair<std::uint32_t, std::uint32_t>>& vertex_curves;
+  std::array<double, 3> box_extent;
+};
+
+/// The self-contained task of one patch: its triangles and curve vertices `curve_vertices`
+/// (sorted), renumbered by ascending fine index.
+PatchTask make_patch_task(const WholeComplex& whole, std::uint32_t patch, SidePair sides,
+                          const std::vector<std::uint32_t>& triangles,
+                          const std::vector<std::uint32_t>& curve_vertices);
+
+}  // namespace seistet::interfaces::detail
