@@ -122,9 +122,38 @@ std::vector<TriangleIntersection> find_doubled_edges(const SurfaceComplex& c) {
   return out;
 }
 
-/// The triangles of every region's closed shell that encloses almost nothing (its volume below
-/// a millionth of a sphere's of the same area): a small body whose sized surface has collapsed
-/// flat, which TetGen cannot tell inside from outside. Listed as pairs (t, t).
+/// The winding number around `p` of the triangles `records` (region, triangle) of `region`,
+/// each oriented outward for it: 1 inside the region, 0 outside, -1 inside a shell of it that
+/// is turned inside out (solid angles over 4 pi; Van Oosterom and Strackee).
+double region_winding_number(const SurfaceComplex& c,
+                             const std::vector<std::pair<std::int32_t, std::uint32_t>>& records,
+                             std::int32_t region, const Point& p) {
+  double solid_angle = 0;
+  for (const auto& [r, t] : records) {
+    if (r != region) continue;
+    std::array<Vector, 3> corner;
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t v = c.triangles[3 * t + k];
+      corner[k] = Point(c.points[3 * v], c.points[3 * v + 1], c.points[3 * v + 2]) - p;
+    }
+    if (region == c.sides[t].above) std::swap(corner[1], corner[2]);
+    const double la = std::sqrt(corner[0].squared_length());
+    const double lb = std::sqrt(corner[1].squared_length());
+    const double lc = std::sqrt(corner[2].squared_length());
+    const double det = corner[0] * CGAL::cross_product(corner[1], corner[2]);
+    const double div = la * lb * lc + (corner[0] * corner[1]) * lc + (corner[1] * corner[2]) * la +
+                       (corner[2] * corner[0]) * lb;
+    solid_angle += 2 * std::atan2(det, div);
+  }
+  return solid_angle / (4 * M_PI);
+}
+
+/// The triangles of every region's closed shell that TetGen cannot mesh as meant (listed as
+/// pairs (t, t)): one that encloses almost nothing (its volume below a millionth of a sphere's
+/// of the same area), a small body whose sized surface collapsed flat; and one turned inside
+/// out, a small body whose sized surface folded through itself, so that it looks like a cavity
+/// (negative volume) but the region's winding number just beyond it, on its outer side, is -1
+/// where a true cavity's is 0 (TetGen would carve the body away).
 std::vector<TriangleIntersection> find_flat_shells(const SurfaceComplex& c) {
   // (region, triangle) records, outward for the region; shells by edges two records share.
   std::vector<std::pair<std::int32_t, std::uint32_t>> records;
@@ -158,6 +187,8 @@ std::vector<TriangleIntersection> find_flat_shells(const SurfaceComplex& c) {
     i = j;
   }
   std::vector<double> volume(records.size(), 0), area(records.size(), 0);
+  std::vector<double> largest_area(records.size(), -1);
+  std::vector<std::uint32_t> largest(records.size(), 0);  // per shell: its largest face's record
   for (std::uint32_t r = 0; r < records.size(); ++r) {
     const std::uint32_t* v = &c.triangles[3 * records[r].second];
     const Point a(c.points[3 * v[0]], c.points[3 * v[0] + 1], c.points[3 * v[0] + 2]);
@@ -165,14 +196,37 @@ std::vector<TriangleIntersection> find_flat_shells(const SurfaceComplex& c) {
     const Point d(c.points[3 * v[2]], c.points[3 * v[2] + 1], c.points[3 * v[2] + 2]);
     const Vector n = CGAL::cross_product(b - a, d - a);
     const double sign = records[r].first == c.sides[records[r].second].below ? 1 : -1;
-    volume[find(r)] += sign * ((a - CGAL::ORIGIN) * n) / 6;
-    area[find(r)] += 0.5 * std::sqrt(n.squared_length());
+    const std::uint32_t root = find(r);
+    volume[root] += sign * ((a - CGAL::ORIGIN) * n) / 6;
+    area[root] += 0.5 * std::sqrt(n.squared_length());
+    if (n.squared_length() > largest_area[root])
+      largest_area[root] = n.squared_length(), largest[root] = r;
+  }
+  // A probe just beyond each negative shell's largest face, on its outer side.
+  std::vector<char> inverted(records.size(), 0);
+  for (std::uint32_t root = 0; root < records.size(); ++root) {
+    if (find(root) != root || !(volume[root] < 0)) continue;
+    const auto [region, t] = records[largest[root]];
+    const std::uint32_t* v = &c.triangles[3 * t];
+    const Point a(c.points[3 * v[0]], c.points[3 * v[0] + 1], c.points[3 * v[0] + 2]);
+    const Point b(c.points[3 * v[1]], c.points[3 * v[1] + 1], c.points[3 * v[1] + 2]);
+    const Point d(c.points[3 * v[2]], c.points[3 * v[2] + 1], c.points[3 * v[2] + 2]);
+    Vector n = CGAL::cross_product(b - a, d - a);
+    if (region == c.sides[t].above) n = -n;
+    const double perimeter = std::sqrt((b - a).squared_length()) +
+                             std::sqrt((d - b).squared_length()) +
+                             std::sqrt((a - d).squared_length());
+    // A hundredth of the face's inradius: nearer than any other face of a complex that does
+    // not cross itself.
+    const double step = 0.01 * std::sqrt(n.squared_length()) / perimeter;
+    const Point probe = CGAL::centroid(a, b, d) + n * (step / std::sqrt(n.squared_length()));
+    inverted[root] = region_winding_number(c, records, region, probe) < -0.5;
   }
   std::vector<TriangleIntersection> out;
   for (std::uint32_t r = 0; r < records.size(); ++r) {
     const std::uint32_t root = find(r);
     const double sphere = area[root] * std::sqrt(area[root] / M_PI) / 6;  // volume, same area
-    if (std::abs(volume[root]) < 1e-6 * sphere) {
+    if (std::abs(volume[root]) < 1e-6 * sphere || inverted[root]) {
       out.push_back({records[r].second, records[r].second, {0, 0, 0}});
     }
   }

@@ -103,7 +103,14 @@ bool find_cavity_point(const SubdomainInput& sub, const std::vector<std::uint32_
       const double step = fraction * inradius / norm(n);
       const Vec3 candidate{(a.x + b.x + c.x) / 3 + n.x * step, (a.y + b.y + c.y) / 3 + n.y * step,
                            (a.z + b.z + c.z) / 3 + n.z * step};
-      if (winding_number(sub.points, sub.triangles, candidate) < 0.5) {
+      const double winding = winding_number(sub.points, sub.triangles, candidate);
+      if (winding < -0.5) {  // inside a shell of the region turned inside out, not a cavity
+        throw MeshingError("region " + std::to_string(sub.region) +
+                           ": a shell of it is turned inside out near (" +
+                           std::to_string(candidate.x) + ", " + std::to_string(candidate.y) + ", " +
+                           std::to_string(candidate.z) + ")");
+      }
+      if (winding < 0.5) {
         hole[0] = candidate.x;
         hole[1] = candidate.y;
         hole[2] = candidate.z;

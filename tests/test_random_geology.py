@@ -7,7 +7,8 @@ p99 <= 1.5 and minimum dihedral angle >= 5 degrees.
 
   test_random_geology.py SEISTET WORKDIR [--models 30] [--start-seed 1] [--keep]
 
-Elements span 2-8 grid cells (cycling over the models). Then a fixed model: salt whose contrast
+Elements span 2-8 grid cells (cycling over the models). Then the sweep models that once failed
+(REGRESSIONS), and a fixed model: salt whose contrast
 with the graded sediment around it is below --jump (random_geology.sharp_contrast_model) must
 keep its own region, whatever --regions-report-only says. Prints one line per model and a
 summary; exit 1 when any model fails (listing them). A failing model leaves its RSF, mesh and
@@ -26,6 +27,8 @@ import harness  # noqa: E402
 import random_geology  # noqa: E402
 
 CELLS = (2, 3, 4, 5, 6, 8)
+# Models of the bench/ sweep that once failed, at the size they failed at: (seed, cells).
+REGRESSIONS = ((1119, 4), (1128, 2))
 
 
 def main():
@@ -50,6 +53,12 @@ def main():
         rec = harness.run_model(args.seistet, seed, CELLS[k % len(CELLS)], args.workdir,
                                 timeout=args.timeout, keep=args.keep,
                                 min_dihedral=args.min_dihedral,
+                                regions_must_follow=not args.regions_report_only)
+        records.append(rec)
+        print(harness.format_line(rec), flush=True)
+    for seed, cells in REGRESSIONS:
+        rec = harness.run_model(args.seistet, seed, cells, args.workdir, timeout=args.timeout,
+                                keep=args.keep, min_dihedral=args.min_dihedral,
                                 regions_must_follow=not args.regions_report_only)
         records.append(rec)
         print(harness.format_line(rec), flush=True)

@@ -346,6 +346,23 @@ TEST(AssembleSubdomains, AThinCavityGetsItsHolePointInsideIt) {
   EXPECT_NEAR(total_abs_volume(inputs[0], mesh), 1000 - 36 * kThickness, 1e-9);
 }
 
+// A small body whose shell is turned inside out looks like a cavity of its region (negative
+// volume), but just beyond its face the region's winding number is -1: an error naming it, not
+// a hole that would carve the body away.
+TEST(AssembleSubdomains, AShellTurnedInsideOutIsAnError) {
+  interfaces::SurfaceComplex c;
+  add_box(c, {0, 0, 0}, {10, 10, 10}, 0, interfaces::kBoxXMax);
+  add_box(c, {4, 4, 4}, {6, 6, 6}, 0, 1);  // region 1's body, oriented for region 0
+  try {
+    assemble_subdomains(c, 2);
+    ADD_FAILURE() << "no MeshingError";
+  } catch (const MeshingError& e) {
+    EXPECT_NE(std::string(e.what()).find("region 1: a shell of it is turned inside out"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 // ---- tasks --------------------------------------------------------------------------------------
 
 /// The cube [0, 100]^3 (n x n squares per face) as a task: its bottom (z = 0, the top of the model
