@@ -154,7 +154,7 @@ double region_winding_number(const SurfaceComplex& c,
 /// out, a small body whose sized surface folded through itself, so that it looks like a cavity
 /// (negative volume) but the region's winding number just beyond it, on its outer side, is -1
 /// where a true cavity's is 0 (TetGen would carve the body away).
-std::vector<TriangleIntersection> find_flat_shells(const SurfaceComplex& c) {
+std::vector<TriangleIntersection> find_degenerate_shells(const SurfaceComplex& c) {
   // (region, triangle) records, outward for the region; shells by edges two records share.
   std::vector<std::pair<std::int32_t, std::uint32_t>> records;
   for (std::uint32_t t = 0; t < c.triangle_count(); ++t) {
@@ -391,7 +391,7 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
       // The curves are settled: the patches fit together; check that they do not cross.
       out = assemble_sized(fine, network, keep, patches, results);
       crossings = find_self_intersections(out, kMaxCrossings);
-      for (const auto& defects : {find_doubled_edges(out), find_flat_shells(out)}) {
+      for (const auto& defects : {find_doubled_edges(out), find_degenerate_shells(out)}) {
         crossings.insert(crossings.end(), defects.begin(), defects.end());
       }
       if (crossings.empty() || repair_round == kMaxRepairRounds) break;
