@@ -73,6 +73,12 @@ std::vector<std::array<std::uint32_t, 2>> feature_edges(const SurfaceComplex& co
 /// Returns an empty string when valid, else a description of the first problem.
 std::string check_region_shells(const SurfaceComplex& complex, std::int32_t region_count);
 
+/// The winding number around `p` of closed surfaces (`points`: 3 per vertex; `triangles`: 3
+/// vertex indices per face, oriented outward): 1 inside, 0 outside, -1 inside a shell turned
+/// inside out (the triangles' solid angles over 4 pi; Van Oosterom and Strackee).
+double winding_number(const std::vector<double>& points,
+                      const std::vector<std::uint32_t>& triangles, const std::array<double, 3>& p);
+
 }  // namespace seistet::interfaces
 
 namespace seistet::interfaces {

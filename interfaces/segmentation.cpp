@@ -387,8 +387,8 @@ std::vector<ThinTransfer> thin_transfers(
 void remove_point_contacts(const Grid& grid, std::vector<std::int32_t>& label) {
   const Index n[3] = {grid.nz, grid.nx, grid.ny};
   const Index stride[3] = {1, grid.nz, grid.nz * grid.nx};
-  const auto node_at = [&](const std::array<Index, 3>& c) {
-    return static_cast<std::size_t>(c[0] + grid.nz * (c[1] + grid.nx * c[2]));
+  const auto node_at = [&](const std::array<Index, 3>& c) {  // c: z, x, y
+    return grid.index(c[1], c[2], c[0]);
   };
   const auto inside = [&](const std::array<Index, 3>& c) {
     return c[0] >= 0 && c[1] >= 0 && c[2] >= 0 && c[0] < n[0] && c[1] < n[1] && c[2] < n[2];
@@ -954,34 +954,28 @@ class ManifoldCleaner {
   std::vector<Change> history_;                    // earlier sweeps
 };
 
+/// Throws InputError "OPTION must be WHAT (got VALUE)" unless `ok`.
+void require(bool ok, const char* option, const char* what, double value) {
+  if (ok) return;
+  std::ostringstream msg;
+  msg << option << " must be " << what << " (got " << value << ")";
+  throw InputError(msg.str());
+}
+
 }  // namespace
 
 Segmentation segment(const Grid& grid, const SegmentationOptions& options) {
   check_grid(grid);
-  if (!(options.jump > 0) || std::isinf(options.jump)) {
-    std::ostringstream msg;
-    msg << "--jump must be a finite relative jump > 0 (got " << options.jump << ")";
-    throw InputError(msg.str());
-  }
-  if (!(options.sharp_jump >= 0) || std::isinf(options.sharp_jump)) {
-    std::ostringstream msg;
-    msg << "--sharp-jump must be a finite relative jump >= 0 (got " << options.sharp_jump << ")";
-    throw InputError(msg.str());
-  }
-  if (!(options.sharpness >= 1) || std::isinf(options.sharpness)) {
-    std::ostringstream msg;
-    msg << "--sharpness must be a finite ratio >= 1 (got " << options.sharpness << ")";
-    throw InputError(msg.str());
-  }
-  if (std::isnan(options.min_thickness) || std::isinf(options.min_thickness)) {
-    throw InputError("--min-thickness must be a finite length (got " +
-                     std::to_string(options.min_thickness) + ")");
-  }
-  if (!(options.min_region_volume >= 0) || std::isinf(options.min_region_volume)) {
-    std::ostringstream msg;
-    msg << "--min-region must be finite and >= 0 (got " << options.min_region_volume << ")";
-    throw InputError(msg.str());
-  }
+  require(options.jump > 0 && std::isfinite(options.jump), "--jump", "a finite relative jump > 0",
+          options.jump);
+  require(options.sharp_jump >= 0 && std::isfinite(options.sharp_jump), "--sharp-jump",
+          "a finite relative jump >= 0", options.sharp_jump);
+  require(options.sharpness >= 1 && std::isfinite(options.sharpness), "--sharpness",
+          "a finite ratio >= 1", options.sharpness);
+  require(std::isfinite(options.min_thickness), "--min-thickness", "a finite length",
+          options.min_thickness);
+  require(options.min_region_volume >= 0 && std::isfinite(options.min_region_volume),
+          "--min-region", "finite and >= 0", options.min_region_volume);
   if (grid.node_count() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max())) {
     std::ostringstream msg;
     msg << "velocity grid has " << grid.node_count()

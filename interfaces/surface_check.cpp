@@ -4,6 +4,7 @@
 #include <CGAL/intersections.h>
 
 #include <algorithm>
+#include <cmath>
 #include <mutex>
 
 #include "interfaces/interface_complex.h"
@@ -94,6 +95,31 @@ std::vector<TriangleIntersection> find_self_intersections(const SurfaceComplex& 
     out.push_back(x);
   }
   return out;
+}
+
+double winding_number(const std::vector<double>& points,
+                      const std::vector<std::uint32_t>& triangles, const std::array<double, 3>& p) {
+  double solid_angle = 0;
+  for (std::size_t t = 0; t < triangles.size() / 3; ++t) {
+    double corner[3][3], length[3];
+    for (int k = 0; k < 3; ++k) {
+      const double* q = &points[3 * triangles[3 * t + k]];
+      for (int c = 0; c < 3; ++c) corner[k][c] = q[c] - p[c];
+      length[k] = std::sqrt(corner[k][0] * corner[k][0] + corner[k][1] * corner[k][1] +
+                            corner[k][2] * corner[k][2]);
+    }
+    const auto dot = [&](int i, int j) {
+      return corner[i][0] * corner[j][0] + corner[i][1] * corner[j][1] +
+             corner[i][2] * corner[j][2];
+    };
+    const double det = corner[0][0] * (corner[1][1] * corner[2][2] - corner[1][2] * corner[2][1]) -
+                       corner[0][1] * (corner[1][0] * corner[2][2] - corner[1][2] * corner[2][0]) +
+                       corner[0][2] * (corner[1][0] * corner[2][1] - corner[1][1] * corner[2][0]);
+    const double div = length[0] * length[1] * length[2] + dot(0, 1) * length[2] +
+                       dot(1, 2) * length[0] + dot(2, 0) * length[1];
+    solid_angle += 2 * std::atan2(det, div);
+  }
+  return solid_angle / (4 * M_PI);
 }
 
 }  // namespace seistet::interfaces

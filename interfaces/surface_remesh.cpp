@@ -122,32 +122,6 @@ std::vector<TriangleIntersection> find_doubled_edges(const SurfaceComplex& c) {
   return out;
 }
 
-/// The winding number around `p` of the triangles `records` (region, triangle) of `region`,
-/// each oriented outward for it: 1 inside the region, 0 outside, -1 inside a shell of it that
-/// is turned inside out (solid angles over 4 pi; Van Oosterom and Strackee).
-double region_winding_number(const SurfaceComplex& c,
-                             const std::vector<std::pair<std::int32_t, std::uint32_t>>& records,
-                             std::int32_t region, const Point& p) {
-  double solid_angle = 0;
-  for (const auto& [r, t] : records) {
-    if (r != region) continue;
-    std::array<Vector, 3> corner;
-    for (int k = 0; k < 3; ++k) {
-      const std::uint32_t v = c.triangles[3 * t + k];
-      corner[k] = Point(c.points[3 * v], c.points[3 * v + 1], c.points[3 * v + 2]) - p;
-    }
-    if (region == c.sides[t].above) std::swap(corner[1], corner[2]);
-    const double la = std::sqrt(corner[0].squared_length());
-    const double lb = std::sqrt(corner[1].squared_length());
-    const double lc = std::sqrt(corner[2].squared_length());
-    const double det = corner[0] * CGAL::cross_product(corner[1], corner[2]);
-    const double div = la * lb * lc + (corner[0] * corner[1]) * lc + (corner[1] * corner[2]) * la +
-                       (corner[2] * corner[0]) * lb;
-    solid_angle += 2 * std::atan2(det, div);
-  }
-  return solid_angle / (4 * M_PI);
-}
-
 /// The triangles of every region's closed shell that TetGen cannot mesh as meant (listed as
 /// pairs (t, t)): one that encloses almost nothing (its volume below a millionth of a sphere's
 /// of the same area), a small body whose sized surface collapsed flat; and one turned inside
@@ -202,7 +176,23 @@ std::vector<TriangleIntersection> find_degenerate_shells(const SurfaceComplex& c
     if (n.squared_length() > largest_area[root])
       largest_area[root] = n.squared_length(), largest[root] = r;
   }
-  // A probe just beyond each negative shell's largest face, on its outer side.
+  // A probe just beyond each negative shell's largest face, on its outer side, against the
+  // region's triangles (outward for it; gathered once per region).
+  std::map<std::int32_t, std::vector<std::uint32_t>> outward;
+  const auto outward_triangles = [&](std::int32_t region) -> const std::vector<std::uint32_t>& {
+    auto [it, added] = outward.try_emplace(region);
+    if (added) {
+      for (const auto& [r, t] : records) {
+        if (r != region) continue;
+        const std::uint32_t* v = &c.triangles[3 * t];
+        if (region == c.sides[t].below)
+          it->second.insert(it->second.end(), {v[0], v[1], v[2]});
+        else
+          it->second.insert(it->second.end(), {v[0], v[2], v[1]});
+      }
+    }
+    return it->second;
+  };
   std::vector<char> inverted(records.size(), 0);
   for (std::uint32_t root = 0; root < records.size(); ++root) {
     if (find(root) != root || !(volume[root] < 0)) continue;
@@ -220,7 +210,8 @@ std::vector<TriangleIntersection> find_degenerate_shells(const SurfaceComplex& c
     // not cross itself.
     const double step = 0.01 * std::sqrt(n.squared_length()) / perimeter;
     const Point probe = CGAL::centroid(a, b, d) + n * (step / std::sqrt(n.squared_length()));
-    inverted[root] = region_winding_number(c, records, region, probe) < -0.5;
+    inverted[root] = winding_number(c.points, outward_triangles(region),
+                                    {probe.x(), probe.y(), probe.z()}) < -0.5;
   }
   std::vector<TriangleIntersection> out;
   for (std::uint32_t r = 0; r < records.size(); ++r) {

@@ -24,23 +24,6 @@ Vec3 point(const std::vector<double>& p, std::uint32_t i) {
   return {p[3 * i], p[3 * i + 1], p[3 * i + 2]};
 }
 
-/// The winding number of the closed, outward oriented surface (points, triangles) around `p`:
-/// 1 inside, 0 outside (the solid angles of the triangles over 4 pi; Van Oosterom and Strackee).
-double winding_number(const std::vector<double>& points, const std::vector<std::uint32_t>& tris,
-                      const Vec3& p) {
-  double solid_angle = 0;
-  for (std::size_t t = 0; t < tris.size() / 3; ++t) {
-    const Vec3 a = minus(point(points, tris[3 * t]), p);
-    const Vec3 b = minus(point(points, tris[3 * t + 1]), p);
-    const Vec3 c = minus(point(points, tris[3 * t + 2]), p);
-    const double la = norm(a), lb = norm(b), lc = norm(c);
-    const double det = dot(a, cross(b, c));
-    const double div = la * lb * lc + dot(a, b) * lc + dot(b, c) * la + dot(c, a) * lb;
-    solid_angle += 2 * std::atan2(det, div);
-  }
-  return solid_angle / (4 * M_PI);
-}
-
 /// Edge-connected components of a triangle set; returns a component id per triangle.
 std::vector<std::uint32_t> triangle_components(const std::vector<std::uint32_t>& tris) {
   const std::size_t n = tris.size() / 3;
@@ -103,7 +86,8 @@ bool find_cavity_point(const SubdomainInput& sub, const std::vector<std::uint32_
       const double step = fraction * inradius / norm(n);
       const Vec3 candidate{(a.x + b.x + c.x) / 3 + n.x * step, (a.y + b.y + c.y) / 3 + n.y * step,
                            (a.z + b.z + c.z) / 3 + n.z * step};
-      const double winding = winding_number(sub.points, sub.triangles, candidate);
+      const double winding = interfaces::winding_number(sub.points, sub.triangles,
+                                                        {candidate.x, candidate.y, candidate.z});
       if (winding < -0.5) {  // inside a shell of the region turned inside out, not a cavity
         throw MeshingError("region " + std::to_string(sub.region) +
                            ": a shell of it is turned inside out near (" +
