@@ -64,6 +64,10 @@ using AabbTree = CGAL::AABB_tree<CGAL::AABB_traits<Kernel, Primitive>>;
 
 /// Collapses and moves that would leave a triangle with a smaller angle (12 deg) are refused.
 const double kMinCollapseAngleCos = std::cos(12.0 * M_PI / 180.0);
+/// A split may not leave a triangle on a constrained edge with a smaller angle (6 deg): no flip
+/// can remove it. (At 12 deg, as for collapses, the built-in seed model at 8 Hz came out with a
+/// size ratio p99 of 1.210 instead of 1.207, and 300 random models gained nothing more.)
+const double kMinCapAngleCos = std::cos(6.0 * M_PI / 180.0);
 /// Valence flips may not make a triangle's smallest angle drop below 20 deg.
 const double kMinValenceFlipAngleCos = std::cos(20.0 * M_PI / 180.0);
 
@@ -566,6 +570,29 @@ class PatchRemesher {
     return n.squared_length() < 1e-6 * len * len * len * len;  // apex within len / 1000
   }
 
+  /// True when splitting the edge of `h` at `at` would leave a new triangle on a constrained
+  /// edge (a curve, a fine edge) with a smallest angle below 6 deg (kMinCapAngleCos) and below
+  /// that of the old triangle there. No flip can remove such a cap later: splitting the
+  /// other edges of a triangle on a long curve chord would otherwise halve its height again and
+  /// again, and a surface point projected next to a curve would sit on that curve's chord.
+  bool split_makes_sliver(HalfedgeIndex h, const Point& at) const {
+    for (HalfedgeIndex side : {h, mesh_.opposite(h)}) {
+      if (mesh_.is_border(side)) continue;
+      const HalfedgeIndex to_apex = mesh_.next(side), apex_to_from = mesh_.next(to_apex);
+      const Point& from = mesh_.point(mesh_.source(side));
+      const Point& to = mesh_.point(mesh_.target(side));
+      const Point& apex = mesh_.point(mesh_.target(to_apex));
+      const double cos_before = std::max(min_angle_cos(from, to, apex), kMinCapAngleCos);
+      if (is_constrained(mesh_.edge(apex_to_from)) && min_angle_cos(from, at, apex) > cos_before) {
+        return true;
+      }
+      if (is_constrained(mesh_.edge(to_apex)) && min_angle_cos(at, to, apex) > cos_before) {
+        return true;
+      }
+    }
+    return false;
+  }
+
   void split_long_edges() {
     // Splits converge (each halves an edge) unless the mesh is corrupt: bound them anyway, by
     // the edges the patch has and those its area needs at the target size (a coarse lateral
@@ -606,7 +633,8 @@ class PatchRemesher {
           if (CGAL::squared_distance(on_surface->point, mesh_.point(mesh_.source(h))) >
                   shorter * shorter ||
               CGAL::squared_distance(on_surface->point, mesh_.point(mesh_.target(h))) >
-                  shorter * shorter) {
+                  shorter * shorter ||
+              split_makes_sliver(h, on_surface->point)) {
             on_surface.reset();
           }
         }
@@ -618,6 +646,7 @@ class PatchRemesher {
       } else if (!too_long) {
         continue;
       }
+      if (split_makes_sliver(h, mid)) continue;
       const HalfedgeIndex hnew = CGAL::Euler::split_edge(h, mesh_);
       mesh_.point(mesh_.target(hnew)) = mid;
       anchor_[mesh_.target(hnew)] = anchor;

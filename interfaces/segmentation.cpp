@@ -378,13 +378,14 @@ std::vector<ThinTransfer> thin_transfers(
 
 // ---- Point contacts ------------------------------------------------------------------------
 
-/// Two regions that touch through a single grid face, with no other face between them nearby
-/// (a layer thinning out between them leaves such a node pair), would give a patch smaller
-/// than a grid cell, bounded by a closed curve of a few vertices: the tets there are slivers.
-/// The node of such a contact whose neighbours hold a third region most often goes to that
-/// region (ties: the lower id); computed from the labels before, so the scan order does not
-/// matter.
-void remove_point_contacts(const Grid& grid, std::vector<std::int32_t>& label) {
+/// Two regions that touch through a single grid face that shares no grid square with another
+/// face between them (a layer thinning out between them, or stepping diagonally as it pinches
+/// out, leaves such node pairs) would give a patch of one surface-nets quad, smaller than a grid
+/// cell and bounded by a closed curve of four vertices: the tets there are slivers. The node of
+/// such a contact whose neighbours hold a third region most often goes to that region (ties: the
+/// lower id); computed from the labels before, so the scan order does not matter. Returns the
+/// number of nodes moved (a move can leave such a contact between the third region and another).
+std::size_t remove_point_contacts(const Grid& grid, std::vector<std::int32_t>& label) {
   const Index n[3] = {grid.nz, grid.nx, grid.ny};
   const Index stride[3] = {1, grid.nz, grid.nz * grid.nx};
   const auto node_at = [&](const std::array<Index, 3>& c) {  // c: z, x, y
@@ -393,29 +394,23 @@ void remove_point_contacts(const Grid& grid, std::vector<std::int32_t>& label) {
   const auto inside = [&](const std::array<Index, 3>& c) {
     return c[0] >= 0 && c[1] >= 0 && c[2] >= 0 && c[0] < n[0] && c[1] < n[1] && c[2] < n[2];
   };
-  // True when some other face between labels a and b lies within one node of node p.
-  const auto other_contact_near = [&](const std::array<Index, 3>& p, std::int32_t a, std::int32_t b,
-                                      std::size_t skip_from, std::size_t skip_to) {
-    for (Index dy = -1; dy <= 1; ++dy) {
-      for (Index dx = -1; dx <= 1; ++dx) {
-        for (Index dz = -1; dz <= 1; ++dz) {
-          const std::array<Index, 3> q{p[0] + dz, p[1] + dx, p[2] + dy};
-          if (!inside(q)) continue;
-          const std::size_t i = node_at(q);
-          if (label[i] != a && label[i] != b) continue;
-          const std::int32_t other = label[i] == a ? b : a;
-          for (int axis = 0; axis < 3; ++axis) {
-            for (const Index step : {Index{-1}, Index{1}}) {
-              std::array<Index, 3> r = q;
-              r[axis] += step;
-              if (!inside(r)) continue;
-              const std::size_t j = node_at(r);
-              if (label[j] != other) continue;
-              if ((i == skip_from && j == skip_to) || (i == skip_to && j == skip_from)) continue;
-              return true;
-            }
-          }
-        }
+  const auto joins = [&](const std::array<Index, 3>& u, const std::array<Index, 3>& v,
+                         std::int32_t a, std::int32_t b) {
+    if (!inside(u) || !inside(v)) return false;
+    const std::int32_t lu = label[node_at(u)], lv = label[node_at(v)];
+    return (lu == a && lv == b) || (lu == b && lv == a);
+  };
+  // True when another face between labels a and b shares a grid square with the face between
+  // p (label a) and q = p + 1 along `axis`: their surface-nets quads then share an edge.
+  const auto has_patch_neighbour = [&](const std::array<Index, 3>& p, const std::array<Index, 3>& q,
+                                       int axis, std::int32_t a, std::int32_t b) {
+    for (int side_axis = 0; side_axis < 3; ++side_axis) {
+      if (side_axis == axis) continue;
+      for (const Index step : {Index{-1}, Index{1}}) {
+        std::array<Index, 3> p2 = p, q2 = q;
+        p2[side_axis] += step;
+        q2[side_axis] += step;
+        if (joins(p2, q2, a, b) || joins(p, p2, a, b) || joins(q, q2, a, b)) return true;
       }
     }
     return false;
@@ -435,7 +430,7 @@ void remove_point_contacts(const Grid& grid, std::vector<std::int32_t>& label) {
           if (b == kAir || b == a) continue;
           std::array<Index, 3> q = p;
           q[axis] += 1;
-          if (other_contact_near(p, a, b, i, j) || other_contact_near(q, a, b, i, j)) continue;
+          if (has_patch_neighbour(p, q, axis, a, b)) continue;
           // Which of the two nodes to move, and where: the most common third label beside it.
           std::int32_t best_label = kAir;
           int best_count = 0;
@@ -461,6 +456,7 @@ void remove_point_contacts(const Grid& grid, std::vector<std::int32_t>& label) {
     }
   }
   for (const auto& [node, to] : moves) label[node] = to;
+  return moves.size();
 }
 
 // ---- Small-region merging ----------------------------------------------------------------
@@ -997,7 +993,10 @@ Segmentation segment(const Grid& grid, const SegmentationOptions& options) {
   if (options.min_region_volume > 0) {
     merge_small_regions(grid, region_count, options.min_region_volume, result.label);
   }
-  remove_point_contacts(grid, result.label);
+  // Until none is left; a few passes in practice, bounded in case moves ever cycle.
+  for (int pass = 0; pass < 8; ++pass) {
+    if (remove_point_contacts(grid, result.label) == 0) break;
+  }
   make_manifold(grid, result.label);
   result.regions = recompute_regions(grid, result.label);
   if (!moved.empty()) result.thin_transfers = thin_transfers(grid, moved, after_thin, result.label);

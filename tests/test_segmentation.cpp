@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -8,6 +9,7 @@
 #include <limits>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/errors.h"
@@ -425,6 +427,40 @@ TEST(Segmentation, PointContactThroughALayerGoesToTheLayer) {
   }
   const std::int32_t layer = s.label[grid.index(0, 0, 4)];
   EXPECT_TRUE(s.label[grid.index(3, 3, 4)] == layer || s.label[grid.index(3, 3, 5)] == layer);
+}
+
+/// The three-layer model of PointContactThroughALayerGoesToTheLayer with holes through the
+/// layer at each (ix, iy) of `holes`: 2000 at iz = 4 and 4000 at iz = 5 there.
+Grid holed_layer(const std::vector<std::pair<Index, Index>>& holes) {
+  return make_grid(8, 8, 10, 1, 1, 1, [holes](Index ix, Index iy, Index iz) {
+    const bool hole = std::find(holes.begin(), holes.end(), std::make_pair(ix, iy)) != holes.end();
+    if (hole && iz == 4) return 2000.0f;
+    if (hole && iz == 5) return 4000.0f;
+    return iz < 4 ? 2000.0f : iz < 6 ? 3000.0f : 4000.0f;
+  });
+}
+
+/// Grid faces between the regions of (0, 0, 0) and (0, 0, 9) left after segmentation.
+int outer_contacts(const Grid& grid) {
+  const Segmentation s = segment(grid, {0.1, 0, 0});
+  const std::int32_t below = s.label[grid.index(0, 0, 0)], above = s.label[grid.index(0, 0, 9)];
+  int contacts = 0;
+  for (std::size_t i = 0; i < s.label.size(); ++i) {
+    const auto [ix, iy, iz] = grid.node_of(i);
+    contacts +=
+        iz + 1 < grid.nz && s.label[i] == below && s.label[grid.index(ix, iy, iz + 1)] == above;
+  }
+  return contacts;
+}
+
+TEST(Segmentation, DiagonalPointContactsGoToTheLayer) {
+  // Holes one node apart diagonally (a layer stepping diagonally as it pinches out leaves
+  // such): each contact is a patch of one quad even though the other is within one node.
+  EXPECT_EQ(outer_contacts(holed_layer({{3, 3}, {4, 4}})), 0);
+  EXPECT_EQ(outer_contacts(holed_layer({{2, 5}, {3, 4}, {4, 3}})), 0);
+  // Contacts sharing a grid square make one patch of several quads: kept.
+  EXPECT_EQ(outer_contacts(holed_layer({{3, 3}, {3, 4}})), 2);
+  EXPECT_EQ(outer_contacts(holed_layer({{3, 3}, {3, 4}, {4, 3}, {4, 4}})), 4);
 }
 
 TEST(Segmentation, ThinPartsNeverGoToAirAndKeepTheirRegionWhereOnlyAirIsBeside) {
