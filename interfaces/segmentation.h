@@ -71,10 +71,11 @@ struct Segmentation {
 };
 
 /// Connected components of jump-free 6-neighbour links (union-find; of equal-material links when
-/// the grid has a material volume), point contacts between two regions (a single grid face with
-/// no other between them nearby) given to the third region beside them, thin parts given to their
-/// neighbours (SegmentationOptions::min_thickness), small regions merged,
-/// labels made manifold (make_manifold), ids renumbered canonically, statistics computed.
+/// the grid has a material volume), thin parts given to their neighbours
+/// (SegmentationOptions::min_thickness), small regions merged, point contacts between two
+/// regions (a single grid face sharing no grid square with another between them) given to the
+/// third region beside them until none is left, labels made manifold (make_manifold), ids
+/// renumbered canonically, statistics computed.
 /// Throws InputError when the grid holds no velocity node.
 Segmentation segment(const Grid& grid, const SegmentationOptions& options);
 
