@@ -50,8 +50,7 @@ struct SurfaceNetsOptions {
 /// nodes with different labels, except between two outside labels. Vertices start at the mean of
 /// the label crossings on the cell's edges (midway between nodes; on the node for a box face),
 /// are smoothed within their cell (surface vertices over all neighbours, feature-curve vertices
-/// along their curve and 0.2 of the cell width off its faces, corners fixed) and stay on the
-/// box faces. Every region's triangles form a
+/// along their curve, corners fixed) and stay on the box faces. Every region's triangles form a
 /// closed surface when the labels are manifold (make_manifold).
 SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int32_t>& label,
                                     const SurfaceNetsOptions& options);

@@ -347,7 +347,6 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
   links.resize(kept);
   // Taubin's lambda/mu steps: smooth the staircase without shrinking curved interfaces.
   constexpr double kLambda = 0.6, kMu = -0.63;
-  constexpr double kCurveCellMargin = 0.2;  // of the cell width, on each side
   const std::vector<double> unsmoothed = out.points;
   std::vector<double> next(out.points.size());
   for (int it = 0; it < 2 * options.smoothing_iterations; ++it) {
@@ -367,16 +366,8 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
                 target += factor *
                           (sum / static_cast<double>(first_link[v + 1] - first_link[v]) - target);
               }
-              double lo = std::max(0.0, vertex_cell[v][k] * spacing[k]);
-              double hi = std::min(extent[k], (vertex_cell[v][k] + 1) * spacing[k]);
-              if (feature_degree[v] == 2) {
-                // Curve vertices keep off their cell's faces, so that two curves (or a curve
-                // and a corner) in neighbouring cells cannot be pressed together: their sized
-                // edges would be under a metre long, with needles and slivers around.
-                const double margin = kCurveCellMargin * (hi - lo);
-                lo += margin;
-                hi -= margin;
-              }
+              const double lo = std::max(0.0, vertex_cell[v][k] * spacing[k]);
+              const double hi = std::min(extent[k], (vertex_cell[v][k] + 1) * spacing[k]);
               next[3 * v + k] = std::clamp(target, lo, hi);
             }
           }

@@ -311,29 +311,6 @@ TEST_P(SmallModel, CurveVerticesLieOnBoxFacesOrWhereThreePatchesMeet) {
   EXPECT_EQ(misplaced, 0);
 }
 
-TEST_P(SmallModel, CurveVerticesKeepOffTheirCellFaces) {
-  // Inside a curve (not at its ends, the corners) a fine vertex stays 0.2 of a cell width from
-  // its cell's faces along every axis where it is not on the box: two curves in neighbouring
-  // cells are never pressed together.
-  const ModelComplex& m = model(GetParam());
-  const auto extent = m.grid.extent();
-  const double spacing[3] = {m.grid.dx, m.grid.dy, m.grid.dz};
-  int close = 0, checked = 0;
-  for (const auto& curve : m.curves.curves) {
-    for (std::size_t i = 1; i + 1 < curve.size(); ++i) {
-      const auto p = point(m.fine, curve[i]);
-      for (int k = 0; k < 3; ++k) {
-        if (p[k] == 0 || p[k] == extent[k]) continue;
-        const double in_cell = p[k] / spacing[k] - std::floor(p[k] / spacing[k]);
-        close += std::min(in_cell, 1 - in_cell) < 0.2 - 1e-9;
-        ++checked;
-      }
-    }
-  }
-  EXPECT_GT(checked, 0);
-  EXPECT_EQ(close, 0);
-}
-
 TEST_P(SmallModel, CurvesEndAtCornersAndRunThroughNone) {
   const ModelComplex& m = model(GetParam());
   // Independently of the tracer: a corner has a feature-edge count other than two, or the
