@@ -26,6 +26,7 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(fmt REQUIRED)
+find_package(Threads REQUIRED)
 
 # TetGen 1.5 (Debian libtet1.5-dev) ships no CMake config: wrap it in an imported target.
 find_path(TETGEN_INCLUDE_DIR tetgen.h REQUIRED)

@@ -22,6 +22,7 @@
 #include "mpi/puml_writer.h"
 #include "mpi/runtime.h"
 #include "mpi/scheduler.h"
+#include "mpi/time_step.h"
 
 namespace seistet::mpi {
 namespace {
@@ -249,7 +250,6 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
       std::fprintf(stderr, "  rank %d: %d subdomains (%s), %llu tets, %.1f s meshing\n", r.rank,
                    r.subdomains, ids.c_str(), static_cast<unsigned long long>(r.tets), r.seconds);
     }
-    log.begin("merge");
   }
   placement_bytes = broadcast(comm, kRoot, std::move(placement_bytes));
   ByteReader placed(placement_bytes);
@@ -258,6 +258,31 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   place.first_tet = placed.get_vector<std::uint64_t>();
   place.vertices = placed.get<std::uint64_t>();
   place.tets = placed.get<std::uint64_t>();
+
+  // ---- time step: the solver's stable step, matvecs over each rank's own tets.
+  if (root) log.begin("time step");
+  ByteWriter surface;
+  if (root) {
+    surface.put_vector(model.sized.points);
+    surface.put(grid.extent());
+  }
+  const std::vector<std::uint8_t> surface_bytes = broadcast(comm, kRoot, surface.take());
+  ByteReader surface_reader(surface_bytes);
+  const std::vector<double> surface_points = surface_reader.get_vector<double>();
+  MeshLayout layout;
+  layout.surface_points = &surface_points;
+  layout.first_vertex = &place.first_vertex;
+  layout.vertices = place.vertices;
+  layout.box_hi = surface_reader.get<std::array<double, 3>>();
+  result.time_step = measure_time_step(comm, results, layout, job.options.size.fmax,
+                                       job.options.size.epw);
+  for (int k = 0; k < 3; ++k) result.time_step.mode_position[k] += origin[k];
+  if (root) {
+    log.end(fmt::format("dt {:.4g} s, {:.3f} of the ideal lattice's", result.time_step.dt_stable,
+                        result.time_step.dt_ratio));
+    result.time_step.seconds = log.records().back().seconds;
+    log.begin("merge");
+  }
 
   // Rows of /geometry are in model coordinates.
   const auto model_coordinates = [&](std::vector<double> local) {
@@ -373,7 +398,8 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
         },
         message);
     if (code == 0) {
-      std::printf("%s", quality::summary(result.quality).c_str());
+      std::printf("%s%s", quality::summary(result.quality).c_str(),
+                  quality::summary(result.time_step).c_str());
       std::printf("wrote %s%s%s in %.1f s (%.0f tets/s) on %d rank%s\n",
                   job.write_h5 ? (h5 + ", " + xdmf + ", ").c_str() : "",
                   job.write_vtu ? (vtu + ", ").c_str() : "", report.c_str(), log.elapsed(),

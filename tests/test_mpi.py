@@ -59,6 +59,12 @@ def main():
         check(same.returncode == 0, f"{n} ranks: datasets differ from the serial run:\n{same.stdout}")
         check(filecmp.cmp(os.path.join(work, "serial.h5"), prefix + ".h5", shallow=False),
               f"{n} ranks: the .h5 file is not byte-identical to the serial run's")
+        # The time step, measured over the ranks' own tets, is the serial one (to rounding).
+        step = lambda p: json.load(open(p + ".report.json"))["time_step"]
+        ours, alone = step(prefix), step(os.path.join(work, "serial"))
+        check(abs(ours["dt_stable_s"] - alone["dt_stable_s"]) <= 1e-9 * alone["dt_stable_s"]
+              and ours["fastest_mode"] == alone["fastest_mode"] and 0 < ours["dt_ratio"] < 1,
+              f"{n} ranks: time step {ours} differs from the serial {alone}")
     puml = subprocess.run(["/usr/bin/python3", CHECK_PUML, os.path.join(work, "l2"), "--box",
                            "--groups", "3"], capture_output=True, text=True)
     check(puml.returncode == 0, "layers PUML check:\n" + puml.stdout)

@@ -3,6 +3,7 @@
 // determinism of the final mesh.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -136,9 +137,60 @@ TEST_P(SmallModel, TetVelocitiesStayInTheirRegionsRange) {
 TEST_P(SmallModel, EveryStageIsRecorded) {
   std::vector<std::string> names;
   for (const StageRecord& s : result(GetParam()).stages) names.push_back(s.name);
-  const std::vector<std::string> expected = {"size field", "segmentation", "thickness", "blocks",
-                                             "interfaces", "surfaces",     "volume",    "merge"};
+  const std::vector<std::string> expected = {
+      "size field", "segmentation", "thickness", "blocks",   "interfaces",
+      "surfaces",   "volume",       "merge",     "time step"};
   EXPECT_EQ(names, expected);
+}
+
+// lambda_max of M^-1 K lies between max_i K_ii / M_i (the Rayleigh quotient of a unit vector)
+// and the largest eigenvalue of one element's own K_e against its lumped M_e (Irons and
+// Treharne): both from the corner coordinates alone, independently of the Lanczos solver.
+TEST_P(SmallModel, TimeStepLiesWithinItsBoundsAndNamesItsMode) {
+  const MeshResult& r = result(GetParam());
+  const TetMesh& m = r.mesh;
+  std::vector<double> diagonal(m.vertex_count(), 0.0), mass(m.vertex_count(), 0.0);
+  double element_bound = 0;
+  for (std::size_t t = 0; t < m.tet_count(); ++t) {
+    Eigen::Matrix<double, 3, 4> p;
+    for (int c = 0; c < 4; ++c)
+      for (int k = 0; k < 3; ++k) p(k, c) = m.coords[3 * m.tets[4 * t + c] + k];
+    Eigen::Matrix3d edges;
+    for (int c = 0; c < 3; ++c) edges.col(c) = p.col(c + 1) - p.col(0);
+    const double volume = std::abs(edges.determinant()) / 6;
+    // Gradients of the barycentric coordinates: rows of the inverse, and minus their sum.
+    const Eigen::Matrix3d inverse = edges.inverse();
+    Eigen::Matrix<double, 4, 3> gradient;
+    gradient.row(0) = -inverse.colwise().sum();
+    gradient.bottomRows(3) = inverse;
+    const Eigen::Matrix4d k = volume * gradient * gradient.transpose();
+    const double lumped = volume / (4.0 * m.velocity[t] * m.velocity[t]);
+    element_bound = std::max(element_bound, Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(k)
+                                                    .eigenvalues()
+                                                    .maxCoeff() /
+                                                lumped);
+    for (int c = 0; c < 4; ++c) {
+      diagonal[m.tets[4 * t + c]] += k(c, c);
+      mass[m.tets[4 * t + c]] += lumped;
+    }
+  }
+  double rayleigh_bound = 0;
+  for (std::size_t i = 0; i < mass.size(); ++i)
+    rayleigh_bound = std::max(rayleigh_bound, diagonal[i] / mass[i]);
+  const quality::TimeStepReport& step = r.time_step;
+  EXPECT_TRUE(step.converged);
+  EXPECT_LE(step.dt_stable, 2 / std::sqrt(rayleigh_bound) * (1 + 1e-9));
+  EXPECT_GE(step.dt_stable, 2 / std::sqrt(element_bound) * (1 - 1e-9));
+  EXPECT_GT(step.dt_ratio, 0.05);
+  EXPECT_LT(step.dt_ratio, 1);
+  EXPECT_NEAR(step.work_ratio, step.vertex_ratio / step.dt_ratio, 1e-9 * step.work_ratio);
+  // The named vertex: its position and its tets.
+  ASSERT_LT(step.mode_vertex, m.vertex_count());
+  std::uint64_t around = 0;
+  for (const std::uint64_t v : m.tets) around += v == step.mode_vertex;
+  EXPECT_EQ(step.mode_tets, around);
+  for (int k = 0; k < 3; ++k)
+    EXPECT_EQ(step.mode_position[k], m.coords[3 * step.mode_vertex + k] + m.origin[k]);
 }
 
 INSTANTIATE_TEST_SUITE_P(BuiltinModels, SmallModel,

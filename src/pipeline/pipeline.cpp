@@ -341,6 +341,14 @@ MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& lo
   if (options.check) check_mesh(grid, model, result);
   log.end(fmt::format("{} vertices{}", result.mesh.vertex_count(),
                       options.check ? ", conformity checked" : ""));
+
+  log.begin("time step");
+  result.time_step = quality::measure_time_step(result.mesh, model.sized.vertex_count(),
+                                                options.size.fmax, options.size.epw);
+  for (int k = 0; k < 3; ++k) result.time_step.mode_position[k] += result.mesh.origin[k];
+  log.end(fmt::format("dt {:.4g} s, {:.3f} of the ideal lattice's", result.time_step.dt_stable,
+                      result.time_step.dt_ratio));
+  result.time_step.seconds = log.records().back().seconds;
   result.stages = log.records();
   return result;
 }
@@ -364,6 +372,7 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
       {"blocks",
        o.blocks.counts == std::array<int, 3>{0, 0, 0} ? json("auto") : json(o.blocks.counts)}};
   j["quality"] = json::parse(quality::to_json(r.quality));
+  j["time_step"] = json::parse(quality::to_json(r.time_step));
   json moved = json::array();
   double moved_volume = 0, domain_volume = 0;
   for (const auto& s : r.regions) domain_volume += s.grid_volume;

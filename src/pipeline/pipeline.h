@@ -17,6 +17,7 @@
 #include "merge/merge.h"
 #include "pipeline/stage_log.h"
 #include "quality/quality.h"
+#include "quality/time_step.h"
 #include "subdomain/subdomain.h"
 #include "subdomain/task.h"
 
@@ -72,6 +73,7 @@ struct RegionSummary {
 struct MeshResult {
   TetMesh mesh;  ///< the whole mesh where it was assembled (single process, or gathered)
   quality::QualityReport quality;
+  quality::TimeStepReport time_step;  ///< model coordinates
   merge::ConformityReport conformity;  ///< filled only with MeshOptions::check
   interfaces::RemeshStats surface;
   std::vector<RegionSummary> regions;

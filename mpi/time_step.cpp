@@ -1,0 +1,100 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#include "mpi/time_step.h"
+
+#include <algorithm>
+#include <limits>
+
+#include "core/errors.h"
+#include "mpi/runtime.h"
+
+namespace seistet::mpi {
+
+quality::TimeStepReport measure_time_step(MPI_Comm comm,
+                                          const std::vector<subdomain::SubdomainResult>& results,
+                                          const MeshLayout& layout, double fmax, double epw) {
+  const std::vector<double>& surface = *layout.surface_points;
+  const std::size_t shared = surface.size() / 3;
+  // Local numbering: every surface vertex, then the interiors of this rank's subdomains.
+  std::vector<std::uint64_t> ids(shared);
+  for (std::size_t i = 0; i < shared; ++i) ids[i] = i;
+  std::vector<std::size_t> first_local;
+  for (const auto& r : results) {
+    first_local.push_back(ids.size());
+    for (std::size_t k = 0; k < r.interior_count(); ++k)
+      ids.push_back(layout.first_vertex->at(r.id) + k);
+  }
+  if (ids.size() > std::numeric_limits<std::uint32_t>::max())
+    throw MeshingError("time step: too many vertices on one rank");
+  quality::AcousticOperator op(std::move(ids), shared);
+  for (std::size_t s = 0; s < results.size(); ++s) {
+    const auto& r = results[s];
+    const std::size_t nb = r.boundary_ids.size();
+    for (std::size_t t = 0; t < r.tet_count(); ++t) {
+      std::array<std::uint32_t, 4> v;
+      std::array<const double*, 4> p;
+      for (int c = 0; c < 4; ++c) {
+        const std::uint32_t local = r.tets[4 * t + c];
+        if (local < nb) {
+          v[c] = static_cast<std::uint32_t>(r.boundary_ids[local]);
+          p[c] = &surface.at(3 * static_cast<std::size_t>(v[c]));
+        } else {
+          v[c] = static_cast<std::uint32_t>(first_local[s] + (local - nb));
+          p[c] = &r.interior_points.at(3 * static_cast<std::size_t>(local - nb));
+        }
+      }
+      op.add_tet(v, p, r.velocity.at(t));
+    }
+  }
+
+  quality::Collective collective;
+  collective.counts_shared = rank(comm) == 0;
+  collective.sum = [comm](double* values, std::size_t count) {
+    MPI_Allreduce(MPI_IN_PLACE, values, static_cast<int>(count), MPI_DOUBLE, MPI_SUM, comm);
+  };
+  collective.sum_shared = collective.sum;
+  const quality::StableStep step = quality::stable_step(op, collective);
+
+  quality::TimeStepReport report;
+  report.dt_stable = step.dt;
+  report.iterations = step.iterations;
+  report.converged = step.converged;
+  report.vertices = layout.vertices;
+  // The mode's centre: the largest amplitude over the ranks (a surface vertex has the same one on
+  // every rank; MPI_MAXLOC then names the lowest rank).
+  struct {
+    double amplitude;
+    int rank;
+  } mine{step.mode_amplitude, rank(comm)}, best{};
+  MPI_Allreduce(&mine, &best, 1, MPI_DOUBLE_INT, MPI_MAXLOC, comm);
+  std::uint64_t vertex = best.rank == rank(comm) ? op.global_id(step.mode_vertex) : 0;
+  MPI_Bcast(&vertex, 1, MPI_UINT64_T, best.rank, comm);
+  // Its tets over all ranks (a surface vertex has tets on several).
+  double star[5] = {0, -180, 0, 0, 0};  // tets, -min dihedral, position (added by one rank)
+  for (std::uint32_t v = 0; v < op.vertex_count(); ++v) {
+    if (op.global_id(v) != vertex) continue;
+    const quality::AcousticOperator::Star s = op.star(v);
+    star[0] = static_cast<double>(s.tets);
+    star[1] = -s.min_dihedral;
+    // Surface points are known everywhere, an interior vertex only on the rank that holds it.
+    if (vertex < shared ? rank(comm) == 0 : best.rank == rank(comm)) {
+      for (int k = 0; k < 3; ++k)
+        star[2 + k] = vertex < shared ? surface[3 * vertex + k] : s.position[k];
+    }
+    break;
+  }
+  MPI_Allreduce(MPI_IN_PLACE, star, 1, MPI_DOUBLE, MPI_SUM, comm);
+  MPI_Allreduce(MPI_IN_PLACE, star + 1, 1, MPI_DOUBLE, MPI_MAX, comm);
+  MPI_Allreduce(MPI_IN_PLACE, star + 2, 3, MPI_DOUBLE, MPI_SUM, comm);
+  report.mode_vertex = vertex;
+  report.mode_tets = static_cast<std::uint64_t>(star[0]);
+  report.mode_min_dihedral = -star[1];
+  report.mode_position = {star[2], star[3], star[4]};
+  report.mode_site =
+      quality::site_kind(report.mode_position, layout.box_lo, layout.box_hi, vertex < shared);
+  double volume_over_v3 = op.volume_over_velocity_cubed();
+  collective.sum(&volume_over_v3, 1);
+  quality::compare_to_ideal(report, volume_over_v3, fmax, epw);
+  return report;
+}
+
+}  // namespace seistet::mpi
