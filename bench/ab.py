@@ -2,8 +2,9 @@
 # SPDX-License-Identifier: AGPL-3.0-or-later
 """Side-by-side comparison of two seistet binaries (say, main and a change) on the same models:
 the runs interleave (A, B, A, B, ...) over --repeats rounds so both see the same machine, and
-the medians of wall time, with the min dihedral, size ratio p99 and tet count of each, and the
-time ratio B / A are printed.
+the medians of wall time, with the min dihedral, size ratio p99, tet count and (where the report
+has it) time step and solver work over the ideal lattice's of each, and the time ratio B / A are
+printed.
 
   bench/ab.py A_BINARY B_BINARY [--models builtin:seed:5,builtin:layers:5] [--repeats 3]
               [--threads 2] [--workdir DIR]
@@ -26,9 +27,11 @@ def run(binary, spec, fmax, threads, prefix):
     seconds = time.monotonic() - start
     if p.returncode != 0:
         return {"seconds": seconds, "failed": p.stderr.strip().splitlines()[-1:]}
-    q = json.load(open(prefix + ".report.json"))["quality"]
+    report = json.load(open(prefix + ".report.json"))
+    q, step = report["quality"], report.get("time_step", {})
     return {"seconds": seconds, "tets": q["tets"], "min_dihedral": q["dihedral_deg"]["min"],
-            "p99": q["size_ratio"]["p99"]}
+            "p99": q["size_ratio"]["p99"], "dt_ratio": step.get("dt_ratio"),
+            "work_ratio": step.get("work_ratio")}
 
 
 def main():
@@ -62,7 +65,9 @@ def main():
             line.append(f"{side.upper()} {medians[side]:.2f} s (runs "
                         + " ".join(f"{r['seconds']:.2f}" for r in rs)
                         + f"), {last['tets']} tets, min dihedral {last['min_dihedral']:.2f}, "
-                        f"p99 {last['p99']:.3f};")
+                        f"p99 {last['p99']:.3f}" + (
+                            f", dt/ideal {last['dt_ratio']:.3f}, work/ideal "
+                            f"{last['work_ratio']:.2f}" if last["dt_ratio"] else "") + ";")
         line.append(f"B/A {medians['b'] / medians['a']:.3f}")
         print(" ".join(line), flush=True)
     return 0

@@ -3,7 +3,9 @@
 """Compares two bench/sweep.py summaries (A = before, B = after) run by run, keyed by (seed,
 cells): runs that pass, mesh, fall below the angle floor or below 1 deg, straddle a region,
 exceed the size ratio p99; the median minimum dihedral; the runs whose minimum angle got better
-or worse by more than 0.1 deg; meshes unchanged (same .h5 md5); mean meshing time.
+or worse by more than 0.1 deg; meshes unchanged (same .h5 md5); mean meshing time; and where both
+reports have it, the stable time step over the ideal lattice's (median, and the median and
+extremes of the per-run ratio B / A).
 
     bench/compare_sweeps.py A/sweep.json B/sweep.json [--floor 5]
 """
@@ -25,7 +27,14 @@ def figures(records, floor):
         "p99 > 1.5": sum(r["size_ratio_p99"] > 1.5 for r in meshed),
         "median min dihedral": round(statistics.median(angles), 3) if angles else None,
         "mean seconds": round(statistics.mean(r["seconds"] for r in records), 3),
+        "median dt / ideal": median_of(r.get("dt_ratio") for r in meshed),
+        "median work / ideal": median_of(r.get("work_ratio") for r in meshed),
     }
+
+
+def median_of(values):
+    values = [v for v in values if v is not None]
+    return round(statistics.median(values), 4) if values else None
 
 
 def main():
@@ -58,6 +67,13 @@ def main():
           f"worse: {len(worse)}")
     for (seed, cells), x, y in sorted(worse, key=lambda w: w[2] - w[1])[:10]:
         print(f"    worse: seed {seed}@{cells:g} {x:.2f} -> {y:.2f} deg")
+    steps = sorted((by_b[k]["dt_ratio"] / by_a[k]["dt_ratio"], k) for k in common
+                   if by_a[k].get("dt_ratio") and by_b[k].get("dt_ratio"))
+    if steps:
+        print(f"  time step B / A per run: median {statistics.median(s for s, _ in steps):.3f}, "
+              f"{sum(s > 1.01 for s, _ in steps)} up by > 1 %, "
+              f"{sum(s < 0.99 for s, _ in steps)} down by > 1 %; lowest "
+              + ", ".join(f"{s:.3f} (seed {k[0]}@{k[1]:g})" for s, k in steps[:3]))
 
 
 if __name__ == "__main__":

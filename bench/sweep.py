@@ -58,6 +58,16 @@ def summarize(records, seconds):
         print(f"worst min dihedral {w['min_dihedral']:.3f} deg (seed {w['seed']}, cells "
               f"{w['cells']:g}); worst size ratio p99 {s['size_ratio_p99']:.3f} (seed {s['seed']}, "
               f"cells {s['cells']:g})")
+    stepped = sorted((r for r in records if r.get("dt_ratio") is not None),
+                     key=lambda r: r["dt_ratio"])
+    if stepped:
+        middle = lambda values: values[len(values) // 2]
+        works = sorted(r["work_ratio"] for r in stepped)
+        sites = collections.Counter(r["mode_site"] for r in stepped)
+        print(f"time step / ideal lattice: median {middle(stepped)['dt_ratio']:.3f}, worst "
+              f"{stepped[0]['dt_ratio']:.3f} (seed {stepped[0]['seed']}); solver work / ideal: "
+              f"median {middle(works):.2f}, worst {works[-1]:.2f}; fastest mode at: " +
+              ", ".join(f"{k} {v}" for k, v in sites.most_common()))
     groups = collections.defaultdict(list)
     everywhere = collections.Counter(f.split(":")[0] for r in records for f in r["features"].split())
     for r in failed:

@@ -42,7 +42,7 @@ quality::TimeStepReport measure_time_step(MPI_Comm comm,
           p[c] = &r.interior_points.at(3 * static_cast<std::size_t>(local - nb));
         }
       }
-      op.add_tet(v, p, r.velocity.at(t));
+      op.add_tet(v, p, r.velocity.at(t), r.target_size.at(t));
     }
   }
 
@@ -52,6 +52,9 @@ quality::TimeStepReport measure_time_step(MPI_Comm comm,
     MPI_Allreduce(MPI_IN_PLACE, values, static_cast<int>(count), MPI_DOUBLE, MPI_SUM, comm);
   };
   collective.sum_shared = collective.sum;
+  collective.max = [comm](double* values, std::size_t count) {
+    MPI_Allreduce(MPI_IN_PLACE, values, static_cast<int>(count), MPI_DOUBLE, MPI_MAX, comm);
+  };
   const quality::StableStep step = quality::stable_step(op, collective);
 
   quality::TimeStepReport report;
@@ -69,26 +72,31 @@ quality::TimeStepReport measure_time_step(MPI_Comm comm,
   std::uint64_t vertex = best.rank == rank(comm) ? op.global_id(step.mode_vertex) : 0;
   MPI_Bcast(&vertex, 1, MPI_UINT64_T, best.rank, comm);
   // Its tets over all ranks (a surface vertex has tets on several).
-  double star[5] = {0, -180, 0, 0, 0};  // tets, -min dihedral, position (added by one rank)
+  // Tets, minus the smallest dihedral, minus the smallest target / velocity, position (added by
+  // one rank).
+  double star[6] = {0, -180, -std::numeric_limits<double>::max(), 0, 0, 0};
   for (std::uint32_t v = 0; v < op.vertex_count(); ++v) {
     if (op.global_id(v) != vertex) continue;
     const quality::AcousticOperator::Star s = op.star(v);
     star[0] = static_cast<double>(s.tets);
     star[1] = -s.min_dihedral;
+    star[2] = -std::min(s.min_target_over_velocity, std::numeric_limits<double>::max());
     // Surface points are known everywhere, an interior vertex only on the rank that holds it.
     if (vertex < shared ? rank(comm) == 0 : best.rank == rank(comm)) {
       for (int k = 0; k < 3; ++k)
-        star[2 + k] = vertex < shared ? surface[3 * vertex + k] : s.position[k];
+        star[3 + k] = vertex < shared ? surface[3 * vertex + k] : s.position[k];
     }
     break;
   }
   MPI_Allreduce(MPI_IN_PLACE, star, 1, MPI_DOUBLE, MPI_SUM, comm);
-  MPI_Allreduce(MPI_IN_PLACE, star + 1, 1, MPI_DOUBLE, MPI_MAX, comm);
-  MPI_Allreduce(MPI_IN_PLACE, star + 2, 3, MPI_DOUBLE, MPI_SUM, comm);
+  MPI_Allreduce(MPI_IN_PLACE, star + 1, 2, MPI_DOUBLE, MPI_MAX, comm);
+  MPI_Allreduce(MPI_IN_PLACE, star + 3, 3, MPI_DOUBLE, MPI_SUM, comm);
   report.mode_vertex = vertex;
   report.mode_tets = static_cast<std::uint64_t>(star[0]);
   report.mode_min_dihedral = -star[1];
-  report.mode_position = {star[2], star[3], star[4]};
+  if (-star[2] < std::numeric_limits<double>::max())
+    report.mode_target_ratio = -star[2] * fmax * epw;
+  report.mode_position = {star[3], star[4], star[5]};
   report.mode_site =
       quality::site_kind(report.mode_position, layout.box_lo, layout.box_hi, vertex < shared);
   double volume_over_v3 = op.volume_over_velocity_cubed();

@@ -30,6 +30,27 @@ struct SubdomainInput {
 std::vector<SubdomainInput> assemble_subdomains(const interfaces::SurfaceComplex& sized,
                                                 std::int32_t region_count);
 
+/// Interior vertex smoothing after TetGen, aimed at the explicit time step: each sweep visits
+/// the `share` of interior vertices whose stars hold the stiffest tets (largest
+/// 4 v^2 sum |grad phi|^2, the trace of the tet's own lumped M^-1 K), stiffest first, and moves
+/// each where its star's stiffest tet is least stiff (among the centroid of its neighbours and
+/// steps away from that tet's opposite face), never leaving a tet that is not positively
+/// oriented (exact predicate), nor a star whose smallest dihedral angle is below both its own
+/// before the move and 25 degrees. Boundary vertices never move.
+struct SmoothingOptions {
+  int sweeps = 3;      ///< 0: none
+  double share = 0.2;  ///< of the interior vertices, per sweep
+};
+
+/// Smooths `interior_points` (3 per interior vertex) of the oriented tets `tets` (4 per tet;
+/// vertex v < B is boundary vertex v of `boundary_points`, B + k interior vertex k), each tet in
+/// a medium of `velocity` (one per tet). Deterministic. Returns the moves made.
+std::size_t smooth_for_time_step(const std::vector<double>& boundary_points,
+                                 std::vector<double>& interior_points,
+                                 const std::vector<std::uint32_t>& tets,
+                                 const std::vector<double>& velocity,
+                                 const SmoothingOptions& options);
+
 struct VolumeOptions {
   /// TetGen -q radius-edge bound and minimum dihedral angle (degrees) for refinement.
   double max_radius_edge = 1.4;
@@ -41,6 +62,7 @@ struct VolumeOptions {
   /// leaves alone (-o/): slivers and needles have a large one, so this removes most of them.
   int optimisation_level = 7;
   double max_dihedral_deg = 140;
+  SmoothingOptions smoothing;
 };
 
 /// Tets of one subdomain. Vertex numbering: 0 .. B-1 are the input boundary vertices in input

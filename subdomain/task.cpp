@@ -23,6 +23,16 @@ const double* vertex(const SubdomainInput& input, const std::vector<double>& int
   return v < nb ? &input.points[3 * v] : &interior[3 * (v - nb)];
 }
 
+std::array<double, 3> centroid(const SubdomainInput& input, const SubdomainResult& result,
+                               std::size_t t) {
+  std::array<double, 3> c{0, 0, 0};
+  for (int k = 0; k < 4; ++k) {
+    const double* p = vertex(input, result.interior_points, result.tets[4 * t + k]);
+    for (int j = 0; j < 3; ++j) c[j] += 0.25 * p[j];
+  }
+  return c;
+}
+
 using Face = std::array<std::uint32_t, 3>;
 Face sorted_face(std::uint32_t a, std::uint32_t b, std::uint32_t c) {
   Face f{a, b, c};
@@ -149,6 +159,14 @@ SubdomainResult run_task(const SubdomainTask& task, const VolumeOptions& options
   const interfaces::ModelWindow& window = task.window;
   const SizeLookup size = [&window](const double* p) { return window.size_at(p); };
   SubdomainResult result = oriented_result(task.input, mesh_subdomain(task.input, size, options));
+  if (options.smoothing.sweeps > 0) {
+    // Velocities at the centroids TetGen left; they are sampled again below.
+    std::vector<double> velocity(result.tet_count());
+    for (std::size_t t = 0; t < velocity.size(); ++t)
+      velocity[t] = window.velocity_at(centroid(task.input, result, t).data());
+    smooth_for_time_step(task.input.points, result.interior_points, result.tets, velocity,
+                         options.smoothing);
+  }
   result.id = task.id;
   result.region = task.region;
 
@@ -173,13 +191,9 @@ SubdomainResult run_task(const SubdomainTask& task, const VolumeOptions& options
   local.tets.assign(result.tets.begin(), result.tets.end());
   for (std::size_t t = 0; t < nt; ++t) {
     const std::uint32_t* v = &result.tets[4 * t];
-    double c[3] = {0, 0, 0};
-    for (int k = 0; k < 4; ++k) {
-      const double* p = &local.coords[3 * v[k]];
-      for (int j = 0; j < 3; ++j) c[j] += 0.25 * p[j];
-    }
-    result.velocity[t] = static_cast<float>(window.velocity_at(c));
-    result.target_size[t] = static_cast<float>(window.size_at(c));
+    const std::array<double, 3> c = centroid(task.input, result, t);
+    result.velocity[t] = static_cast<float>(window.velocity_at(c.data()));
+    result.target_size[t] = static_cast<float>(window.size_at(c.data()));
     if (tagged.empty()) continue;
     for (int f = 0; f < 4; ++f) {
       const std::uint32_t a = v[kPumlFaceVertices[f][0]], b = v[kPumlFaceVertices[f][1]],

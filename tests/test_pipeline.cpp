@@ -187,8 +187,17 @@ TEST_P(SmallModel, TimeStepLiesWithinItsBoundsAndNamesItsMode) {
   // The named vertex: its position and its tets.
   ASSERT_LT(step.mode_vertex, m.vertex_count());
   std::uint64_t around = 0;
-  for (const std::uint64_t v : m.tets) around += v == step.mode_vertex;
+  double target_ratio = 1e300;
+  const MeshOptions defaults;
+  for (std::size_t c = 0; c < m.tets.size(); ++c) {
+    if (m.tets[c] != step.mode_vertex) continue;
+    ++around;
+    const std::size_t t = c / 4;
+    const double wavelength_target = m.velocity[t] / (defaults.size.fmax * defaults.size.epw);
+    target_ratio = std::min(target_ratio, m.target_size[t] / wavelength_target);
+  }
   EXPECT_EQ(step.mode_tets, around);
+  EXPECT_NEAR(step.mode_target_ratio, target_ratio, 1e-5 * target_ratio);
   for (int k = 0; k < 3; ++k)
     EXPECT_EQ(step.mode_position[k], m.coords[3 * step.mode_vertex + k] + m.origin[k]);
 }

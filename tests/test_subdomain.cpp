@@ -18,6 +18,7 @@
 #include "interfaces/feature_curves.h"
 #include "interfaces/surface_remesh.h"
 #include "models/builtin_models.h"
+#include "quality/time_step.h"
 #include "subdomain/subdomain.h"
 #include "subdomain/task.h"
 
@@ -220,6 +221,81 @@ TEST(MeshSubdomain, IsDeterministic) {
   const SubdomainMesh second = mesh_subdomain(in, lookup(size), VolumeOptions{});
   EXPECT_EQ(first.interior_points, second.interior_points);
   EXPECT_EQ(first.tets, second.tets);
+}
+
+// ---- smoothing for the time step -------------------------------------------------------------
+
+// The stable step of the lumped P1 operator on the mesh, constant velocity.
+double stable_dt(const std::vector<double>& points, const std::vector<std::uint32_t>& tets) {
+  std::vector<std::uint64_t> ids(points.size() / 3);
+  for (std::size_t i = 0; i < ids.size(); ++i) ids[i] = i;
+  quality::AcousticOperator op(ids, 0);
+  for (std::size_t t = 0; t < tets.size(); t += 4) {
+    op.add_tet({tets[t], tets[t + 1], tets[t + 2], tets[t + 3]},
+               {&points[3 * tets[t]], &points[3 * tets[t + 1]], &points[3 * tets[t + 2]],
+                &points[3 * tets[t + 3]]},
+               2000);
+  }
+  return quality::stable_step(op).dt;
+}
+
+TEST(Smoothing, RemovesADroppedInBadVertexKeepingBoundaryAndOrientation) {
+  const SubdomainInput in = cube_surface(100, 4);
+  const SubdomainResult mesh =
+      oriented_result(in, mesh_subdomain(in, lookup(constant_size(20)), VolumeOptions{}));
+  const auto points = [&in](const SubdomainResult& r) {
+    std::vector<double> p = in.points;
+    p.insert(p.end(), r.interior_points.begin(), r.interior_points.end());
+    return p;
+  };
+  const auto all_positive = [&](const SubdomainResult& r) {
+    const auto p = points(r);
+    for (std::size_t t = 0; t < r.tets.size(); t += 4)
+      if (!(signed_volume(p, &r.tets[t]) > 0)) return false;
+    return true;
+  };
+  const std::uint32_t nb = static_cast<std::uint32_t>(in.points.size() / 3);
+  ASSERT_GT(mesh.interior_points.size(), 0u);
+  ASSERT_TRUE(all_positive(mesh));
+  const double good = stable_dt(points(mesh), mesh.tets);
+  // Push interior vertex 0 towards the centroid of the opposite face of one of its tets, as far
+  // as every tet stays positive: that tet becomes flat.
+  SubdomainResult bad = mesh;
+  std::size_t tet = 0;
+  while (std::find(&bad.tets[4 * tet], &bad.tets[4 * tet + 4], nb) == &bad.tets[4 * tet + 4]) ++tet;
+  const auto p0 = points(bad);
+  std::array<double, 3> target{0, 0, 0};
+  for (int c = 0; c < 4; ++c) {
+    const std::uint32_t v = bad.tets[4 * tet + c];
+    if (v == nb) continue;
+    for (int k = 0; k < 3; ++k) target[k] += p0[3 * v + k] / 3;
+  }
+  const std::array<double, 3> start{bad.interior_points[0], bad.interior_points[1],
+                                    bad.interior_points[2]};
+  for (double f = 0.99; f > 0; f -= 0.01) {
+    for (int k = 0; k < 3; ++k) bad.interior_points[k] = start[k] + f * (target[k] - start[k]);
+    if (all_positive(bad)) break;
+  }
+  const double before = stable_dt(points(bad), bad.tets);
+  ASSERT_LT(before, 0.5 * good);
+
+  const std::vector<double> velocity(bad.tet_count(), 2000.0);
+  SubdomainResult smoothed = bad;
+  const std::size_t moves = smooth_for_time_step(in.points, smoothed.interior_points, smoothed.tets,
+                                                 velocity, SmoothingOptions{});
+  EXPECT_GT(moves, 0u);
+  EXPECT_TRUE(all_positive(smoothed));
+  double volume = 0;
+  const auto p = points(smoothed);
+  for (std::size_t t = 0; t < smoothed.tets.size(); t += 4)
+    volume += signed_volume(p, &smoothed.tets[t]);
+  EXPECT_NEAR(volume, 1e6, 1e-9 * 1e6);
+  const double after = stable_dt(p, smoothed.tets);
+  EXPECT_GT(after, 0.9 * good) << "before " << before << ", unperturbed " << good;
+  // Deterministic: the same moves again.
+  SubdomainResult again = bad;
+  smooth_for_time_step(in.points, again.interior_points, again.tets, velocity, SmoothingOptions{});
+  EXPECT_EQ(again.interior_points, smoothed.interior_points);
 }
 
 // Self-intersecting input (a duplicated face, two overlapping cubes) is not given to

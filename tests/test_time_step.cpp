@@ -131,6 +131,7 @@ class TwoParts {
     c.counts_shared = part == 0;
     c.sum_shared = [this, part](double* v, std::size_t n) { sum(part, v, n); };
     c.sum = c.sum_shared;
+    c.max = [this, part](double* v, std::size_t n) { combine(part, v, n, true); };
     return c;
   }
 
@@ -146,11 +147,15 @@ class TwoParts {
       wake_.wait(lock, [&] { return generation_ != generation; });
     }
   }
-  void sum(int part, double* values, std::size_t n) {
+  void sum(int part, double* values, std::size_t n) { combine(part, values, n, false); }
+  void combine(int part, double* values, std::size_t n, bool largest) {
     data_[part] = values;
     barrier();
     if (part == 0) {
-      for (std::size_t i = 0; i < n; ++i) data_[0][i] = data_[1][i] = data_[0][i] + data_[1][i];
+      for (std::size_t i = 0; i < n; ++i) {
+        const double a = data_[0][i], b = data_[1][i];
+        data_[0][i] = data_[1][i] = largest ? std::max(a, b) : a + b;
+      }
     }
     barrier();
   }

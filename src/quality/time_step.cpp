@@ -43,10 +43,20 @@ double unit_hash(std::uint64_t id) {
 class Space {
  public:
   Space(const AcousticOperator& op, const Collective& collective)
-      : op_(op), collective_(collective), scale_(op.mass()) {
+      : op_(op), collective_(collective), scale_(op.mass()), diagonal_(op.vertex_count(), 0.0) {
     sum_shared(scale_);
     for (double& s : scale_) s = s > 0 ? 1 / std::sqrt(s) : 0;
+    op.add_stiffness_diagonal(diagonal_);
+    sum_shared(diagonal_);
+    for (std::size_t i = 0; i < diagonal_.size(); ++i) {
+      diagonal_[i] *= scale_[i] * scale_[i];
+      largest_diagonal_ = std::max(largest_diagonal_, diagonal_[i]);
+    }
+    if (collective_.max) collective_.max(&largest_diagonal_, 1);
   }
+
+  /// max_i A_ii: the Rayleigh quotient of a unit vector, so lambda_max is at least this.
+  double largest_diagonal() const { return largest_diagonal_; }
 
   std::size_t size() const { return scale_.size(); }
 
@@ -69,11 +79,15 @@ class Space {
     for (std::size_t i = 0; i < y.size(); ++i) y[i] *= scale_[i];
   }
 
-  // The same start on every split of the mesh: a value per global vertex id.
+  // The same start on every split of the mesh: a random sign per global vertex id, times A_ii.
+  // The fastest modes are local and oscillate, so weighting the stiff vertices gives the start a
+  // fair share of them; a positive smooth start has almost none, and Lanczos then settles on a
+  // lower eigenvalue for many steps.
   std::vector<double> start() const {
     std::vector<double> q(size());
     for (std::size_t i = 0; i < q.size(); ++i) {
-      q[i] = scale_[i] > 0 ? 0.5 + unit_hash(op_.global_id(static_cast<std::uint32_t>(i))) : 0;
+      const double sign = unit_hash(op_.global_id(static_cast<std::uint32_t>(i))) < 0.5 ? -1 : 1;
+      q[i] = sign * diagonal_[i];
     }
     const double norm = std::sqrt(dot(q, q));
     if (norm > 0)
@@ -88,7 +102,9 @@ class Space {
 
   const AcousticOperator& op_;
   const Collective& collective_;
-  std::vector<double> scale_;
+  std::vector<double> scale_;     ///< M^-1/2
+  std::vector<double> diagonal_;  ///< A_ii
+  double largest_diagonal_ = 0;
   mutable std::vector<double> scratch_;
 };
 
@@ -151,7 +167,8 @@ AcousticOperator::AcousticOperator(std::vector<std::uint64_t> global_ids, std::s
 }
 
 void AcousticOperator::add_tet(const std::array<std::uint32_t, 4>& v,
-                               const std::array<const double*, 4>& p, double velocity) {
+                               const std::array<const double*, 4>& p, double velocity,
+                               double target_size) {
   for (const std::uint32_t k : v) {
     if (k >= global_ids_.size())
       throw std::invalid_argument("AcousticOperator: vertex id out of range");
@@ -178,6 +195,8 @@ void AcousticOperator::add_tet(const std::array<std::uint32_t, 4>& v,
   tets_.push_back(v);
   stiffness_.push_back(k);
   min_dihedral_.push_back(static_cast<float>(tet_shape(p).min_dihedral));
+  target_over_velocity_.push_back(target_size > 0 ? static_cast<float>(target_size / velocity)
+                                                  : std::numeric_limits<float>::infinity());
   for (int c = 0; c < 4; ++c) {
     mass_[v[c]] += volume / (4 * velocity * velocity);
     position_[v[c]] = {p[c][0], p[c][1], p[c][2]};
@@ -198,6 +217,12 @@ void AcousticOperator::add_stiffness_times(const std::vector<double>& x,
   }
 }
 
+void AcousticOperator::add_stiffness_diagonal(std::vector<double>& y) const {
+  for (std::size_t t = 0; t < tets_.size(); ++t) {
+    for (int a = 0; a < 4; ++a) y[tets_[t][a]] += stiffness_[t][kUpper[a][a]];
+  }
+}
+
 AcousticOperator::Star AcousticOperator::star(std::uint32_t v) const {
   Star s;
   s.position = position_.at(v);
@@ -205,6 +230,8 @@ AcousticOperator::Star AcousticOperator::star(std::uint32_t v) const {
     if (std::find(tets_[t].begin(), tets_[t].end(), v) == tets_[t].end()) continue;
     ++s.tets;
     s.min_dihedral = std::min<double>(s.min_dihedral, min_dihedral_[t]);
+    s.min_target_over_velocity =
+        std::min<double>(s.min_target_over_velocity, target_over_velocity_[t]);
   }
   return s;
 }
@@ -223,7 +250,8 @@ StableStep stable_step(const AcousticOperator& op, const Collective& collective,
   constexpr int kCheckEvery = 10;
   double last_check = 0;
   // Settled: the largest Ritz value moved by less than `tolerance` over the last kCheckEvery
-  // steps, and its residual bound |b s_last| puts an eigenvalue within 1e-3 of it.
+  // steps, its residual bound |b s_last| puts an eigenvalue within 1e-3 of it, and it is not
+  // below max_i A_ii (which lambda_max is not: stalling on a lower eigenvalue fails this).
   const auto converged = [&](const std::vector<double>& alpha, const std::vector<double>& beta,
                              double b) {
     const int steps = static_cast<int>(alpha.size());
@@ -232,8 +260,9 @@ StableStep stable_step(const AcousticOperator& op, const Collective& collective,
     const auto solver = tridiagonal_eigen(alpha, beta, Eigen::ComputeEigenvectors);
     const double top = solver.eigenvalues()(steps - 1);
     const double residual = std::abs(b * solver.eigenvectors()(steps - 1, steps - 1));
-    const bool settled =
-        std::abs(top - last_check) <= tolerance * std::abs(top) && residual <= 1e-3 * std::abs(top);
+    const bool settled = std::abs(top - last_check) <= tolerance * std::abs(top) &&
+                         residual <= 1e-3 * std::abs(top) &&
+                         top >= (1 - 1e-9) * space.largest_diagonal();
     last_check = top;
     result.converged = settled;
     return settled;
@@ -389,7 +418,7 @@ TimeStepReport measure_time_step(const TetMesh& mesh, std::size_t surface_vertic
       v[c] = static_cast<std::uint32_t>(mesh.tets[4 * t + c]);
       p[c] = &mesh.coords.at(3 * static_cast<std::size_t>(v[c]));
     }
-    op.add_tet(v, p, mesh.velocity[t]);
+    op.add_tet(v, p, mesh.velocity[t], t < mesh.target_size.size() ? mesh.target_size[t] : 0.0);
   }
   const StableStep step = stable_step(op);
   TimeStepReport report;
@@ -404,6 +433,7 @@ TimeStepReport measure_time_step(const TetMesh& mesh, std::size_t surface_vertic
     report.mode_site = site_kind(star.position, lo, hi, step.mode_vertex < surface_vertices);
     report.mode_tets = star.tets;
     report.mode_min_dihedral = star.min_dihedral;
+    report.mode_target_ratio = star.min_target_over_velocity * fmax * epw;
   }
   compare_to_ideal(report, op.volume_over_velocity_cubed(), fmax, epw);
   return report;
@@ -426,17 +456,21 @@ std::string to_json(const TimeStepReport& r) {
               {"xyz", r.mode_position},
               {"site", r.mode_site},
               {"tets", r.mode_tets},
-              {"min_dihedral_deg", r.mode_min_dihedral}}},
+              {"min_dihedral_deg", r.mode_min_dihedral},
+              {"target_over_wavelength_target", finite(r.mode_target_ratio)}}},
             {"seconds", r.seconds}};
   return j.dump(2);
 }
 
 std::string summary(const TimeStepReport& r) {
-  return fmt::format(
+  std::string line = fmt::format(
       "time step: {:.4g} s = {:.3f} of the ideal lattice's, vertices {:.2f}x, solver work {:.2f}x "
-      "the ideal; fastest mode at ({:.1f}, {:.1f}, {:.1f}), {}, {} tets, min dihedral {:.1f} deg\n",
+      "the ideal; fastest mode at ({:.1f}, {:.1f}, {:.1f}), {}, {} tets, min dihedral {:.1f} deg",
       r.dt_stable, r.dt_ratio, r.vertex_ratio, r.work_ratio, r.mode_position[0], r.mode_position[1],
       r.mode_position[2], r.mode_site, r.mode_tets, r.mode_min_dihedral);
+  if (std::isfinite(r.mode_target_ratio))
+    line += fmt::format(", target size {:.2f} of the wavelength's", r.mode_target_ratio);
+  return line + "\n";
 }
 
 }  // namespace seistet::quality

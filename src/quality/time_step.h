@@ -16,6 +16,7 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -31,9 +32,10 @@ class AcousticOperator {
   AcousticOperator(std::vector<std::uint64_t> global_ids, std::size_t shared);
 
   /// Adds the tet with local vertices `v` and corners `p` (x, y, z each; any orientation) in a
-  /// medium of velocity `velocity` (m/s, > 0). A flat tet (zero volume) makes the step 0.
+  /// medium of velocity `velocity` (m/s, > 0), meshed for the target edge `target_size` (m; 0
+  /// when unknown). A flat tet (zero volume) makes the step 0.
   void add_tet(const std::array<std::uint32_t, 4>& v, const std::array<const double*, 4>& p,
-               double velocity);
+               double velocity, double target_size = 0);
 
   std::size_t vertex_count() const { return global_ids_.size(); }
   std::size_t shared_count() const { return shared_; }
@@ -43,11 +45,13 @@ class AcousticOperator {
   /// Sum over this part's tets of volume / velocity^3 (for the ideal vertex count).
   double volume_over_velocity_cubed() const { return volume_over_v3_; }
 
-  /// The tets of this part around local vertex v: their count and smallest dihedral angle
-  /// (degrees, 180 when there is none), and the vertex's position.
+  /// The tets of this part around local vertex v: their count, smallest dihedral angle
+  /// (degrees, 180 when there is none) and smallest target size over velocity (s; +inf when
+  /// none is known), and the vertex's position.
   struct Star {
     std::uint64_t tets = 0;
     double min_dihedral = 180;
+    double min_target_over_velocity = std::numeric_limits<double>::infinity();
     std::array<double, 3> position{0, 0, 0};
   };
   Star star(std::uint32_t v) const;
@@ -56,6 +60,8 @@ class AcousticOperator {
   const std::vector<double>& mass() const { return mass_; }
   /// y += K x over this part's tets (x, y: one entry per local vertex).
   void add_stiffness_times(const std::vector<double>& x, std::vector<double>& y) const;
+  /// y += diag(K) over this part's tets.
+  void add_stiffness_diagonal(std::vector<double>& y) const;
 
  private:
   std::vector<std::uint64_t> global_ids_;
@@ -63,6 +69,7 @@ class AcousticOperator {
   std::vector<std::array<std::uint32_t, 4>> tets_;
   std::vector<std::array<double, 10>> stiffness_;  ///< upper triangle of each 4 x 4, by rows
   std::vector<float> min_dihedral_;                ///< per tet, degrees
+  std::vector<float> target_over_velocity_;        ///< per tet, s (+inf: unknown)
   std::vector<double> mass_;
   std::vector<std::array<double, 3>> position_;
   std::uint64_t flat_tets_ = 0;
@@ -75,8 +82,8 @@ struct Collective {
   std::function<void(double* values, std::size_t count)> sum_shared;
   /// Whether this part counts the shared entries in inner products (exactly one part does).
   bool counts_shared = true;
-  /// Sums `count` scalars over the parts, in place.
-  std::function<void(double* values, std::size_t count)> sum;
+  /// Sums `count` scalars over the parts, in place; `max` takes their largest.
+  std::function<void(double*values, std::size_t count)> sum, max;
 };
 
 struct StableStep {
@@ -136,6 +143,10 @@ struct TimeStepReport {
   std::string mode_site;  ///< "box corner", "box edge", "box face", "interface" or "interior"
   std::uint64_t mode_tets = 0;
   double mode_min_dihedral = 0;  ///< degrees, smallest of those tets
+  /// Smallest target size of those tets over the unclamped wavelength target v / (fmax epw):
+  /// below 1 where the size field (grading, thickness bound, hmin) asked for smaller elements,
+  /// so that the step is set by sizes rather than shapes. +inf when no target is known.
+  double mode_target_ratio = std::numeric_limits<double>::infinity();
   double seconds = 0;
 };
 

@@ -3,6 +3,7 @@
 tests/test_random_geology.py and bench/sweep.py."""
 import glob
 import hashlib
+import json
 import os
 import shutil
 import subprocess
@@ -92,6 +93,14 @@ def run_given_model(binary, model, name, cells, workdir, ranks=1, mpiexec="mpiex
     rec["min_dihedral"] = round(result["min_dihedral"], 3)
     rec["size_ratio_p99"] = round(result["size_ratio_p99"], 4)
     rec["h5_md5"] = md5(prefix + ".h5")
+    try:  # what the solver gets: the stable step and the work against the ideal lattice
+        step = json.load(open(prefix + ".report.json"))["time_step"]
+        rec["dt_ratio"] = step["dt_ratio"]
+        rec["work_ratio"] = step["work_ratio"]
+        rec["mode_site"] = step["fastest_mode"]["site"]
+        rec["mode_tets"] = step["fastest_mode"]["tets"]
+    except (OSError, KeyError, ValueError):
+        pass
     causes = list(result["problems"])
     rec["region_cause"] = "; ".join(result["region_problems"])
     if regions_must_follow:
