@@ -93,15 +93,19 @@ def run_given_model(binary, model, name, cells, workdir, ranks=1, mpiexec="mpiex
     rec["min_dihedral"] = round(result["min_dihedral"], 3)
     rec["size_ratio_p99"] = round(result["size_ratio_p99"], 4)
     rec["h5_md5"] = md5(prefix + ".h5")
+    step_problems = []
     try:  # what the solver gets: the stable step and the work against the ideal lattice
         step = json.load(open(prefix + ".report.json"))["time_step"]
         rec["dt_ratio"] = step["dt_ratio"]
         rec["work_ratio"] = step["work_ratio"]
         rec["mode_site"] = step["fastest_mode"]["site"]
         rec["mode_tets"] = step["fastest_mode"]["tets"]
-    except (OSError, KeyError, ValueError):
-        pass
-    causes = list(result["problems"])
+        if (not step["converged"] or not (step["dt_ratio"] or 0) > 0
+                or step["fastest_mode"]["tets"] < 1):
+            step_problems.append(f"time step not measured: {step}")
+    except (OSError, KeyError, ValueError) as error:
+        step_problems.append(f"no time step in the report: {error!r}")
+    causes = list(result["problems"]) + step_problems
     rec["region_cause"] = "; ".join(result["region_problems"])
     if regions_must_follow:
         causes += result["region_problems"]
