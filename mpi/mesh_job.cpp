@@ -274,8 +274,14 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   layout.first_vertex = &place.first_vertex;
   layout.vertices = place.vertices;
   layout.box_hi = surface_reader.get<std::array<double, 3>>();
-  result.time_step = measure_time_step(comm, results, layout, job.options.size.fmax,
-                                       job.options.size.epw);
+  code = attempt(
+      [&] {
+        result.time_step =
+            measure_time_step(comm, results, layout, job.options.size.fmax, job.options.size.epw);
+      },
+      message);
+  code = agree(comm, code, message);
+  if (code != 0) return code;
   for (int k = 0; k < 3; ++k) result.time_step.mode_position[k] += origin[k];
   if (root) {
     log.end(fmt::format("dt {:.4g} s, {:.3f} of the ideal lattice's", result.time_step.dt_stable,

@@ -3,18 +3,21 @@
 
 #include <algorithm>
 #include <limits>
+#include <optional>
+#include <string>
 
 #include "core/errors.h"
 #include "mpi/runtime.h"
 
 namespace seistet::mpi {
 
-quality::TimeStepReport measure_time_step(MPI_Comm comm,
-                                          const std::vector<subdomain::SubdomainResult>& results,
-                                          const MeshLayout& layout, double fmax, double epw) {
+namespace {
+
+// This rank's operator: every surface vertex, then the interiors of its subdomains.
+quality::AcousticOperator local_operator(const std::vector<subdomain::SubdomainResult>& results,
+                                         const MeshLayout& layout) {
   const std::vector<double>& surface = *layout.surface_points;
   const std::size_t shared = surface.size() / 3;
-  // Local numbering: every surface vertex, then the interiors of this rank's subdomains.
   std::vector<std::uint64_t> ids(shared);
   for (std::size_t i = 0; i < shared; ++i) ids[i] = i;
   std::vector<std::size_t> first_local;
@@ -45,6 +48,30 @@ quality::TimeStepReport measure_time_step(MPI_Comm comm,
       op.add_tet(v, p, r.velocity.at(t), r.target_size.at(t));
     }
   }
+  return op;
+}
+
+}  // namespace
+
+quality::TimeStepReport measure_time_step(MPI_Comm comm,
+                                          const std::vector<subdomain::SubdomainResult>& results,
+                                          const MeshLayout& layout, double fmax, double epw) {
+  const std::vector<double>& surface = *layout.surface_points;
+  const std::size_t shared = surface.size() / 3;
+  // Built by every rank before any collective: a rank that fails here must not leave the others
+  // waiting in the Lanczos sums, so all agree first and then all throw.
+  std::optional<quality::AcousticOperator> built;
+  std::string error;
+  try {
+    built.emplace(local_operator(results, layout));
+  } catch (const std::exception& e) {
+    error = e.what();
+  }
+  if (agree_on_exit_code(comm, error.empty() ? 0 : 1) != 0) {
+    throw MeshingError("time step: " +
+                       (error.empty() ? std::string("failed on another rank") : error));
+  }
+  const quality::AcousticOperator& op = *built;
 
   quality::Collective collective;
   collective.counts_shared = rank(comm) == 0;

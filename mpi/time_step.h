@@ -24,7 +24,8 @@ struct MeshLayout {
 
 /// Collective: the time-step report of the mesh made of every rank's `results` (matvecs over
 /// each rank's own tets, the surface vertices summed over the ranks), the same on every rank.
-/// The mode position is in local coordinates.
+/// The mode position is in local coordinates. When a rank cannot build its part, every rank
+/// throws MeshingError (after agreeing, so none is left waiting).
 quality::TimeStepReport measure_time_step(MPI_Comm comm,
                                           const std::vector<subdomain::SubdomainResult>& results,
                                           const MeshLayout& layout, double fmax, double epw);
