@@ -98,22 +98,21 @@ quality::TimeStepReport measure_time_step(MPI_Comm comm,
   MPI_Allreduce(&mine, &best, 1, MPI_DOUBLE_INT, MPI_MAXLOC, comm);
   std::uint64_t vertex = best.rank == rank(comm) ? op.global_id(step.mode_vertex) : 0;
   MPI_Bcast(&vertex, 1, MPI_UINT64_T, best.rank, comm);
-  // Its tets over all ranks (a surface vertex has tets on several).
-  // Tets, minus the smallest dihedral, minus the smallest target / velocity, position (added by
-  // one rank).
+  // Its tets over all ranks (a surface vertex has tets on several, and the same local index on
+  // each; an interior vertex is only on the rank that named it): their count, minus the smallest
+  // dihedral, minus the smallest target / velocity, and its position (added by one rank).
   double star[6] = {0, -180, -std::numeric_limits<double>::max(), 0, 0, 0};
-  for (std::uint32_t v = 0; v < op.vertex_count(); ++v) {
-    if (op.global_id(v) != vertex) continue;
-    const quality::AcousticOperator::Star s = op.star(v);
+  const bool on_surface = vertex < shared;
+  if (on_surface || best.rank == rank(comm)) {
+    const auto local = on_surface ? static_cast<std::uint32_t>(vertex) : step.mode_vertex;
+    const quality::AcousticOperator::Star s = op.star(local);
     star[0] = static_cast<double>(s.tets);
     star[1] = -s.min_dihedral;
     star[2] = -std::min(s.min_target_over_velocity, std::numeric_limits<double>::max());
-    // Surface points are known everywhere, an interior vertex only on the rank that holds it.
-    if (vertex < shared ? rank(comm) == 0 : best.rank == rank(comm)) {
+    if (!on_surface || rank(comm) == 0) {
       for (int k = 0; k < 3; ++k)
-        star[3 + k] = vertex < shared ? surface[3 * vertex + k] : s.position[k];
+        star[3 + k] = on_surface ? surface[3 * vertex + k] : s.position[k];
     }
-    break;
   }
   MPI_Allreduce(MPI_IN_PLACE, star, 1, MPI_DOUBLE, MPI_SUM, comm);
   MPI_Allreduce(MPI_IN_PLACE, star + 1, 2, MPI_DOUBLE, MPI_MAX, comm);
@@ -125,7 +124,7 @@ quality::TimeStepReport measure_time_step(MPI_Comm comm,
     report.mode_target_ratio = -star[2] * fmax * epw;
   report.mode_position = {star[3], star[4], star[5]};
   report.mode_site =
-      quality::site_kind(report.mode_position, layout.box_lo, layout.box_hi, vertex < shared);
+      quality::site_kind(report.mode_position, layout.box_lo, layout.box_hi, on_surface);
   double volume_over_v3 = op.volume_over_velocity_cubed();
   collective.sum(&volume_over_v3, 1);
   quality::compare_to_ideal(report, volume_over_v3, fmax, epw);

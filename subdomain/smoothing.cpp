@@ -9,24 +9,19 @@
 #include <numeric>
 #include <stdexcept>
 
+#include "core/vec3.h"
 #include "subdomain/subdomain.h"
 
 namespace seistet::subdomain {
 namespace {
 
 using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
-using Vec3 = std::array<double, 3>;
 
 // A move may lower a star's smallest dihedral angle only while it stays above this, so the
 // mesh's smallest angle never falls (below this) by smoothing.
 constexpr double kKeptDihedralDeg = 25;
 const double kKeptDihedralCosine = std::cos(kKeptDihedralDeg * 3.14159265358979323846 / 180);
 
-Vec3 sub(const double* a, const double* b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-Vec3 cross(const Vec3& a, const Vec3& b) {
-  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
-double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 void length_scale(Vec3& v, double factor) {
   for (double& c : v) c *= factor;
 }

@@ -215,9 +215,10 @@ TEST(TimeStep, SplitMeshGivesTheWholeMeshStep) {
   EXPECT_EQ(parts[best].global_id(got[best].mode_vertex), expected.mode_vertex);
 }
 
-TEST(TimeStep, ReportOfARegularMeshIsNearTheIdeal) {
-  // A TetMesh of one lattice period cannot be periodic, so the report is checked on its own
-  // figures: the ideal for fmax * epw = 1 / h is the lattice's own step.
+TEST(TimeStep, TheLatticeItselfScoresOneAgainstTheIdeal) {
+  // The figures the lattice itself would report (its step and vertex count for mean edge h at
+  // fmax * epw = v / h) give ratios of exactly 1; a TetMesh of the lattice cannot be periodic, so
+  // they are put in by hand.
   TimeStepReport report;
   report.dt_stable = bcc_step_per_edge() * 2.0 / 1000;  // lattice of mean edge 2 m at 1000 m/s
   report.vertices = 2000;

@@ -10,23 +10,16 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "core/vec3.h"
+
 namespace seistet::quality {
 
 namespace {
-
-using Vec3 = std::array<double, 3>;
 
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
 constexpr double kDegreesPerRadian = 180 / 3.14159265358979323846;
 // Inradius over edge length of the regular tet, exactly 1/sqrt(24) (~0.2041 in the design notes).
 const double kRegularInradiusPerEdge = 1.0 / std::sqrt(24.0);
-
-Vec3 sub(const double* a, const double* b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-Vec3 cross(const Vec3& a, const Vec3& b) {
-  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
-double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-double norm(const Vec3& a) { return std::sqrt(dot(a, a)); }
 
 // Running min / sum / max; the mean is taken at the end so the pass needs no storage.
 class Accumulator {

@@ -10,21 +10,14 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "core/vec3.h"
 #include "quality/quality.h"
 
 namespace seistet::quality {
 
 namespace {
 
-using Vec3 = std::array<double, 3>;
-
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
-
-Vec3 sub(const double* a, const double* b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-Vec3 cross(const Vec3& a, const Vec3& b) {
-  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
-double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
 // Index of entry (a, b), a <= b, in the row-wise upper triangle of a 4 x 4 matrix.
 constexpr int kUpper[4][4] = {{0, 1, 2, 3}, {1, 4, 5, 6}, {2, 5, 7, 8}, {3, 6, 8, 9}};

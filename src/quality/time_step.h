@@ -82,8 +82,10 @@ struct Collective {
   std::function<void(double* values, std::size_t count)> sum_shared;
   /// Whether this part counts the shared entries in inner products (exactly one part does).
   bool counts_shared = true;
-  /// Sums `count` scalars over the parts, in place; `max` takes their largest.
-  std::function<void(double*values, std::size_t count)> sum, max;
+  /// Sums `count` scalars over the parts, in place.
+  std::function<void(double* values, std::size_t count)> sum;
+  /// Takes the largest of `count` scalars over the parts, in place.
+  std::function<void(double* values, std::size_t count)> max;
 };
 
 struct StableStep {
@@ -97,12 +99,13 @@ struct StableStep {
   double mode_amplitude = -1;
 };
 
-/// Largest eigenvalue of M^-1 K by Lanczos (no reorthogonalisation; stops when the largest Ritz
-/// value changes by less than `tolerance` relative over 10 steps and its residual bound is below
-/// 1e-3 of it, or after `max_iterations`; a Ritz value never exceeds lambda_max, so dt errs
-/// long by about half the relative error of lambda_max),
-/// then its Ritz vector by a second identical pass. Collective over the parts; every part gets
-/// the same lambda_max and dt (to rounding: sums over parts may add in another order).
+/// Largest eigenvalue of M^-1 K by Lanczos, without reorthogonalisation, then its Ritz vector by
+/// a second identical pass. It stops when the largest Ritz value changed by less than
+/// `tolerance` (relative) over 10 steps, its residual bound is below 1e-3 of it and it is at
+/// least max_i A_ii, or after `max_iterations` (then `converged` is false). A Ritz value never
+/// exceeds lambda_max, so dt errs long by about half the relative error of lambda_max.
+/// Collective over the parts; every part gets the same lambda_max and dt (to rounding: sums over
+/// parts may add in another order).
 StableStep stable_step(const AcousticOperator& op, const Collective& collective = {},
                        double tolerance = 1e-7, int max_iterations = 400);
 
