@@ -14,6 +14,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <initializer_list>
+#include <iterator>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -101,7 +103,8 @@ struct SharedInput {
   const std::vector<std::uint8_t>& frozen;  ///< per vertex, see PatchTask::frozen
   /// (vertex, curve index) for every curve vertex, sorted: corners are on several curves.
   const std::vector<std::pair<std::uint32_t, std::uint32_t>>& vertex_curves;
-  std::array<double, 3> box_extent;  ///< the domain box is [0, extent]
+  std::array<double, 3> box_extent;                               ///< the domain box is [0, extent]
+  const std::vector<std::vector<std::uint32_t>>& sibling_curves;  ///< see PatchTask
 };
 
 Vector unit(const Vector& v) {
@@ -143,6 +146,15 @@ class PatchRemesher {
     }
     build_fine_surface(patch_triangles);
     cos_max_turn_ = std::cos(in.options.max_normal_turn_deg * M_PI / 180.0);
+    vertex_siblings_.resize(in.fine.vertex_count());
+    for (std::uint32_t s = 0; s < in.sibling_curves.size(); ++s) {
+      for (std::uint32_t c : in.sibling_curves[s]) {
+        for (std::uint32_t v : in.network.curves[c]) {
+          auto& list = vertex_siblings_[v];
+          if (list.empty() || list.back() != s) list.push_back(s);
+        }
+      }
+    }
   }
 
   /// Remeshes the patch. When some curve vertex cannot be removed the result lists it and holds
@@ -345,11 +357,36 @@ class PatchRemesher {
     }
   }
 
+  /// True when some sibling patch (see PatchTask::sibling_curves) holds all the given fixed
+  /// vertices: it could join them by the same edge or triangle.
+  bool on_one_sibling(std::initializer_list<VertexIndex> vertices) const {
+    std::vector<std::uint32_t> common;
+    bool first = true;
+    for (VertexIndex v : vertices) {
+      if (!fixed_[v]) return false;
+      const auto& list = vertex_siblings_[fine_id_[v]];
+      if (first) {
+        common = list;
+        first = false;
+      } else {
+        std::vector<std::uint32_t> both;
+        std::set_intersection(common.begin(), common.end(), list.begin(), list.end(),
+                              std::back_inserter(both));
+        common.swap(both);
+      }
+      if (common.empty()) return false;
+    }
+    return true;
+  }
+
   /// An interior edge between two fixed vertices on one curve, or on a box face other than the
-  /// patch's own, would run along a neighbouring patch and cut through it: operations must not
-  /// create one.
+  /// patch's own, would run along a neighbouring patch and cut through it; one between two
+  /// fixed vertices that a sibling patch also holds could be chosen by the sibling too (a thin
+  /// layer's two faces between the same two curves), which pinches their region flat along
+  /// it. Operations must not create either.
   bool is_bad_chord(VertexIndex a, VertexIndex b) const {
     if (!fixed_[a] || !fixed_[b]) return false;
+    if (on_one_sibling({a, b})) return true;
     const Point &pa = mesh_.point(a), &pb = mesh_.point(b);
     for (int k = 0; k < 3; ++k) {
       if (own_plane_ != 2 * k && pa[k] == 0 && pb[k] == 0) return true;
@@ -447,6 +484,15 @@ class PatchRemesher {
       if (w == to || is_constrained(mesh_.edge(out)))
         continue;  // constrained: becomes a curve edge
       if (!CGAL::halfedge(to, w, mesh_).second && is_bad_chord(to, w)) return false;
+    }
+    // Nor a triangle of three fixed vertices that a sibling holds: a small body between two
+    // regions, its rim kept at three vertices, would be two copies of one triangle.
+    for (HalfedgeIndex hh : CGAL::halfedges_around_target(from, mesh_)) {
+      const FaceIndex f = mesh_.face(hh);
+      if (f == Mesh::null_face() || f == mesh_.face(h) || f == mesh_.face(mesh_.opposite(h))) {
+        continue;
+      }
+      if (on_one_sibling({to, mesh_.source(hh), mesh_.target(mesh_.next(hh))})) return false;
     }
     if (check_length) {
       // No sliver may appear: the triangles `from` leaves behind keep a decent smallest angle,
@@ -782,6 +828,9 @@ class PatchRemesher {
   Mesh::Property_map<VertexIndex, bool> frozen_;
   TriangleList surface_;
   std::vector<std::uint8_t> boundary_edges_;  // per surface_ triangle: bit k = edge (k, k+1)
+  /// Per task vertex: the sibling patches (indices into SharedInput::sibling_curves) that
+  /// hold it, sorted; empty off the curves.
+  std::vector<std::vector<std::uint32_t>> vertex_siblings_;
   AabbTree tree_;
   double cos_max_turn_ = 0.5;
   bool bound_deviation_ = false;  // set once the curves are coarsened
@@ -822,8 +871,9 @@ PatchResult remesh_patch(const PatchTask& task, PatchSnapshots* snapshots) {
   const auto start = std::chrono::steady_clock::now();
   const auto vertex_curves = curves_by_vertex(task.network);
   const SizeSampler size{task.size, task.size ? nullptr : &task.size_window};
-  const SharedInput in{task.fine, task.network, size,          task.options,
-                       task.keep, task.frozen,  vertex_curves, task.box_extent};
+  const SharedInput in{task.fine,     task.network,    size,
+                       task.options,  task.keep,       task.frozen,
+                       vertex_curves, task.box_extent, task.sibling_curves};
   std::vector<std::uint32_t> triangles(task.fine.triangle_count());
   std::iota(triangles.begin(), triangles.end(), 0u);
   const std::shared_ptr<const Mesh> snapshot =
@@ -841,8 +891,9 @@ PatchResult remesh_patch(const PatchTask& task, PatchSnapshots* snapshots) {
     for (std::size_t v = 0; v < all_frozen.size(); ++v) {
       if (task.network.on_curve[v]) all_frozen[v] = task.frozen[v];
     }
-    const SharedInput fallback{task.fine, task.network, size,          task.options,
-                               task.keep, all_frozen,   vertex_curves, task.box_extent};
+    const SharedInput fallback{task.fine,     task.network,    size,
+                               task.options,  task.keep,       all_frozen,
+                               vertex_curves, task.box_extent, task.sibling_curves};
     result = PatchRemesher(fallback, task.sides, triangles, nullptr).run(nullptr);
   }
   if (made) snapshots->store().put({task.patch, task.generation}, std::move(made));

@@ -22,6 +22,64 @@ std::vector<std::pair<std::uint32_t, std::uint32_t>> curves_by_vertex(const Curv
   return vertex_curves;
 }
 
+std::vector<std::vector<std::uint32_t>> curves_of_patches(const SurfaceComplex& fine,
+                                                          const CurveNetwork& network,
+                                                          const PatchList& patches) {
+  using Edge = std::array<std::uint32_t, 3>;  // sorted ends, curve
+  std::vector<Edge> curve_edges;
+  for (std::uint32_t c = 0; c < network.curves.size(); ++c) {
+    const auto& chain = network.curves[c];
+    for (std::size_t i = 0; i + 1 < chain.size(); ++i) {
+      curve_edges.push_back(
+          {std::min(chain[i], chain[i + 1]), std::max(chain[i], chain[i + 1]), c});
+    }
+  }
+  std::sort(curve_edges.begin(), curve_edges.end());
+  std::vector<std::vector<std::uint32_t>> out(patches.size());
+  for (std::size_t p = 0; p < patches.size(); ++p) {
+    for (std::uint32_t t : patches[p].second) {
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t a = fine.triangles[3 * t + k], b = fine.triangles[3 * t + (k + 1) % 3];
+        if (!network.on_curve[a] || !network.on_curve[b]) continue;
+        const Edge lo{std::min(a, b), std::max(a, b), 0};
+        for (auto it = std::lower_bound(curve_edges.begin(), curve_edges.end(), lo);
+             it != curve_edges.end() && (*it)[0] == lo[0] && (*it)[1] == lo[1]; ++it) {
+          out[p].push_back((*it)[2]);
+        }
+      }
+    }
+    std::sort(out[p].begin(), out[p].end());
+    out[p].erase(std::unique(out[p].begin(), out[p].end()), out[p].end());
+  }
+  return out;
+}
+
+std::vector<std::vector<std::uint32_t>> sibling_patches(const PatchList& patches) {
+  std::vector<std::pair<std::int32_t, std::uint32_t>> by_region;  // (region, patch)
+  for (std::uint32_t p = 0; p < patches.size(); ++p) {
+    for (const std::int32_t region : {patches[p].first.below, patches[p].first.above}) {
+      if (region >= 0) by_region.emplace_back(region, p);
+    }
+  }
+  std::sort(by_region.begin(), by_region.end());
+  std::vector<std::vector<std::uint32_t>> out(patches.size());
+  for (std::size_t first = 0; first < by_region.size();) {
+    std::size_t last = first;
+    while (last < by_region.size() && by_region[last].first == by_region[first].first) ++last;
+    for (std::size_t i = first; i < last; ++i) {
+      for (std::size_t j = first; j < last; ++j) {
+        if (i != j) out[by_region[i].second].push_back(by_region[j].second);
+      }
+    }
+    first = last;
+  }
+  for (auto& list : out) {
+    std::sort(list.begin(), list.end());
+    list.erase(std::unique(list.begin(), list.end()), list.end());
+  }
+  return out;
+}
+
 PatchTask make_patch_task(const WholeComplex& whole, std::uint32_t patch, SidePair sides,
                           const std::vector<std::uint32_t>& triangles,
                           const std::vector<std::uint32_t>& curve_vertices) {
@@ -93,6 +151,17 @@ PatchTask make_patch_task(const WholeComplex& whole, std::uint32_t patch, SidePa
     chain.reserve(whole.network.curves[c].size());
     for (std::uint32_t v : whole.network.curves[c]) chain.push_back(local(v));
     task.network.curves.push_back(std::move(chain));
+  }
+  // Each sibling's bounding curves among the task's curves (by their index there).
+  for (std::uint32_t q : whole.siblings[patch]) {
+    std::vector<std::uint32_t> shared;
+    for (std::uint32_t c : whole.patch_curves[q]) {
+      const auto it = std::lower_bound(curves.begin(), curves.end(), c);
+      if (it != curves.end() && *it == c) {
+        shared.push_back(static_cast<std::uint32_t>(it - curves.begin()));
+      }
+    }
+    if (!shared.empty()) task.sibling_curves.push_back(std::move(shared));
   }
   // The feature edges between the task's vertices (those the remesher can ask about).
   const auto& edges = whole.network.edges;

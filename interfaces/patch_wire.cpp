@@ -15,7 +15,7 @@
 namespace seistet::interfaces {
 namespace {
 
-constexpr std::uint32_t kPatchTaskVersion = 2;
+constexpr std::uint32_t kPatchTaskVersion = 3;
 
 }  // namespace
 
@@ -49,6 +49,8 @@ void encode(const PatchTask& task, ByteWriter& out) {
   out.put_vector(task.fine_vertex);
   out.put(task.box_extent);
   out.put(task.options);
+  out.put<std::uint64_t>(task.sibling_curves.size());
+  for (const auto& list : task.sibling_curves) out.put_vector(list);
   encode(window, out);
 }
 
@@ -75,6 +77,11 @@ PatchTask decode_patch_task(ByteReader& in) {
   task.fine_vertex = in.get_vector<std::uint32_t>();
   task.box_extent = in.get<std::array<double, 3>>();
   task.options = in.get<RemeshOptions>();
+  const auto sibling_count = in.get<std::uint64_t>();
+  if (sibling_count > in.remaining() / sizeof(std::uint64_t))
+    throw std::runtime_error("patch task: too many siblings");
+  task.sibling_curves.resize(sibling_count);
+  for (auto& list : task.sibling_curves) list = in.get_vector<std::uint32_t>();
   task.size_window = decode_model_window(in);
   const auto below = [&](std::uint32_t v) { return v < vertices; };
   bool consistent = task.fine.points.size() % 3 == 0 && task.fine.triangles.size() % 3 == 0 &&
@@ -88,6 +95,11 @@ PatchTask decode_patch_task(ByteReader& in) {
   }
   for (const auto& edge : task.network.edges) {
     consistent = consistent && below(edge[0]) && below(edge[1]);
+  }
+  for (const auto& list : task.sibling_curves) {
+    consistent = consistent && std::all_of(list.begin(), list.end(), [&](std::uint32_t c) {
+                   return c < task.network.curves.size();
+                 });
   }
   if (!consistent) throw std::runtime_error("patch task: inconsistent arrays");
   return task;

@@ -27,10 +27,12 @@ namespace seistet::interfaces {
 namespace {
 
 using detail::curves_by_vertex;
+using detail::curves_of_patches;
 using detail::kNoFineVertex;
 using detail::make_patch_task;
 using detail::min_angle_cos;
 using detail::Point;
+using detail::sibling_patches;
 using detail::Vector;
 using detail::WholeComplex;
 
@@ -286,8 +288,7 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
   // Patches: triangle lists per SidePair, in SidePair order.
   std::map<SidePair, std::vector<std::uint32_t>> patch_map;
   for (std::uint32_t t = 0; t < fine.triangle_count(); ++t) patch_map[fine.sides[t]].push_back(t);
-  std::vector<std::pair<SidePair, std::vector<std::uint32_t>>> patches(patch_map.begin(),
-                                                                       patch_map.end());
+  detail::PatchList patches(patch_map.begin(), patch_map.end());
   patch_map.clear();
 
   std::vector<std::uint8_t> keep = resample_curves(fine, network, size, {});
@@ -311,6 +312,10 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     std::sort(list.begin(), list.end());
     list.erase(std::unique(list.begin(), list.end()), list.end());
   }
+  // What each patch's task needs to keep its region from being pinched (PatchTask::
+  // sibling_curves).
+  const auto patch_curves = curves_of_patches(fine, network, patches);
+  const auto siblings = sibling_patches(patches);
   // Where fine vertices are frozen (see freeze_around); the generation of each patch's set.
   std::vector<std::uint8_t> frozen(fine.vertex_count(), 0);
   std::vector<std::uint32_t> generation(patches.size(), 0);
@@ -330,8 +335,8 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
   SurfaceComplex out;
   std::vector<TriangleIntersection> crossings;
   for (;; ++round) {
-    const WholeComplex whole{fine,   network,    size,          options,   keep,
-                             frozen, generation, vertex_curves, box_extent};
+    const WholeComplex whole{fine,       network,       size,       options,      keep,    frozen,
+                             generation, vertex_curves, box_extent, patch_curves, siblings};
     // Patches are independent: the pending ones go to the runner largest first, and results
     // land by patch index, so they do not depend on where or in which order they ran.
     std::vector<std::size_t> pending;

@@ -74,6 +74,10 @@ struct PatchTask {
   /// How often this patch's frozen vertices changed: a snapshot is valid for one generation.
   std::uint32_t generation = 0;
   std::vector<std::uint32_t> fine_vertex;  ///< per vertex: its fine-complex index, ascending
+  /// Per sibling patch (another patch of one of this patch's regions): the curves of `network`
+  /// that bound it, sorted. Two siblings holding the same two curve vertices could both join
+  /// them by an edge, which would pinch their region flat along it; see PatchRemesher.
+  std::vector<std::vector<std::uint32_t>> sibling_curves;
   std::array<double, 3> box_extent{0, 0, 0};  ///< the domain box is [0, extent]
   RemeshOptions options;
   /// Target sizes: the whole field where the task was made, or (a decoded task) the window of

@@ -30,7 +30,20 @@ struct WholeComplex {
   const std::vector<std::uint32_t>& generation;  ///< per patch
   const std::vector<std::pair<std::uint32_t, std::uint32_t>>& vertex_curves;
   std::array<double, 3> box_extent;
+  const std::vector<std::vector<std::uint32_t>>& patch_curves;  ///< per patch, sorted
+  const std::vector<std::vector<std::uint32_t>>& siblings;      ///< per patch, sorted
 };
+
+/// The patches: each side pair with its triangles in the fine complex, in SidePair order.
+using PatchList = std::vector<std::pair<SidePair, std::vector<std::uint32_t>>>;
+
+/// Per patch, the curves that bound it (those with an edge of one of its triangles), sorted.
+std::vector<std::vector<std::uint32_t>> curves_of_patches(const SurfaceComplex& fine,
+                                                          const CurveNetwork& network,
+                                                          const PatchList& patches);
+
+/// Per patch, the other patches that share a region with it (box sides do not count), sorted.
+std::vector<std::vector<std::uint32_t>> sibling_patches(const PatchList& patches);
 
 /// The self-contained task of one patch: its triangles and curve vertices `curve_vertices`
 /// (sorted), renumbered by ascending fine index.

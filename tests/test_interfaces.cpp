@@ -519,8 +519,8 @@ struct ThroughBytes {
     for (std::size_t k = round.count; k-- > 0;) {
       const PatchTask made = round.make_task(k);
       // Order-preserving renumbering: the remesher meets the vertices in fine-index order.
-      fine_order_kept = fine_order_kept &&
-                        std::is_sorted(made.fine_vertex.begin(), made.fine_vertex.end());
+      fine_order_kept =
+          fine_order_kept && std::is_sorted(made.fine_vertex.begin(), made.fine_vertex.end());
       ByteWriter task_out;
       encode(made, task_out);
       const std::vector<std::uint8_t> task_bytes = task_out.take();
@@ -599,6 +599,63 @@ std::unique_ptr<PatchTask> largest_patch_task(const std::string& name) {
     return results;
   });
   return first;
+}
+
+/// A body one node thick and two nodes wide lying on an interface, between a slow layer above
+/// and a fast one below: its two patches (above and below it) are bounded by the same short rim
+/// curve. (Before the remesher refused edges and triangles a sibling patch holds too, both
+/// patches joined the rim's vertices alike and the repair had to freeze 34 fine vertices.)
+Grid thin_body_on_an_interface() {
+  Grid grid;
+  grid.nx = grid.ny = grid.nz = 24;
+  grid.dx = grid.dy = grid.dz = 10;
+  grid.velocity.assign(grid.node_count(), 0.0f);
+  for (std::int64_t iy = 0; iy < grid.ny; ++iy) {
+    for (std::int64_t ix = 0; ix < grid.nx; ++ix) {
+      for (std::int64_t iz = 0; iz < grid.nz; ++iz) {
+        const bool body = iz == 12 && ix >= 10 && ix < 12 && iy >= 10 && iy < 12;
+        grid.velocity[grid.index(ix, iy, iz)] = body ? 2500.0f : (iz < 12 ? 2000.0f : 3000.0f);
+      }
+    }
+  }
+  return grid;
+}
+
+TEST(SizedComplex, TwoPatchesOfOneRegionNeverShareAnEdgeOrATriangle) {
+  const Grid grid = thin_body_on_an_interface();
+  const Segmentation seg = segment(grid, SegmentationOptions{});
+  ASSERT_EQ(seg.regions.size(), 3u);
+  const SurfaceComplex fine = extract_fine_complex(grid, seg.label, SurfaceNetsOptions{});
+  SizeOptions size_options;
+  size_options.fmax = 2000.0 / (4 * 6 * 10.0);  // elements of six cells in the slow layer
+  const SizeField size(grid, size_options);
+  RemeshStats stats;
+  const SurfaceComplex sized =
+      remesh_complex(fine, trace_feature_curves(fine), size, RemeshOptions{}, &stats);
+  // The body's sized patches join its rim vertices differently, or it would be flat: no
+  // region may see one directed edge twice, and no repair was needed to get there.
+  std::map<std::array<std::int64_t, 3>, int> directed;  // (region, from, to)
+  for (std::size_t t = 0; t < sized.triangle_count(); ++t) {
+    for (const std::int32_t region : {sized.sides[t].below, sized.sides[t].above}) {
+      if (region < 0) continue;
+      for (int k = 0; k < 3; ++k) {
+        std::int64_t a = sized.triangles[3 * t + k], b = sized.triangles[3 * t + (k + 1) % 3];
+        if (region == sized.sides[t].above) std::swap(a, b);
+        ++directed[{region, a, b}];
+      }
+    }
+  }
+  int doubled = 0;
+  for (const auto& [edge, count] : directed) doubled += count > 1;
+  EXPECT_EQ(doubled, 0);
+  EXPECT_EQ(count_duplicate_triangles(sized), 0);
+  EXPECT_EQ(stats.repair_rounds, 0);
+  EXPECT_EQ(check_region_shells(sized, 3), "");
+  EXPECT_TRUE(find_self_intersections(sized).empty());
+  // Not flat, though thin: a chord may sag 0.75 of a spacing and the body is a spacing thick
+  // (6 % of the fine volume here; the pipeline's --min-region merges such a body).
+  const std::int32_t body = seg.label[grid.index(10, 10, 12)];
+  EXPECT_GT(shell_volumes(sized, 3)[body], 0.02 * shell_volumes(fine, 3)[body]);
 }
 
 TEST(PatchTask, ATruncatedForeignOrInconsistentBufferIsRejected) {

@@ -70,6 +70,7 @@ class ByteReader {
     return std::string(chars.begin(), chars.end());
   }
   bool at_end() const { return offset_ == size_; }
+  std::size_t remaining() const { return size_ - offset_; }
 
  private:
   const std::uint8_t* take(std::size_t n) {
