@@ -312,8 +312,8 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     std::sort(list.begin(), list.end());
     list.erase(std::unique(list.begin(), list.end()), list.end());
   }
-  // What each patch's task needs to keep its region from being pinched (PatchTask::
-  // sibling_curves).
+  // Each patch's siblings and their curves: what its task needs so that it cannot pinch a
+  // region flat (PatchTask::sibling_curves).
   const auto patch_curves = curves_of_patches(fine, network, patches);
   const auto siblings = sibling_patches(patches);
   // Where fine vertices are frozen (see freeze_around); the generation of each patch's set.
