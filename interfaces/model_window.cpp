@@ -127,7 +127,10 @@ ModelWindow extract_window(const Grid& grid, const std::vector<std::int32_t>& la
       const std::size_t out = w.index(wx, wy, 0);
       for (std::int64_t wz = 0; wz < w.count[2]; ++wz) {
         w.velocity[out + wz] = grid.velocity[row + wz];
-        w.member[out + wz] = label[row + wz] == member_label;
+        // An air node that manifold cleaning gave to the region carries no velocity: it must
+        // not pull a tet's velocity toward 0 (a tet on a topography got 0 m/s from it).
+        w.member[out + wz] =
+            label[row + wz] == member_label && !Grid::is_air(grid.velocity[row + wz]);
         if (size) w.size[out + wz] = size->node_sizes()[row + wz];
       }
     }

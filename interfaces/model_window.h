@@ -23,7 +23,8 @@ struct ModelWindow {
   /// Per window node, in Grid::index order over the window (z fastest, then x, then y).
   std::vector<float> size;           ///< graded target edge length, m
   std::vector<float> velocity;       ///< model velocity, m/s
-  std::vector<std::uint8_t> member;  ///< 1 where the node belongs to the subdomain's label
+  /// 1 where the node belongs to the subdomain's label and carries a velocity (not air)
+  std::vector<std::uint8_t> member;
   double mean_velocity = 0;          ///< over the label's nodes: the last fallback of velocity_at
 
   std::size_t node_count() const {

@@ -775,6 +775,24 @@ TEST(ModelWindow, NeverMixesInTheOtherSideOfAnInterface) {
   }
 }
 
+TEST(ModelWindow, AnAirNodeGivenToTheRegionDoesNotLowerTheVelocity) {
+  // One region at 2000 m/s in a 4 x 4 x 4 grid; one of its nodes is air (velocity 0) but carries
+  // the region's label, as manifold cleaning can leave it on a topography.
+  Grid grid;
+  grid.nx = grid.ny = grid.nz = 4;
+  grid.dx = grid.dy = grid.dz = 10;
+  grid.velocity.assign(grid.node_count(), 2000.0f);
+  const std::size_t air = grid.index(1, 1, 1);
+  grid.velocity[air] = 0.0f;
+  const std::vector<std::int32_t> label(grid.node_count(), 0);
+  const ModelWindow w =
+      extract_window(grid, label, 0, 2000.0, {0, 0, 0}, grid.extent(), 0, nullptr);
+  for (const std::array<double, 3>& p :
+       {std::array<double, 3>{10, 10, 10}, {12, 13, 11}, {15, 15, 15}, {5, 10, 10}}) {
+    EXPECT_EQ(w.velocity_at(p.data()), 2000.0) << p[0] << " " << p[1] << " " << p[2];
+  }
+}
+
 TEST(ModelWindow, InterpolatesWithinARegionAndFallsBackToTheNearestNode) {
   // Two regions in a 4 x 4 x 8 grid at 10 m: 1000 + z above z = 35, 3000 + z below.
   Grid grid;
