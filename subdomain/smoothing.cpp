@@ -26,19 +26,6 @@ void length_scale(Vec3& v, double factor) {
   for (double& c : v) c *= factor;
 }
 
-// 4 v^2 sum_i |grad phi_i|^2: the trace of the tet's own M_e^-1 K_e (lumped), which bounds its
-// largest eigenvalue within a factor 3 and so the step the tet allows. +inf when flat.
-double stiffness(const std::array<const double*, 4>& p, double velocity) {
-  const Vec3 e1 = sub(p[1], p[0]), e2 = sub(p[2], p[0]), e3 = sub(p[3], p[0]);
-  const double det = dot(e1, cross(e2, e3));
-  if (!(std::abs(det) > 0)) return std::numeric_limits<double>::infinity();
-  const std::array<Vec3, 3> g{cross(e2, e3), cross(e3, e1), cross(e1, e2)};
-  const Vec3 g0{-(g[0][0] + g[1][0] + g[2][0]), -(g[0][1] + g[1][1] + g[2][1]),
-                -(g[0][2] + g[1][2] + g[2][2])};
-  const double sum = dot(g0, g0) + dot(g[0], g[0]) + dot(g[1], g[1]) + dot(g[2], g[2]);
-  return 4 * velocity * velocity * sum / (det * det);
-}
-
 // The cosine of the tet's smallest dihedral angle (the largest of the six cosines; 1 when flat).
 double smallest_dihedral_cosine(const std::array<const double*, 4>& p) {
   // Outward normals of the faces opposite each corner; the dihedral angle at the edge between
@@ -79,7 +66,7 @@ class Smoother {
     std::vector<std::size_t> fill(first_.begin(), first_.end() - 1);
     for (std::size_t c = 0; c < tets_.size(); ++c)
       if (tets_[c] >= nb_) star_[fill[tets_[c] - nb_]++] = static_cast<std::uint32_t>(c / 4);
-    for (std::size_t t = 0; t < stiffness_.size(); ++t) stiffness_[t] = tet_stiffness(t);
+    for (std::size_t t = 0; t < stiffness_.size(); ++t) stiffness_[t] = stiffness_of(t);
   }
 
   // One sweep over the `share` of interior vertices with the stiffest stars, stiffest first.
@@ -103,7 +90,7 @@ class Smoother {
     const std::uint32_t* v = &tets_[4 * t];
     return {point(v[0]), point(v[1]), point(v[2]), point(v[3])};
   }
-  double tet_stiffness(std::size_t t) const { return stiffness(corners(t), velocity_[t]); }
+  double stiffness_of(std::size_t t) const { return tet_stiffness(corners(t), velocity_[t]); }
   double worst_of_star(std::uint32_t i) const {
     double worst = 0;
     for (std::size_t s = first_[i]; s < first_[i + 1]; ++s)
@@ -125,7 +112,7 @@ class Smoother {
     StarShape shape;
     for (std::size_t s = first_[i]; s < first_[i + 1]; ++s) {
       shape.stiffness =
-          std::max(shape.stiffness, stiffness(corners(star_[s]), velocity_[star_[s]]));
+          std::max(shape.stiffness, tet_stiffness(corners(star_[s]), velocity_[star_[s]]));
       if (shape.stiffness >= give_up) break;
     }
     for (std::size_t s = first_[i]; s < first_[i + 1] && shape.stiffness < give_up; ++s) {
@@ -203,7 +190,7 @@ class Smoother {
     }
     if (!found) return false;
     std::copy(chosen.begin(), chosen.end(), &interior_[3 * i]);
-    for (std::size_t s = begin; s < end; ++s) stiffness_[star_[s]] = tet_stiffness(star_[s]);
+    for (std::size_t s = begin; s < end; ++s) stiffness_[star_[s]] = stiffness_of(star_[s]);
     return true;
   }
 
@@ -218,6 +205,17 @@ class Smoother {
 };
 
 }  // namespace
+
+double tet_stiffness(const std::array<const double*, 4>& p, double velocity) {
+  const Vec3 e1 = sub(p[1], p[0]), e2 = sub(p[2], p[0]), e3 = sub(p[3], p[0]);
+  const double det = dot(e1, cross(e2, e3));
+  if (!(std::abs(det) > 0)) return std::numeric_limits<double>::infinity();
+  const std::array<Vec3, 3> g{cross(e2, e3), cross(e3, e1), cross(e1, e2)};
+  const Vec3 g0{-(g[0][0] + g[1][0] + g[2][0]), -(g[0][1] + g[1][1] + g[2][1]),
+                -(g[0][2] + g[1][2] + g[2][2])};
+  const double sum = dot(g0, g0) + dot(g[0], g[0]) + dot(g[1], g[1]) + dot(g[2], g[2]);
+  return 4 * velocity * velocity * sum / (det * det);
+}
 
 std::size_t smooth_for_time_step(const std::vector<double>& boundary_points,
                                  std::vector<double>& interior_points,

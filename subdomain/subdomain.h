@@ -2,6 +2,7 @@
 #pragma once
 // Subdomains: each region's closed boundary, and its tetrahedralization as an independent task.
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -30,6 +31,11 @@ struct SubdomainInput {
 std::vector<SubdomainInput> assemble_subdomains(const interfaces::SurfaceComplex& sized,
                                                 std::int32_t region_count);
 
+/// 4 v^2 sum_i |grad phi_i|^2 of the tet p[0..3] in a medium of velocity v: the trace of its
+/// own lumped M_e^-1 K_e, which bounds its largest eigenvalue within a factor 3 and so the step
+/// the tet allows. +inf when flat.
+double tet_stiffness(const std::array<const double*, 4>& p, double velocity);
+
 /// Interior vertex smoothing after TetGen, aimed at the explicit time step: each sweep visits
 /// the `share` of interior vertices whose stars hold the stiffest tets (largest
 /// 4 v^2 sum |grad phi|^2, the trace of the tet's own lumped M^-1 K), stiffest first, and moves
@@ -51,6 +57,35 @@ std::size_t smooth_for_time_step(const std::vector<double>& boundary_points,
                                  const std::vector<double>& velocity,
                                  const SmoothingOptions& options);
 
+/// Sliver relief (relief_points, relieve_slivers): where TetGen, which may not add boundary
+/// vertices (-Y), left a flat tet whose four corners are all on the boundary, an interior
+/// vertex inserted beside it can replace it and its neighbours by better tets.
+struct ReliefOptions {
+  double below_deg = 10;  ///< tets whose smallest dihedral angle is below this get relief; 0: none
+  /// Heights tried on both sides of the flat tet, in its mean edge length.
+  std::array<double, 2> heights{0.6, 0.4};
+  double clearance = 0.3;  ///< distance a point keeps from the boundary, in the tet's mean edge
+};
+
+/// A relief point and the tet it relieves.
+struct ReliefPoint {
+  std::array<double, 3> at;
+  std::size_t tet;         ///< the sliver
+  std::size_t inside_tet;  ///< the tet that holds the point
+};
+
+/// The points that relieve the flat boundary tets of a mesh: per tet below `options.below_deg`
+/// with four boundary corners, in tet order, the candidate (its centre plus or minus a height
+/// along the normal of its largest face) inside the mesh and farthest from the boundary
+/// triangles, if at least the clearance from them, from the corners of the tet around it and
+/// from the points chosen before. `points`: 3 per vertex, the first `boundary_vertex_count` on
+/// the boundary; `boundary_triangles`: 3 vertex indices each; `tets`: 4 per tet.
+std::vector<ReliefPoint> relief_points(const std::vector<double>& points,
+                                       std::size_t boundary_vertex_count,
+                                       const std::vector<std::uint32_t>& boundary_triangles,
+                                       const std::vector<std::uint32_t>& tets,
+                                       const ReliefOptions& options);
+
 struct VolumeOptions {
   /// TetGen -q radius-edge bound and minimum dihedral angle (degrees) for refinement.
   double max_radius_edge = 1.4;
@@ -62,6 +97,7 @@ struct VolumeOptions {
   /// leaves alone (-o/): slivers and needles have a large one, so this removes most of them.
   int optimisation_level = 7;
   double max_dihedral_deg = 140;
+  ReliefOptions relief;
   SmoothingOptions smoothing;
 };
 
@@ -89,5 +125,18 @@ inline SizeLookup lookup(const interfaces::SizeField& size) {
 /// region when TetGen fails or changes the boundary.
 SubdomainMesh mesh_subdomain(const SubdomainInput& input, const SizeLookup& size,
                              const VolumeOptions& options);
+
+/// Relieves the slivers of `mesh` (whose first vertices are `boundary_points`, bounded by
+/// `boundary_triangles`): each point of relief_points goes in by Bowyer and Watson (the
+/// connected tets whose circumsphere holds it, from the tet around it, never across the
+/// boundary, are replaced by the point joined to their hull) when the sliver is among those
+/// tets, the new ones keep their orientation, no vertex is lost, and the new tets have both a
+/// larger smallest dihedral angle and a smaller largest tet_stiffness (`velocity` at the
+/// centroids) than the old. The cavities are disjoint (a sliver whose cavity would meet an
+/// earlier one stays). Returns the points inserted. Deterministic.
+std::size_t relieve_slivers(const std::vector<double>& boundary_points,
+                            const std::vector<std::uint32_t>& boundary_triangles,
+                            SubdomainMesh& mesh, const SizeLookup& velocity,
+                            const ReliefOptions& options);
 
 }  // namespace seistet::subdomain

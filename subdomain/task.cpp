@@ -7,6 +7,7 @@
 #include <array>
 #include <chrono>
 #include <string>
+#include <utility>
 
 #include "core/bytes.h"
 #include "core/errors.h"
@@ -158,9 +159,14 @@ SubdomainResult run_task(const SubdomainTask& task, const VolumeOptions& options
   const auto start = std::chrono::steady_clock::now();
   const interfaces::ModelWindow& window = task.window;
   const SizeLookup size = [&window](const double* p) { return window.size_at(p); };
-  SubdomainResult result = oriented_result(task.input, mesh_subdomain(task.input, size, options));
+  SubdomainMesh mesh = mesh_subdomain(task.input, size, options);
+  if (options.relief.below_deg > 0) {
+    const SizeLookup velocity = [&window](const double* p) { return window.velocity_at(p); };
+    relieve_slivers(task.input.points, task.input.triangles, mesh, velocity, options.relief);
+  }
+  SubdomainResult result = oriented_result(task.input, std::move(mesh));
   if (options.smoothing.sweeps > 0) {
-    // Velocities at the centroids TetGen left; they are sampled again below.
+    // Velocities at the centroids TetGen and the relief left; they are sampled again below.
     std::vector<double> velocity(result.tet_count());
     for (std::size_t t = 0; t < velocity.size(); ++t)
       velocity[t] = window.velocity_at(centroid(task.input, result, t).data());

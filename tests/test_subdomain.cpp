@@ -18,6 +18,7 @@
 #include "interfaces/feature_curves.h"
 #include "interfaces/surface_remesh.h"
 #include "models/builtin_models.h"
+#include "quality/quality.h"
 #include "quality/time_step.h"
 #include "subdomain/subdomain.h"
 #include "subdomain/task.h"
@@ -296,6 +297,74 @@ TEST(Smoothing, RemovesADroppedInBadVertexKeepingBoundaryAndOrientation) {
   SubdomainResult again = bad;
   smooth_for_time_step(in.points, again.interior_points, again.tets, velocity, SmoothingOptions{});
   EXPECT_EQ(again.interior_points, smoothed.interior_points);
+}
+
+/// A pyramid whose base is the nearly flat tet (a, b, c, d), d raised `rise` above the plane of
+/// a, b, c, and whose apex e stands high above it: tets abcd, abde, acde; its six hull triangles.
+struct Pyramid {
+  std::vector<double> points{0, 0, 0, 10, 0, 0, 0, 10, 0, 10, 10, 0, 5, 5, 60};
+  std::vector<std::uint32_t> tets{0, 1, 2, 3, 0, 1, 3, 4, 0, 2, 3, 4};
+  std::vector<std::uint32_t> hull{0, 2, 1, 1, 2, 3, 0, 1, 4, 1, 3, 4, 3, 2, 4, 2, 0, 4};
+  explicit Pyramid(double rise) { points[11] = rise; }
+};
+
+TEST(SliverRelief, OffersOnePointAboveAFlatBoundaryTetInsideTheRegion) {
+  const Pyramid pyramid(0.2);  // abcd: smallest dihedral angle about 1.6 degrees
+  const std::vector<ReliefPoint> points =
+      relief_points(pyramid.points, 5, pyramid.hull, pyramid.tets, ReliefOptions{});
+  ASSERT_EQ(points.size(), 1u);
+  EXPECT_EQ(points[0].tet, 0u);
+  const std::array<double, 3>& relief = points[0].at;
+  // Above the middle of the base (the side below it is outside) along the normal of abcd's
+  // largest face (tilted by under 2 degrees), at one of the tried heights (0.4 or 0.6 of abcd's
+  // mean edge, 11.4 m), the one farther from the hull.
+  EXPECT_NEAR(relief[0], 5, 0.25);
+  EXPECT_NEAR(relief[1], 5, 0.25);
+  EXPECT_GT(relief[2], 0.3 * 11.4);
+  EXPECT_LT(relief[2], 0.7 * 11.4);
+}
+
+TEST(SliverRelief, NoPointForAGoodTetOrATetWithAnInteriorCorner) {
+  const Pyramid steep(6);  // abcd is no sliver
+  EXPECT_TRUE(relief_points(steep.points, 5, steep.hull, steep.tets, ReliefOptions{}).empty());
+  // The same flat base with d counted as an interior vertex: TetGen moves interior vertices
+  // itself, only tets of four boundary vertices are relieved.
+  const Pyramid flat(0.2);
+  ReliefOptions options;
+  EXPECT_TRUE(relief_points(flat.points, 3, flat.hull, flat.tets, options).empty());
+  options.below_deg = 1;  // below abcd's smallest angle
+  EXPECT_TRUE(relief_points(flat.points, 5, flat.hull, flat.tets, options).empty());
+}
+
+TEST(SliverRelief, TheInsertedPointReplacesTheFlatTetKeepingTheVolume) {
+  const Pyramid pyramid(0.2);
+  SubdomainMesh mesh;
+  mesh.boundary_vertex_count = 5;
+  mesh.tets = pyramid.tets;
+  const auto summary = [&pyramid](const SubdomainMesh& m) {
+    std::vector<double> p = pyramid.points;
+    p.insert(p.end(), m.interior_points.begin(), m.interior_points.end());
+    double volume = 0, smallest = 180;
+    for (std::size_t t = 0; t < m.tets.size(); t += 4) {
+      volume += std::abs(signed_volume(p, &m.tets[t]));
+      smallest =
+          std::min(smallest, quality::tet_shape({&p[3 * m.tets[t]], &p[3 * m.tets[t + 1]],
+                                                 &p[3 * m.tets[t + 2]], &p[3 * m.tets[t + 3]]})
+                                 .min_dihedral);
+    }
+    return std::pair{volume, smallest};
+  };
+  const auto [volume, smallest] = summary(mesh);
+  ASSERT_LT(smallest, 2.0);
+  const SizeLookup velocity = [](const double*) { return 2000.0; };
+  EXPECT_EQ(relieve_slivers(pyramid.points, pyramid.hull, mesh, velocity, ReliefOptions{}), 1u);
+  ASSERT_EQ(mesh.interior_points.size(), 3u);
+  // The point joined to the six hull triangles fills the pyramid once, with no flat tet.
+  EXPECT_EQ(mesh.tets.size(), 4 * 6u);
+  const auto [relieved_volume, relieved_smallest] = summary(mesh);
+  EXPECT_NEAR(relieved_volume, volume, 1e-9 * volume);
+  EXPECT_GT(relieved_smallest, 5.0);
+  EXPECT_EQ(hull_faces(mesh.tets), sorted_triangles(pyramid.hull));
 }
 
 // Self-intersecting input (a duplicated face, two overlapping cubes) is not given to

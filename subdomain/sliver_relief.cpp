@@ -1,0 +1,435 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+// Sliver relief: an interior vertex inserted beside each flat tet TetGen left on the boundary.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <unordered_map>
+#include <vector>
+
+#include "core/vec3.h"
+#include "quality/quality.h"
+#include "subdomain/subdomain.h"
+
+namespace seistet::subdomain {
+namespace {
+
+Vec3 add_scaled(const double* p, const Vec3& direction, double length) {
+  return {p[0] + length * direction[0], p[1] + length * direction[1], p[2] + length * direction[2]};
+}
+
+/// Squared distance from p to the triangle (a, b, c) (Ericson, Real-Time Collision Detection,
+/// 5.1.5: the closest point by the Voronoi regions of the corners and edges).
+double squared_distance_to_triangle(const Vec3& p, const double* a, const double* b,
+                                    const double* c) {
+  const Vec3 ab = sub(b, a), ac = sub(c, a), ap = sub(p.data(), a);
+  const double d1 = dot(ab, ap), d2 = dot(ac, ap);
+  auto at = [&](double s, double t) {
+    Vec3 q{a[0] + s * ab[0] + t * ac[0], a[1] + s * ab[1] + t * ac[1],
+           a[2] + s * ab[2] + t * ac[2]};
+    const Vec3 d = sub(p.data(), q.data());
+    return dot(d, d);
+  };
+  if (d1 <= 0 && d2 <= 0) return at(0, 0);
+  const Vec3 bp = sub(p.data(), b);
+  const double d3 = dot(ab, bp), d4 = dot(ac, bp);
+  if (d3 >= 0 && d4 <= d3) return at(1, 0);
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return at(d1 / (d1 - d3), 0);
+  const Vec3 cp = sub(p.data(), c);
+  const double d5 = dot(ab, cp), d6 = dot(ac, cp);
+  if (d6 >= 0 && d5 <= d6) return at(0, 1);
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return at(0, d2 / (d2 - d6));
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && d4 - d3 >= 0 && d5 - d6 >= 0) {
+    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    return at(1 - w, w);
+  }
+  const double denominator = 1 / (va + vb + vc);
+  return at(vb * denominator, vc * denominator);
+}
+
+/// Whether p lies in the tet (a, b, c, d) or on its boundary (floating-point signs: the choice
+/// of a candidate only; the insertion checks the orientation of every tet it makes).
+bool in_tet(const Vec3& p, const std::array<const double*, 4>& corner) {
+  auto orient = [](const double* a, const double* b, const double* c, const double* d) {
+    return dot(sub(b, a), cross(sub(c, a), sub(d, a)));
+  };
+  const double whole = orient(corner[0], corner[1], corner[2], corner[3]);
+  if (whole == 0) return false;
+  for (int k = 0; k < 4; ++k) {
+    std::array<const double*, 4> with_p = corner;
+    with_p[k] = p.data();
+    if (orient(with_p[0], with_p[1], with_p[2], with_p[3]) * whole < 0) return false;
+  }
+  return true;
+}
+
+/// The smallest dihedral angle and the largest stiffness among some tets.
+struct Worst {
+  double dihedral = 180;
+  double stiffness = 0;
+};
+
+/// Whether p lies inside the circumsphere of the tet (a flat tet's is taken to hold it: it is
+/// huge, and the cavity it joins is checked afterwards).
+bool in_circumsphere(const std::array<const double*, 4>& corner, const double* p) {
+  const Vec3 b = sub(corner[1], corner[0]), c = sub(corner[2], corner[0]),
+             d = sub(corner[3], corner[0]);
+  const Vec3 cd = cross(c, d), db = cross(d, b), bc = cross(b, c);
+  const double denominator = 2 * dot(b, cd);
+  const double scale = std::max({dot(b, b), dot(c, c), dot(d, d)});
+  if (!(std::abs(denominator) > 1e-12 * scale * std::sqrt(scale))) return true;
+  Vec3 centre;
+  for (int k = 0; k < 3; ++k)
+    centre[k] = (dot(b, b) * cd[k] + dot(c, c) * db[k] + dot(d, d) * bc[k]) / denominator;
+  const Vec3 to_p = sub(p, corner[0]);
+  const Vec3 offset{to_p[0] - centre[0], to_p[1] - centre[1], to_p[2] - centre[2]};
+  return dot(offset, offset) < dot(centre, centre);
+}
+
+/// Candidates hashed by a cubic cell, for one pass over the tets and triangles.
+class CandidateCells {
+ public:
+  CandidateCells(const std::vector<Vec3>& points, double cell) : cell_(cell) {
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const auto cell = cell_of(points[i].data());
+      auto& entry = cells_[key(cell)];
+      entry.first = cell;
+      entry.second.push_back(i);
+    }
+  }
+
+  /// Calls visit(i) for every candidate whose cell meets the box [lo, hi] grown by one cell.
+  template <typename Visit>
+  void for_each_near(const Vec3& lo, const Vec3& hi, Visit visit) const {
+    const auto a = cell_of(lo.data()), b = cell_of(hi.data());
+    const double range = static_cast<double>(b[0] - a[0] + 3) *
+                         static_cast<double>(b[1] - a[1] + 3) *
+                         static_cast<double>(b[2] - a[2] + 3);
+    if (range > static_cast<double>(cells_.size())) {  // a box much larger than a cell
+      for (const auto& [code, entry] : cells_) {
+        const auto& [cell, members] = entry;
+        bool near = true;
+        for (int k = 0; k < 3; ++k) near = near && cell[k] >= a[k] - 1 && cell[k] <= b[k] + 1;
+        if (near)
+          for (const std::size_t i : members) visit(i);
+      }
+      return;
+    }
+    for (std::int64_t x = a[0] - 1; x <= b[0] + 1; ++x)
+      for (std::int64_t y = a[1] - 1; y <= b[1] + 1; ++y)
+        for (std::int64_t z = a[2] - 1; z <= b[2] + 1; ++z) {
+          const auto it = cells_.find(key({x, y, z}));
+          if (it == cells_.end()) continue;
+          for (const std::size_t i : it->second.second) visit(i);
+        }
+  }
+
+ private:
+  std::array<std::int64_t, 3> cell_of(const double* p) const {
+    return {static_cast<std::int64_t>(std::floor(p[0] / cell_)),
+            static_cast<std::int64_t>(std::floor(p[1] / cell_)),
+            static_cast<std::int64_t>(std::floor(p[2] / cell_))};
+  }
+  static std::uint64_t key(const std::array<std::int64_t, 3>& c) {
+    const auto part = [](std::int64_t v) { return static_cast<std::uint64_t>(v) & 0x1fffff; };
+    return part(c[0]) | part(c[1]) << 21 | part(c[2]) << 42;
+  }
+  double cell_;
+  /// Per occupied cell: its coordinates and its candidates.
+  std::unordered_map<std::uint64_t,
+                     std::pair<std::array<std::int64_t, 3>, std::vector<std::size_t>>>
+      cells_;
+};
+
+}  // namespace
+
+std::vector<ReliefPoint> relief_points(const std::vector<double>& points,
+                                       std::size_t boundary_vertex_count,
+                                       const std::vector<std::uint32_t>& boundary_triangles,
+                                       const std::vector<std::uint32_t>& tets,
+                                       const ReliefOptions& options) {
+  const std::size_t nt = tets.size() / 4;
+  const auto at = [&](std::uint32_t v) { return &points[3 * static_cast<std::size_t>(v)]; };
+  // Candidates: on both sides of each flat boundary tet, at two heights.
+  std::vector<Vec3> candidate;
+  std::vector<double> clearance;    // the distance a candidate must keep from the boundary
+  std::vector<std::size_t> source;  // the bad tet of each candidate
+  double largest_clearance = 0;
+  for (std::size_t t = 0; t < nt; ++t) {
+    const std::uint32_t* v = &tets[4 * t];
+    if (!std::all_of(v, v + 4, [&](std::uint32_t u) { return u < boundary_vertex_count; }))
+      continue;
+    const std::array<const double*, 4> corner{at(v[0]), at(v[1]), at(v[2]), at(v[3])};
+    const quality::TetShape shape = quality::tet_shape(corner);
+    if (!(shape.min_dihedral < options.below_deg)) continue;
+    // The normal of the largest face: across a flat tet.
+    Vec3 normal{0, 0, 0};
+    double largest = -1;
+    for (int k = 0; k < 4; ++k) {
+      const double* a = corner[(k + 1) % 4];
+      const Vec3 n = cross(sub(corner[(k + 2) % 4], a), sub(corner[(k + 3) % 4], a));
+      if (norm(n) > largest) {
+        largest = norm(n);
+        normal = n;
+      }
+    }
+    if (!(largest > 0)) continue;
+    for (double& c : normal) c /= largest;
+    Vec3 centre{0, 0, 0};
+    for (const double* c : corner)
+      for (int k = 0; k < 3; ++k) centre[k] += c[k] / 4;
+    for (const double height : options.heights) {
+      for (const double side : {1.0, -1.0}) {
+        candidate.push_back(add_scaled(centre.data(), normal, side * height * shape.mean_edge));
+        clearance.push_back(options.clearance * shape.mean_edge);
+        source.push_back(t);
+        largest_clearance = std::max(largest_clearance, clearance.back());
+      }
+    }
+  }
+  if (candidate.empty()) return {};
+
+  // One pass over the tets (is a candidate inside the region?) and one over the boundary
+  // triangles (how far is it from the boundary?).
+  const CandidateCells cells(candidate, std::max(largest_clearance, 1e-9));
+  std::vector<std::uint8_t> inside(candidate.size(), 0);
+  std::vector<std::size_t> inside_tet(candidate.size(), 0);
+  std::vector<double> nearest(candidate.size(), std::numeric_limits<double>::infinity());
+  auto box = [&](const std::uint32_t* v, int n) {
+    Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
+    for (int k = 0; k < n; ++k)
+      for (int d = 0; d < 3; ++d) {
+        lo[d] = std::min(lo[d], at(v[k])[d]);
+        hi[d] = std::max(hi[d], at(v[k])[d]);
+      }
+    return std::pair{lo, hi};
+  };
+  for (std::size_t t = 0; t < nt; ++t) {
+    const std::uint32_t* v = &tets[4 * t];
+    const auto [lo, hi] = box(v, 4);
+    const std::array<const double*, 4> corner{at(v[0]), at(v[1]), at(v[2]), at(v[3])};
+    cells.for_each_near(lo, hi, [&](std::size_t i) {
+      if (inside[i] || !in_tet(candidate[i], corner)) return;
+      // Clear of the tet's corners too, which may be interior vertices.
+      for (const double* c : corner)
+        if (!(norm(sub(candidate[i].data(), c)) >= clearance[i])) return;
+      inside[i] = 1;
+      inside_tet[i] = t;
+    });
+  }
+  for (std::size_t f = 0; f + 2 < boundary_triangles.size(); f += 3) {
+    const std::uint32_t* v = &boundary_triangles[f];
+    const auto [lo, hi] = box(v, 3);
+    cells.for_each_near(lo, hi, [&](std::size_t i) {
+      nearest[i] = std::min(
+          nearest[i], squared_distance_to_triangle(candidate[i], at(v[0]), at(v[1]), at(v[2])));
+    });
+  }
+
+  // Per bad tet the candidate farthest from the boundary, if clear of it and of the points
+  // already chosen.
+  std::vector<ReliefPoint> chosen;
+  for (std::size_t first = 0; first < candidate.size();) {
+    std::size_t last = first;
+    while (last < candidate.size() && source[last] == source[first]) ++last;
+    std::size_t best = last;
+    for (std::size_t i = first; i < last; ++i) {
+      if (!inside[i] || !(std::sqrt(nearest[i]) >= clearance[i])) continue;
+      if (best == last || nearest[i] > nearest[best]) best = i;
+    }
+    if (best != last) {
+      bool clear = true;
+      for (std::size_t c = 0; c < chosen.size() && clear; ++c) {
+        clear = norm(sub(candidate[best].data(), chosen[c].at.data())) >= clearance[best];
+      }
+      if (clear) chosen.push_back({candidate[best], source[best], inside_tet[best]});
+    }
+    first = last;
+  }
+  return chosen;
+}
+
+std::size_t relieve_slivers(const std::vector<double>& boundary_points,
+                            const std::vector<std::uint32_t>& boundary_triangles,
+                            SubdomainMesh& mesh, const SizeLookup& velocity,
+                            const ReliefOptions& options) {
+  const std::size_t nb = boundary_points.size() / 3;
+  std::size_t relieved = 0;
+  std::vector<double> points = boundary_points;
+  points.insert(points.end(), mesh.interior_points.begin(), mesh.interior_points.end());
+  const std::size_t nv = points.size() / 3, nt = mesh.tets.size() / 4;
+  const std::vector<ReliefPoint> reliefs =
+      relief_points(points, nb, boundary_triangles, mesh.tets, options);
+  if (reliefs.empty()) return 0;
+  const auto at = [&](std::uint32_t v) { return &points[3 * std::size_t{v}]; };
+  // The tets around each vertex (compressed rows), to find the tet across a face.
+  std::vector<std::size_t> first(nv + 1, 0);
+  for (const std::uint32_t v : mesh.tets) ++first[v + 1];
+  for (std::size_t v = 0; v < nv; ++v) first[v + 1] += first[v];
+  std::vector<std::uint32_t> star(first[nv]);
+  {
+    std::vector<std::size_t> fill(first.begin(), first.end() - 1);
+    for (std::size_t c = 0; c < mesh.tets.size(); ++c)
+      star[fill[mesh.tets[c]]++] = static_cast<std::uint32_t>(c / 4);
+  }
+  const auto has = [&](std::size_t t, std::uint32_t v) {
+    const std::uint32_t* c = &mesh.tets[4 * t];
+    return c[0] == v || c[1] == v || c[2] == v || c[3] == v;
+  };
+  // The tet across face `k` (opposite corner k) of tet t, or nt on the boundary.
+  const auto across = [&](std::size_t t, int k) {
+    const std::uint32_t* c = &mesh.tets[4 * t];
+    const std::uint32_t a = c[(k + 1) % 4], b = c[(k + 2) % 4], d = c[(k + 3) % 4];
+    for (std::size_t s = first[a]; s < first[a + 1]; ++s) {
+      if (star[s] != t && has(star[s], b) && has(star[s], d)) return std::size_t{star[s]};
+    }
+    return nt;
+  };
+  const auto orientation = [&](const double* a, const double* b, const double* c, const double* d) {
+    return dot(sub(b, a), cross(sub(c, a), sub(d, a)));
+  };
+  const auto worst_of = [&](const std::vector<std::array<const double*, 4>>& tets) {
+    Worst worst;
+    for (const auto& c : tets) {
+      double centre[3];
+      for (int k = 0; k < 3; ++k) centre[k] = (c[0][k] + c[1][k] + c[2][k] + c[3][k]) / 4;
+      worst.dihedral = std::min(worst.dihedral, quality::tet_shape(c).min_dihedral);
+      worst.stiffness = std::max(worst.stiffness, tet_stiffness(c, velocity(centre)));
+    }
+    return worst;
+  };
+
+  std::vector<std::uint8_t> taken(nt, 0);  // tets of this round's cavities
+  std::vector<std::uint32_t> added_tets;
+  // The tet that holds p, walking from `start` toward it (nt if the walk leaves the mesh).
+  const auto locate = [&](const double* p, std::size_t start) {
+    std::size_t t = start;
+    for (int step = 0; step < 64 && t != nt; ++step) {
+      const std::uint32_t* c = &mesh.tets[4 * t];
+      const std::array<const double*, 4> corner{at(c[0]), at(c[1]), at(c[2]), at(c[3])};
+      const double whole = orientation(corner[0], corner[1], corner[2], corner[3]);
+      int exit = -1;
+      for (int k = 0; k < 4 && exit < 0; ++k) {
+        std::array<const double*, 4> with_p = corner;
+        with_p[k] = p;
+        if (orientation(with_p[0], with_p[1], with_p[2], with_p[3]) * whole < 0) exit = k;
+      }
+      if (exit < 0) return t;
+      t = across(t, exit);
+    }
+    return nt;
+  };
+  const auto in_cavity = [](const std::vector<std::size_t>& cavity, std::size_t t) {
+    return std::find(cavity.begin(), cavity.end(), t) != cavity.end();
+  };
+  // The Bowyer-Watson cavity of p (the connected tets whose circumsphere holds it, from the
+  // tet around it, never across the boundary, the sliver joined) and the worst of the tets
+  // that join p to its hull, if p sees every hull face from inside (each new tet keeps the
+  // orientation of the tet its face came from) and every cavity vertex is on the hull.
+  struct Insertion {
+    std::vector<std::size_t> cavity;
+    Worst before, after;
+  };
+  const auto insertion = [&](const double* p, std::size_t holder, std::size_t sliver) {
+    Insertion result;
+    std::vector<std::size_t>& cavity = result.cavity;
+    cavity.push_back(holder);
+    for (std::size_t i = 0; i < cavity.size(); ++i) {
+      for (int k = 0; k < 4; ++k) {
+        const std::size_t n = across(cavity[i], k);
+        if (n == nt || taken[n] || in_cavity(cavity, n)) continue;
+        const std::uint32_t* c = &mesh.tets[4 * n];
+        const std::array<const double*, 4> corner{at(c[0]), at(c[1]), at(c[2]), at(c[3])};
+        if (n == sliver || in_circumsphere(corner, p)) cavity.push_back(n);
+      }
+    }
+    if (!in_cavity(cavity, sliver)) return std::optional<Insertion>{};
+    std::vector<std::array<const double*, 4>> old_tets, new_tets;
+    std::vector<std::uint32_t> hull_vertices, cavity_vertices;
+    for (const std::size_t t : cavity) {
+      const std::uint32_t* c = &mesh.tets[4 * t];
+      old_tets.push_back({at(c[0]), at(c[1]), at(c[2]), at(c[3])});
+      const double whole = orientation(at(c[0]), at(c[1]), at(c[2]), at(c[3]));
+      for (int k = 0; k < 4; ++k) {
+        const std::size_t n = across(t, k);
+        if (n != nt && in_cavity(cavity, n)) continue;
+        std::array<const double*, 4> replaced = old_tets.back();
+        replaced[k] = p;
+        if (!(orientation(replaced[0], replaced[1], replaced[2], replaced[3]) * whole > 0))
+          return std::optional<Insertion>{};
+        new_tets.push_back(replaced);
+        for (int j = 0; j < 4; ++j)
+          if (j != k) hull_vertices.push_back(c[j]);
+      }
+      cavity_vertices.insert(cavity_vertices.end(), c, c + 4);
+    }
+    std::sort(hull_vertices.begin(), hull_vertices.end());
+    std::sort(cavity_vertices.begin(), cavity_vertices.end());
+    cavity_vertices.erase(std::unique(cavity_vertices.begin(), cavity_vertices.end()),
+                          cavity_vertices.end());
+    if (!std::includes(hull_vertices.begin(), hull_vertices.end(), cavity_vertices.begin(),
+                       cavity_vertices.end()))
+      return std::optional<Insertion>{};
+    result.before = worst_of(old_tets);
+    result.after = worst_of(new_tets);
+    return std::optional<Insertion>{std::move(result)};
+  };
+
+  // Each relief point, or one on the line from the sliver's centre through it nearer or
+  // farther, goes in by Bowyer and Watson where that makes the tets it replaces better at
+  // both the smallest angle and the stiffest tet; of the positions, the best smallest angle.
+  for (const ReliefPoint& relief : reliefs) {
+    if (taken[relief.tet] || taken[relief.inside_tet]) continue;
+    const std::uint32_t* s = &mesh.tets[4 * relief.tet];
+    Vec3 centre{0, 0, 0};
+    for (int k = 0; k < 4; ++k)
+      for (int j = 0; j < 3; ++j) centre[j] += at(s[k])[j] / 4;
+    std::optional<Insertion> best;
+    Vec3 best_at{};
+    for (const double stretch : {1.0, 0.75, 1.25, 0.5, 1.5}) {
+      Vec3 p;
+      for (int j = 0; j < 3; ++j) p[j] = centre[j] + stretch * (relief.at[j] - centre[j]);
+      const std::size_t holder = locate(p.data(), relief.inside_tet);
+      if (holder == nt || taken[holder]) continue;
+      std::optional<Insertion> candidate = insertion(p.data(), holder, relief.tet);
+      if (!candidate || !(candidate->after.dihedral > candidate->before.dihedral &&
+                          candidate->after.stiffness <= candidate->before.stiffness))
+        continue;
+      if (!best || candidate->after.dihedral > best->after.dihedral) {
+        best = std::move(candidate);
+        best_at = p;
+      }
+    }
+    if (!best) continue;
+    const std::vector<std::size_t>& cavity = best->cavity;
+    for (const std::size_t t : cavity) taken[t] = 1;
+    const auto index = static_cast<std::uint32_t>(nb + mesh.interior_points.size() / 3);
+    mesh.interior_points.insert(mesh.interior_points.end(), best_at.begin(), best_at.end());
+    for (const std::size_t t : cavity) {
+      const std::uint32_t* c = &mesh.tets[4 * t];
+      for (int k = 0; k < 4; ++k) {
+        const std::size_t n = across(t, k);
+        if (n != nt && in_cavity(cavity, n)) continue;
+        std::array<std::uint32_t, 4> tet{c[0], c[1], c[2], c[3]};
+        tet[k] = index;
+        added_tets.insert(added_tets.end(), tet.begin(), tet.end());
+      }
+    }
+    ++relieved;
+  }
+  if (added_tets.empty()) return 0;
+  std::vector<std::uint32_t> kept;
+  kept.reserve(mesh.tets.size() + added_tets.size());
+  for (std::size_t t = 0; t < nt; ++t)
+    if (!taken[t]) kept.insert(kept.end(), &mesh.tets[4 * t], &mesh.tets[4 * t] + 4);
+  kept.insert(kept.end(), added_tets.begin(), added_tets.end());
+  mesh.tets = std::move(kept);
+  return relieved;
+}
+
+}  // namespace seistet::subdomain
