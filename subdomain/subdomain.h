@@ -63,8 +63,8 @@ std::size_t smooth_for_time_step(const std::vector<double>& boundary_points,
 struct ReliefOptions {
   double below_deg = 10;  ///< tets whose smallest dihedral angle is below this get relief; 0: none
   /// Heights tried on both sides of the flat tet, in its mean edge length.
-  std::array<double, 2> heights{0.6, 0.4};
-  double clearance = 0.3;  ///< distance a point keeps from the boundary, in the tet's mean edge
+  std::array<double, 2> heights{0.5, 0.3};
+  double clearance = 0.2;  ///< distance a point keeps from the boundary, in the tet's mean edge
 };
 
 /// A relief point and the tet it relieves.

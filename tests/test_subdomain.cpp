@@ -316,12 +316,12 @@ TEST(SliverRelief, OffersOnePointAboveAFlatBoundaryTetInsideTheRegion) {
   EXPECT_EQ(points[0].tet, 0u);
   const std::array<double, 3>& relief = points[0].at;
   // Above the middle of the base (the side below it is outside) along the normal of abcd's
-  // largest face (tilted by under 2 degrees), at one of the tried heights (0.4 or 0.6 of abcd's
+  // largest face (tilted by under 2 degrees), at one of the tried heights (0.3 or 0.5 of abcd's
   // mean edge, 11.4 m), the one farther from the hull.
   EXPECT_NEAR(relief[0], 5, 0.25);
   EXPECT_NEAR(relief[1], 5, 0.25);
-  EXPECT_GT(relief[2], 0.3 * 11.4);
-  EXPECT_LT(relief[2], 0.7 * 11.4);
+  EXPECT_GT(relief[2], 0.25 * 11.4);
+  EXPECT_LT(relief[2], 0.55 * 11.4);
 }
 
 TEST(SliverRelief, NoPointForAGoodTetOrATetWithAnInteriorCorner) {
