@@ -293,6 +293,14 @@ std::size_t relieve_slivers(const std::vector<double>& boundary_points,
   const auto orientation = [&](const double* a, const double* b, const double* c, const double* d) {
     return dot(sub(b, a), cross(sub(c, a), sub(d, a)));
   };
+  // TetGen orients all its tets alike: the sign of their total volume. A new tet must share
+  // it (a flat tet's own sign could be rounding).
+  double volume = 0;
+  for (std::size_t t = 0; t < nt; ++t) {
+    const std::uint32_t* c = &mesh.tets[4 * t];
+    volume += orientation(at(c[0]), at(c[1]), at(c[2]), at(c[3]));
+  }
+  const double handedness = volume > 0 ? 1 : -1;
   const auto worst_of = [&](const std::vector<std::array<const double*, 4>>& tets) {
     Worst worst;
     for (const auto& c : tets) {
@@ -304,7 +312,7 @@ std::size_t relieve_slivers(const std::vector<double>& boundary_points,
     return worst;
   };
 
-  std::vector<std::uint8_t> taken(nt, 0);  // tets of this round's cavities
+  std::vector<std::uint8_t> taken(nt, 0);  // tets of the cavities replaced so far
   std::vector<std::uint32_t> added_tets;
   // The tet that holds p, walking from `start` toward it (nt if the walk leaves the mesh).
   const auto locate = [&](const double* p, std::size_t start) {
@@ -329,8 +337,8 @@ std::size_t relieve_slivers(const std::vector<double>& boundary_points,
   };
   // The Bowyer-Watson cavity of p (the connected tets whose circumsphere holds it, from the
   // tet around it, never across the boundary, the sliver joined) and the worst of the tets
-  // that join p to its hull, if p sees every hull face from inside (each new tet keeps the
-  // orientation of the tet its face came from) and every cavity vertex is on the hull.
+  // that join p to its hull, if p sees every hull face from inside (every new tet has the
+  // mesh's orientation) and every cavity vertex is on the hull.
   struct Insertion {
     std::vector<std::size_t> cavity;
     Worst before, after;
@@ -354,13 +362,12 @@ std::size_t relieve_slivers(const std::vector<double>& boundary_points,
     for (const std::size_t t : cavity) {
       const std::uint32_t* c = &mesh.tets[4 * t];
       old_tets.push_back({at(c[0]), at(c[1]), at(c[2]), at(c[3])});
-      const double whole = orientation(at(c[0]), at(c[1]), at(c[2]), at(c[3]));
       for (int k = 0; k < 4; ++k) {
         const std::size_t n = across(t, k);
         if (n != nt && in_cavity(cavity, n)) continue;
         std::array<const double*, 4> replaced = old_tets.back();
         replaced[k] = p;
-        if (!(orientation(replaced[0], replaced[1], replaced[2], replaced[3]) * whole > 0))
+        if (!(orientation(replaced[0], replaced[1], replaced[2], replaced[3]) * handedness > 0))
           return std::optional<Insertion>{};
         new_tets.push_back(replaced);
         for (int j = 0; j < 4; ++j)

@@ -130,7 +130,7 @@ SubdomainMesh mesh_subdomain(const SubdomainInput& input, const SizeLookup& size
 /// `boundary_triangles`): each point of relief_points goes in by Bowyer and Watson (the
 /// connected tets whose circumsphere holds it, from the tet around it, never across the
 /// boundary, are replaced by the point joined to their hull) when the sliver is among those
-/// tets, the new ones keep their orientation, no vertex is lost, and the new tets have both a
+/// tets, every new tet has the mesh's orientation, no vertex is lost, and the new tets have a
 /// larger smallest dihedral angle and a smaller largest tet_stiffness (`velocity` at the
 /// centroids) than the old. The cavities are disjoint (a sliver whose cavity would meet an
 /// earlier one stays). Returns the points inserted. Deterministic.
