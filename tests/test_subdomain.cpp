@@ -300,10 +300,11 @@ TEST(Smoothing, RemovesADroppedInBadVertexKeepingBoundaryAndOrientation) {
 }
 
 /// A pyramid whose base is the nearly flat tet (a, b, c, d), d raised `rise` above the plane of
-/// a, b, c, and whose apex e stands high above it: tets abcd, abde, acde; its six hull triangles.
+/// a, b, c, and whose apex e stands high above it: tets abcd, abde, adce, all positively
+/// oriented as TetGen orients its tets alike; its six hull triangles.
 struct Pyramid {
   std::vector<double> points{0, 0, 0, 10, 0, 0, 0, 10, 0, 10, 10, 0, 5, 5, 60};
-  std::vector<std::uint32_t> tets{0, 1, 2, 3, 0, 1, 3, 4, 0, 2, 3, 4};
+  std::vector<std::uint32_t> tets{0, 1, 2, 3, 0, 1, 3, 4, 0, 3, 2, 4};
   std::vector<std::uint32_t> hull{0, 2, 1, 1, 2, 3, 0, 1, 4, 1, 3, 4, 3, 2, 4, 2, 0, 4};
   explicit Pyramid(double rise) { points[11] = rise; }
 };
@@ -365,6 +366,10 @@ TEST(SliverRelief, TheInsertedPointReplacesTheFlatTetKeepingTheVolume) {
   EXPECT_NEAR(relieved_volume, volume, 1e-9 * volume);
   EXPECT_GT(relieved_smallest, 5.0);
   EXPECT_EQ(hull_faces(mesh.tets), sorted_triangles(pyramid.hull));
+  std::vector<double> p = pyramid.points;
+  p.insert(p.end(), mesh.interior_points.begin(), mesh.interior_points.end());
+  for (std::size_t t = 0; t < mesh.tets.size(); t += 4)
+    EXPECT_GT(signed_volume(p, &mesh.tets[t]), 0) << "tet " << t / 4 << " keeps the orientation";
 }
 
 // Self-intersecting input (a duplicated face, two overlapping cubes) is not given to
