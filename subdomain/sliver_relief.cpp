@@ -5,8 +5,8 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <map>
 #include <optional>
-#include <unordered_map>
 #include <vector>
 
 #include "core/vec3.h"
@@ -91,28 +91,22 @@ bool in_circumsphere(const std::array<const double*, 4>& corner, const double* p
   return dot(offset, offset) < dot(centre, centre);
 }
 
-/// Candidates hashed by a cubic cell, for one pass over the tets and triangles.
+/// Candidates sorted into cubic cells, for one pass over the tets and triangles.
 class CandidateCells {
  public:
-  CandidateCells(const std::vector<Vec3>& points, double cell) : cell_(cell) {
-    for (std::size_t i = 0; i < points.size(); ++i) {
-      const auto cell = cell_of(points[i].data());
-      auto& entry = cells_[key(cell)];
-      entry.first = cell;
-      entry.second.push_back(i);
-    }
+  CandidateCells(const std::vector<Vec3>& points, double cell_size) : cell_size_(cell_size) {
+    for (std::size_t i = 0; i < points.size(); ++i) cells_[cell_of(points[i].data())].push_back(i);
   }
 
   /// Calls visit(i) for every candidate whose cell meets the box [lo, hi] grown by one cell.
   template <typename Visit>
   void for_each_near(const Vec3& lo, const Vec3& hi, Visit visit) const {
-    const auto a = cell_of(lo.data()), b = cell_of(hi.data());
+    const Cell a = cell_of(lo.data()), b = cell_of(hi.data());
     const double range = static_cast<double>(b[0] - a[0] + 3) *
                          static_cast<double>(b[1] - a[1] + 3) *
                          static_cast<double>(b[2] - a[2] + 3);
     if (range > static_cast<double>(cells_.size())) {  // a box much larger than a cell
-      for (const auto& [code, entry] : cells_) {
-        const auto& [cell, members] = entry;
+      for (const auto& [cell, members] : cells_) {
         bool near = true;
         for (int k = 0; k < 3; ++k) near = near && cell[k] >= a[k] - 1 && cell[k] <= b[k] + 1;
         if (near)
@@ -123,27 +117,21 @@ class CandidateCells {
     for (std::int64_t x = a[0] - 1; x <= b[0] + 1; ++x)
       for (std::int64_t y = a[1] - 1; y <= b[1] + 1; ++y)
         for (std::int64_t z = a[2] - 1; z <= b[2] + 1; ++z) {
-          const auto it = cells_.find(key({x, y, z}));
+          const auto it = cells_.find({x, y, z});
           if (it == cells_.end()) continue;
-          for (const std::size_t i : it->second.second) visit(i);
+          for (const std::size_t i : it->second) visit(i);
         }
   }
 
  private:
-  std::array<std::int64_t, 3> cell_of(const double* p) const {
-    return {static_cast<std::int64_t>(std::floor(p[0] / cell_)),
-            static_cast<std::int64_t>(std::floor(p[1] / cell_)),
-            static_cast<std::int64_t>(std::floor(p[2] / cell_))};
+  using Cell = std::array<std::int64_t, 3>;
+  Cell cell_of(const double* p) const {
+    return {static_cast<std::int64_t>(std::floor(p[0] / cell_size_)),
+            static_cast<std::int64_t>(std::floor(p[1] / cell_size_)),
+            static_cast<std::int64_t>(std::floor(p[2] / cell_size_))};
   }
-  static std::uint64_t key(const std::array<std::int64_t, 3>& c) {
-    const auto part = [](std::int64_t v) { return static_cast<std::uint64_t>(v) & 0x1fffff; };
-    return part(c[0]) | part(c[1]) << 21 | part(c[2]) << 42;
-  }
-  double cell_;
-  /// Per occupied cell: its coordinates and its candidates.
-  std::unordered_map<std::uint64_t,
-                     std::pair<std::array<std::int64_t, 3>, std::vector<std::size_t>>>
-      cells_;
+  double cell_size_;
+  std::map<Cell, std::vector<std::size_t>> cells_;  ///< the candidates of each occupied cell
 };
 
 }  // namespace
