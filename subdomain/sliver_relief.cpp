@@ -52,20 +52,35 @@ double squared_distance_to_triangle(const Vec3& p, const double* a, const double
   return at(vb * denominator, vc * denominator);
 }
 
-/// Whether p lies in the tet (a, b, c, d) or on its boundary (floating-point signs: the choice
-/// of a candidate only; the insertion checks the orientation of every tet it makes).
-bool in_tet(const Vec3& p, const std::array<const double*, 4>& corner) {
-  auto orient = [](const double* a, const double* b, const double* c, const double* d) {
-    return dot(sub(b, a), cross(sub(c, a), sub(d, a)));
-  };
-  const double whole = orient(corner[0], corner[1], corner[2], corner[3]);
-  if (whole == 0) return false;
+/// Six times the signed volume of the tet (a, b, c, d).
+double orientation(const double* a, const double* b, const double* c, const double* d) {
+  return dot(sub(b, a), cross(sub(c, a), sub(d, a)));
+}
+
+/// A face of the tet that p lies strictly beyond, by the index of the corner opposite it, or -1
+/// when p is in the tet or on its boundary (floating-point signs: the choice of a candidate and
+/// the walk to it only; the insertion checks the orientation of every tet it makes).
+int face_beyond(const double* p, const std::array<const double*, 4>& corner) {
+  const double whole = orientation(corner[0], corner[1], corner[2], corner[3]);
   for (int k = 0; k < 4; ++k) {
     std::array<const double*, 4> with_p = corner;
-    with_p[k] = p.data();
-    if (orient(with_p[0], with_p[1], with_p[2], with_p[3]) * whole < 0) return false;
+    with_p[k] = p;
+    if (orientation(with_p[0], with_p[1], with_p[2], with_p[3]) * whole < 0) return k;
   }
-  return true;
+  return -1;
+}
+
+/// Whether p lies in the tet, which is not flat, or on its boundary.
+bool in_tet(const Vec3& p, const std::array<const double*, 4>& corner) {
+  return orientation(corner[0], corner[1], corner[2], corner[3]) != 0 &&
+         face_beyond(p.data(), corner) < 0;
+}
+
+Vec3 centroid(const std::array<const double*, 4>& corner) {
+  Vec3 centre{0, 0, 0};
+  for (const double* c : corner)
+    for (int k = 0; k < 3; ++k) centre[k] += c[k] / 4;
+  return centre;
 }
 
 /// The smallest dihedral angle and the largest stiffness among some tets.
@@ -168,9 +183,7 @@ std::vector<ReliefPoint> relief_points(const std::vector<double>& points,
     }
     if (!(largest > 0)) continue;
     for (double& c : normal) c /= largest;
-    Vec3 centre{0, 0, 0};
-    for (const double* c : corner)
-      for (int k = 0; k < 3; ++k) centre[k] += c[k] / 4;
+    const Vec3 centre = centroid(corner);
     for (const double height : options.heights) {
       for (const double side : {1.0, -1.0}) {
         candidate.push_back(add_scaled(centre.data(), normal, side * height * shape.mean_edge));
@@ -278,9 +291,6 @@ std::size_t relieve_slivers(const std::vector<double>& boundary_points,
     }
     return nt;
   };
-  const auto orientation = [&](const double* a, const double* b, const double* c, const double* d) {
-    return dot(sub(b, a), cross(sub(c, a), sub(d, a)));
-  };
   // TetGen orients all its tets alike: the sign of their total volume. A new tet must share
   // it (a flat tet's own sign could be rounding).
   double volume = 0;
@@ -292,10 +302,9 @@ std::size_t relieve_slivers(const std::vector<double>& boundary_points,
   const auto worst_of = [&](const std::vector<std::array<const double*, 4>>& tets) {
     Worst worst;
     for (const auto& c : tets) {
-      double centre[3];
-      for (int k = 0; k < 3; ++k) centre[k] = (c[0][k] + c[1][k] + c[2][k] + c[3][k]) / 4;
+      const Vec3 centre = centroid(c);
       worst.dihedral = std::min(worst.dihedral, quality::tet_shape(c).min_dihedral);
-      worst.stiffness = std::max(worst.stiffness, tet_stiffness(c, velocity(centre)));
+      worst.stiffness = std::max(worst.stiffness, tet_stiffness(c, velocity(centre.data())));
     }
     return worst;
   };
@@ -308,13 +317,7 @@ std::size_t relieve_slivers(const std::vector<double>& boundary_points,
     for (int step = 0; step < 64 && t != nt; ++step) {
       const std::uint32_t* c = &mesh.tets[4 * t];
       const std::array<const double*, 4> corner{at(c[0]), at(c[1]), at(c[2]), at(c[3])};
-      const double whole = orientation(corner[0], corner[1], corner[2], corner[3]);
-      int exit = -1;
-      for (int k = 0; k < 4 && exit < 0; ++k) {
-        std::array<const double*, 4> with_p = corner;
-        with_p[k] = p;
-        if (orientation(with_p[0], with_p[1], with_p[2], with_p[3]) * whole < 0) exit = k;
-      }
+      const int exit = face_beyond(p, corner);
       if (exit < 0) return t;
       t = across(t, exit);
     }
@@ -381,9 +384,7 @@ std::size_t relieve_slivers(const std::vector<double>& boundary_points,
   for (const ReliefPoint& relief : reliefs) {
     if (taken[relief.tet] || taken[relief.inside_tet]) continue;
     const std::uint32_t* s = &mesh.tets[4 * relief.tet];
-    Vec3 centre{0, 0, 0};
-    for (int k = 0; k < 4; ++k)
-      for (int j = 0; j < 3; ++j) centre[j] += at(s[k])[j] / 4;
+    const Vec3 centre = centroid({at(s[0]), at(s[1]), at(s[2]), at(s[3])});
     std::optional<Insertion> best;
     Vec3 best_at{};
     for (const double stretch : {1.0, 0.75, 1.25, 0.5, 1.5}) {
