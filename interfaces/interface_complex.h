@@ -42,6 +42,11 @@ struct SurfaceNetsOptions {
   /// Taubin smoothing rounds (a shrinking and an inflating step each) of the dual vertices,
   /// each kept inside its grid cell.
   int smoothing_iterations = 8;
+  /// Fraction of its cell's width that a feature-curve vertex keeps, while smoothed, off each
+  /// face its cell shares with a curve neighbour's cell: pressed against that face from both
+  /// sides, the two would be a needle's length apart, and every sized triangle at their chord
+  /// a needle.
+  double curve_margin = 0.2;
   int threads = 1;  ///< threads for the grid passes (the complex does not depend on it)
 };
 

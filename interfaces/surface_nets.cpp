@@ -345,6 +345,20 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
   }
   first_link[nv] = kept;
   links.resize(kept);
+  // The faces of its cell that a curve vertex shares with the cell of a curve neighbour (bit
+  // 2k: the low face on axis k, 2k + 1 the high one): it keeps a margin off them.
+  const auto lo_face = [](int k) { return std::uint8_t(1u << (2 * k)); };
+  const auto hi_face = [](int k) { return std::uint8_t(1u << (2 * k + 1)); };
+  std::vector<std::uint8_t> pressed(nv, 0);
+  for (std::size_t v = 0; v < nv; ++v) {
+    if (feature_degree[v] != 2) continue;
+    for (std::size_t l = first_link[v]; l < first_link[v + 1]; ++l) {
+      for (int k = 0; k < 3; ++k) {
+        if (vertex_cell[links[l]][k] < vertex_cell[v][k]) pressed[v] |= lo_face(k);
+        if (vertex_cell[links[l]][k] > vertex_cell[v][k]) pressed[v] |= hi_face(k);
+      }
+    }
+  }
   // Taubin's lambda/mu steps: smooth the staircase without shrinking curved interfaces.
   constexpr double kLambda = 0.6, kMu = -0.63;
   const std::vector<double> unsmoothed = out.points;
@@ -368,7 +382,9 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
               }
               const double lo = std::max(0.0, vertex_cell[v][k] * spacing[k]);
               const double hi = std::min(extent[k], (vertex_cell[v][k] + 1) * spacing[k]);
-              next[3 * v + k] = std::clamp(target, lo, hi);
+              const double margin = options.curve_margin * (hi - lo);
+              next[3 * v + k] = std::clamp(target, lo + (pressed[v] & lo_face(k) ? margin : 0),
+                                           hi - (pressed[v] & hi_face(k) ? margin : 0));
             }
           }
         });

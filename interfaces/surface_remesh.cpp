@@ -26,15 +26,19 @@
 namespace seistet::interfaces {
 namespace {
 
+using detail::add_repair_zones;
 using detail::curves_by_vertex;
 using detail::curves_of_patches;
 using detail::kNoFineVertex;
 using detail::make_patch_task;
 using detail::min_angle_cos;
 using detail::Point;
+using detail::RepairZone;
 using detail::sibling_patches;
 using detail::Vector;
 using detail::WholeComplex;
+
+CGAL::Bbox_3 bbox(const std::array<double, 6>& b) { return {b[0], b[1], b[2], b[3], b[4], b[5]}; }
 
 double degrees_of(double cosine) { return std::acos(cosine) * (180.0 / M_PI); }
 
@@ -70,7 +74,7 @@ void check_result(const PatchResult& r, const SurfaceComplex& fine, const CurveN
 }
 
 constexpr int kMaxRounds = 60;        ///< patch rounds in all (curve rounds and repairs)
-constexpr int kMaxRepairRounds = 10;  ///< the margin doubles each time: 1024 triangle sizes
+constexpr int kMaxRepairRounds = 10;  ///< a zone grows twofold where crossings come back
 constexpr std::size_t kMaxCrossings = 1 << 16;
 
 using PatchList = std::vector<std::pair<SidePair, std::vector<std::uint32_t>>>;
@@ -226,37 +230,20 @@ std::vector<TriangleIntersection> find_degenerate_shells(const SurfaceComplex& c
   return out;
 }
 
-/// The fallback toward the fine surface where sized triangles cross: every fine vertex within a
-/// box around each crossing pair (their bounding box grown by their longest edge times
-/// 2^repair_round) is frozen; a frozen curve vertex is also kept (`newly_kept`), so every patch
-/// along that curve keeps it. Patches with a newly frozen inner vertex are marked `dirty`.
-/// Returns false when nothing new could be frozen.
-bool freeze_around(const SurfaceComplex& sized, const std::vector<TriangleIntersection>& crossings,
-                   const SurfaceComplex& fine, const CurveNetwork& network, int repair_round,
+/// The fallback toward the fine surface where sized triangles cross: every fine vertex within
+/// the zones from `first_zone` on (add_repair_zones) is frozen; a frozen curve vertex is also
+/// kept (`newly_kept`), so every patch along that curve keeps it. Patches with a newly frozen
+/// inner vertex are marked `dirty`. Returns false when nothing new could be frozen.
+bool freeze_around(const std::vector<RepairZone>& zones, std::size_t first_zone,
+                   const SurfaceComplex& fine, const CurveNetwork& network,
                    const std::vector<std::uint32_t>& vertex_patch,
                    std::vector<std::uint8_t>& frozen, std::vector<std::uint32_t>& newly_kept,
                    std::vector<char>& dirty) {
   using Box = CGAL::Box_intersection_d::Box_with_info_d<double, 3, std::uint32_t>;
-  std::vector<Box> zones;
-  zones.reserve(crossings.size());
-  const double growth = std::ldexp(1.0, repair_round);
-  for (const TriangleIntersection& x : crossings) {
-    double lo[3], hi[3], longest = 0;
-    std::fill(lo, lo + 3, std::numeric_limits<double>::infinity());
-    std::fill(hi, hi + 3, -std::numeric_limits<double>::infinity());
-    for (const std::uint32_t t : {x.first, x.second}) {
-      for (int k = 0; k < 3; ++k) {
-        const double* a = &sized.points[3 * sized.triangles[3 * t + k]];
-        const double* b = &sized.points[3 * sized.triangles[3 * t + (k + 1) % 3]];
-        longest = std::max(longest,
-                           std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
-                                     (a[2] - b[2]) * (a[2] - b[2])));
-        for (int j = 0; j < 3; ++j) lo[j] = std::min(lo[j], a[j]), hi[j] = std::max(hi[j], a[j]);
-      }
-    }
-    for (int j = 0; j < 3; ++j) lo[j] -= growth * longest, hi[j] += growth * longest;
-    zones.emplace_back(CGAL::Bbox_3(lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]), 0u);
-  }
+  std::vector<Box> new_zones;
+  new_zones.reserve(zones.size() - first_zone);
+  for (std::size_t z = first_zone; z < zones.size(); ++z)
+    new_zones.emplace_back(bbox(zones[z].box), 0u);
   std::vector<Box> vertices;
   vertices.reserve(fine.vertex_count());
   for (std::uint32_t v = 0; v < fine.vertex_count(); ++v) {
@@ -265,7 +252,7 @@ bool freeze_around(const SurfaceComplex& sized, const std::vector<TriangleInters
     vertices.emplace_back(CGAL::Bbox_3(q[0], q[1], q[2], q[0], q[1], q[2]), v);
   }
   std::vector<std::uint32_t> hit;
-  CGAL::box_intersection_d(vertices.begin(), vertices.end(), zones.begin(), zones.end(),
+  CGAL::box_intersection_d(vertices.begin(), vertices.end(), new_zones.begin(), new_zones.end(),
                            [&](const Box& v, const Box&) { hit.push_back(v.info()); });
   std::sort(hit.begin(), hit.end());
   hit.erase(std::unique(hit.begin(), hit.end()), hit.end());
@@ -332,6 +319,7 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
   PatchSnapshots snapshots;  // for the patches this process remeshes again in a later round
   double patch_seconds = 0, critical_seconds = 0;
   int round = 0, repair_round = 0;
+  std::vector<RepairZone> repair_zones;
   SurfaceComplex out;
   std::vector<TriangleIntersection> crossings;
   for (;; ++round) {
@@ -391,8 +379,10 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
         crossings.insert(crossings.end(), defects.begin(), defects.end());
       }
       if (crossings.empty() || repair_round == kMaxRepairRounds) break;
-      if (!freeze_around(out, crossings, fine, network, repair_round, vertex_patch, frozen,
-                         newly_kept, dirty)) {
+      const std::size_t first_zone = repair_zones.size();
+      add_repair_zones(out, crossings, repair_zones);
+      if (!freeze_around(repair_zones, first_zone, fine, network, vertex_patch, frozen, newly_kept,
+                         dirty)) {
         break;  // the fine complex itself crosses here: nothing finer to fall back to
       }
       ++repair_round;
@@ -464,5 +454,50 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
   }
   return out;
 }
+
+namespace detail {
+
+void add_repair_zones(const SurfaceComplex& sized,
+                      const std::vector<TriangleIntersection>& crossings,
+                      std::vector<RepairZone>& zones) {
+  using Box = CGAL::Box_intersection_d::Box_with_info_d<double, 3, std::uint32_t>;
+  std::vector<Box> places;  // the crossing pairs' bounding boxes
+  std::vector<double> longest(crossings.size(), 0);
+  places.reserve(crossings.size());
+  for (std::size_t i = 0; i < crossings.size(); ++i) {
+    CGAL::Bbox_3 around;
+    for (const std::uint32_t t : {crossings[i].first, crossings[i].second}) {
+      for (int k = 0; k < 3; ++k) {
+        const double* a = &sized.points[3 * sized.triangles[3 * t + k]];
+        const double* b = &sized.points[3 * sized.triangles[3 * t + (k + 1) % 3]];
+        longest[i] = std::max(
+            longest[i], std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
+                                  (a[2] - b[2]) * (a[2] - b[2])));
+        around += CGAL::Bbox_3(a[0], a[1], a[2], a[0], a[1], a[2]);
+      }
+    }
+    places.emplace_back(around, static_cast<std::uint32_t>(i));
+  }
+  std::vector<int> level(crossings.size(), 0);
+  std::vector<Box> before;
+  before.reserve(zones.size());
+  for (std::size_t z = 0; z < zones.size(); ++z)
+    before.emplace_back(bbox(zones[z].box), static_cast<std::uint32_t>(z));
+  std::vector<Box> queries = places;  // box_intersection_d reorders its ranges
+  CGAL::box_intersection_d(queries.begin(), queries.end(), before.begin(), before.end(),
+                           [&](const Box& place, const Box& zone) {
+                             int& l = level[place.info()];
+                             l = std::max(l, zones[zone.info()].level + 1);
+                           });
+  for (std::size_t i = 0; i < crossings.size(); ++i) {
+    const double margin = std::ldexp(longest[i], level[i]);
+    const CGAL::Bbox_3& b = places[i].bbox();
+    zones.push_back({{b.xmin() - margin, b.ymin() - margin, b.zmin() - margin, b.xmax() + margin,
+                      b.ymax() + margin, b.zmax() + margin},
+                     level[i]});
+  }
+}
+
+}  // namespace detail
 
 }  // namespace seistet::interfaces

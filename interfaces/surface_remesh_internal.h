@@ -51,4 +51,20 @@ PatchTask make_patch_task(const WholeComplex& whole, std::uint32_t patch, SidePa
                           const std::vector<std::uint32_t>& triangles,
                           const std::vector<std::uint32_t>& curve_vertices);
 
+/// A box (lowest x, y, z, then highest) around sized triangles that crossed, in which the
+/// repair froze the fine vertices, and how many times the place had crossed before.
+struct RepairZone {
+  std::array<double, 6> box;
+  int level = 0;
+};
+
+/// Appends one zone per crossing pair of `sized` to `zones`: the pair's bounding box grown on
+/// every side by its longest edge times 2^level, where the level is one more than the highest
+/// of the zones already there that the bounding box meets (0 when it meets none). So a zone
+/// grows only where crossings come back: a patch remeshed again around its frozen vertices may
+/// cross at new places, which need no more than a first zone.
+void add_repair_zones(const SurfaceComplex& sized,
+                      const std::vector<TriangleIntersection>& crossings,
+                      std::vector<RepairZone>& zones);
+
 }  // namespace seistet::interfaces::detail

@@ -21,6 +21,8 @@
 #include "interfaces/segmentation.h"
 #include "interfaces/size_field.h"
 #include "interfaces/surface_remesh.h"
+#include "interfaces/surface_remesh_internal.h"
+#include "io/rsf.h"
 #include "models/builtin_models.h"
 
 namespace seistet::interfaces {
@@ -621,6 +623,41 @@ Grid thin_body_on_an_interface() {
   return grid;
 }
 
+/// The number of curve edges inside curves (between two vertices with two curve edges each)
+/// shorter than `length`, and of all such edges.
+std::pair<int, int> short_inner_curve_edges(const SurfaceComplex& fine, double length) {
+  std::vector<int> degree(fine.vertex_count(), 0);
+  const auto edges = feature_edges(fine);
+  for (const auto& [a, b] : edges) ++degree[a], ++degree[b];
+  int inner = 0, short_edges = 0;
+  for (const auto& [a, b] : edges) {
+    if (degree[a] != 2 || degree[b] != 2) continue;  // corners stay where the nets put them
+    ++inner;
+    short_edges += distance(point(fine, a), point(fine, b)) < length;
+  }
+  return {short_edges, inner};
+}
+
+TEST(FineComplex, CurveNeighboursKeepTheMarginOffTheirSharedCellFace) {
+  // Two curve vertices in neighbouring cells each keep `curve_margin` of the cell's width off
+  // the face between them, so an edge inside a curve is never shorter than twice that. On a
+  // real model with eight faults (50 m by 200 m cells), smoothing without the margin presses
+  // some pairs together to needles of a few metres.
+  const Grid grid = io::read_rsf(std::string(SEISTET_SHARED_DATA) + "/gempy/gempy2.rsf");
+  const Segmentation seg = segment(grid, SegmentationOptions{});
+  const SurfaceNetsOptions options;
+  const double shortest =
+      2 * options.curve_margin * std::min({grid.dx, grid.dy, grid.dz}) * (1 - 1e-9);
+  const auto [short_edges, inner] =
+      short_inner_curve_edges(extract_fine_complex(grid, seg.label, options), shortest);
+  EXPECT_GT(inner, 1000);
+  EXPECT_EQ(short_edges, 0) << "of " << inner << " inner curve edges";
+  SurfaceNetsOptions pressed = options;
+  pressed.curve_margin = 0;
+  EXPECT_GT(short_inner_curve_edges(extract_fine_complex(grid, seg.label, pressed), shortest).first,
+            10);
+}
+
 TEST(SizedComplex, TwoPatchesOfOneRegionNeverShareAnEdgeOrATriangle) {
   const Grid grid = thin_body_on_an_interface();
   const Segmentation seg = segment(grid, SegmentationOptions{});
@@ -656,6 +693,42 @@ TEST(SizedComplex, TwoPatchesOfOneRegionNeverShareAnEdgeOrATriangle) {
   // (6 % of the fine volume here; the pipeline's --min-region merges such a body).
   const std::int32_t body = seg.label[grid.index(10, 10, 12)];
   EXPECT_GT(shell_volumes(sized, 3)[body], 0.02 * shell_volumes(fine, 3)[body]);
+}
+
+TEST(RepairZones, GrowOnlyWhereCrossingsComeBack) {
+  // Pairs of right triangles with unit legs (longest edge sqrt 2) at x = 0, 100 and 1000.
+  SurfaceComplex sized;
+  for (const double x : {0.0, 100.0, 1000.0}) {
+    for (const double z : {0.0, 0.5}) {
+      const auto first = static_cast<std::uint32_t>(sized.vertex_count());
+      sized.points.insert(sized.points.end(), {x, 0, z, x + 1, 0, z, x, 1, z});
+      sized.triangles.insert(sized.triangles.end(), {first, first + 1, first + 2});
+      sized.sides.push_back({0, 1});
+    }
+  }
+  const auto pair = [](std::uint32_t place) {
+    return TriangleIntersection{2 * place, 2 * place + 1, {}};
+  };
+  const double longest = std::sqrt(2.0);
+  const auto expect_zone = [&](const detail::RepairZone& zone, double x, int level) {
+    const double margin = std::ldexp(longest, level);
+    const std::array<double, 6> box{x - margin,     -margin,    -margin,
+                                    x + 1 + margin, 1 + margin, 0.5 + margin};
+    for (int k = 0; k < 6; ++k) EXPECT_DOUBLE_EQ(zone.box[k], box[k]) << "bound " << k;
+    EXPECT_EQ(zone.level, level);
+  };
+  std::vector<detail::RepairZone> zones;
+  detail::add_repair_zones(sized, {pair(0), pair(1)}, zones);
+  ASSERT_EQ(zones.size(), 2u);
+  expect_zone(zones[0], 0, 0);
+  expect_zone(zones[1], 100, 0);
+  // The place at 0 crosses again, and so does it once more; the one at 1000 is new.
+  detail::add_repair_zones(sized, {pair(0), pair(2)}, zones);
+  detail::add_repair_zones(sized, {pair(0)}, zones);
+  ASSERT_EQ(zones.size(), 5u);
+  expect_zone(zones[2], 0, 1);
+  expect_zone(zones[3], 1000, 0);
+  expect_zone(zones[4], 0, 2);
 }
 
 TEST(PatchTask, ATruncatedForeignOrInconsistentBufferIsRejected) {
