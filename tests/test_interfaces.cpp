@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <map>
 #include <memory>
@@ -643,7 +644,9 @@ TEST(FineComplex, CurveNeighboursKeepTheMarginOffTheirSharedCellFace) {
   // the face between them, so an edge inside a curve is never shorter than twice that. On a
   // real model with eight faults (50 m by 200 m cells), smoothing without the margin presses
   // some pairs together to needles of a few metres.
-  const Grid grid = io::read_rsf(std::string(SEISTET_SHARED_DATA) + "/gempy/gempy2.rsf");
+  const std::string path = std::string(SEISTET_SHARED_DATA) + "/gempy/gempy2.rsf";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " is not here";
+  const Grid grid = io::read_rsf(path);
   const Segmentation seg = segment(grid, SegmentationOptions{});
   const SurfaceNetsOptions options;
   const double shortest =
