@@ -101,6 +101,7 @@ struct SharedInput {
   const RemeshOptions& options;
   const std::vector<std::uint8_t>& keep;
   const std::vector<std::uint8_t>& frozen;  ///< per vertex, see PatchTask::frozen
+  const std::vector<float>& clearance;      ///< per vertex or empty, see PatchTask::clearance
   /// (vertex, curve index) for every curve vertex, sorted: corners are on several curves.
   const std::vector<std::pair<std::uint32_t, std::uint32_t>>& vertex_curves;
   std::array<double, 3> box_extent;                               ///< the domain box is [0, extent]
@@ -171,9 +172,6 @@ class PatchRemesher {
     }
     coarsen_curves(result.failed_curve_vertices);
     if (!result.failed_curve_vertices.empty()) return result;
-    // The deviation bound matters for the final surface only; on the fine mesh of the first
-    // rounds its surface queries would cost much and change little.
-    bound_deviation_ = true;
     for (int it = before_curves; it < in_.options.iterations; ++it) remesh_round();
     for (int s = 0; s < in_.options.relaxation_steps; ++s) {
       flip_edges(FlipGoal::kAngles);
@@ -281,6 +279,23 @@ class PatchRemesher {
       }
       surface_.emplace_back(q[0], q[1], q[2]);
     }
+    // The deviation allowed over each fine triangle: the bound, or less where another surface
+    // is near (RemeshOptions::separation).
+    const double bound = in_.options.max_deviation;
+    tolerance_.assign(tris.size(), bound);
+    for (std::size_t i = 0; i < tris.size() && !in_.clearance.empty(); ++i) {
+      for (int k = 0; k < 3; ++k) {
+        const double room = in_.clearance[fine.triangles[3 * tris[i] + k]];
+        const double room_bound =
+            std::max(in_.options.separation_floor * bound, in_.options.separation * room);
+        tolerance_[i] = std::min(tolerance_[i], room_bound);
+      }
+    }
+    least_tolerance_ =
+        tolerance_.empty() ? bound : *std::min_element(tolerance_.begin(), tolerance_.end());
+    normal_.reserve(surface_.size());
+    for (const Triangle& tri : surface_)
+      normal_.push_back(unit(CGAL::normal(tri[0], tri[1], tri[2])));
     // No internal kd-tree: every query starts from a nearby vertex's anchor instead.
     tree_.insert(surface_.begin(), surface_.end());
     tree_.build();
@@ -409,13 +424,28 @@ class PatchRemesher {
     return false;
   }
 
-  /// True when an edge of length `len` with midpoint `mid` lies farther from the fine surface
-  /// than the allowed deviation: such chords cut thin or strongly curved parts of a region
-  /// (a salt body's rim). Short edges are not tested: they cannot deviate that much.
-  bool deviates(const Point& mid, double len, VertexIndex near) const {
-    const double tol = in_.options.max_deviation;
-    if (!bound_deviation_ || !(tol > 0) || len < 4 * tol) return false;
-    return CGAL::squared_distance(mid, tree_.closest_point(mid, anchor_[near].point)) > tol * tol;
+  /// True when the chord between `a` and `b` (an edge, or one an operation would make) lies
+  /// farther from the fine surface at its midpoint than the deviation allowed over the fine
+  /// triangle nearest to it: such chords cut thin or strongly curved parts of a region (a salt
+  /// body's rim), or come near another surface (RemeshOptions::separation). Where another
+  /// surface is near, the nearest fine point may be on the far face of a thin body, close to a
+  /// chord that sags through the body: a nearest point that faces away from either end counts
+  /// as deviating too. Short edges are not tested: they cannot deviate that much.
+  bool deviates(VertexIndex a, VertexIndex b) const {
+    const double bound = in_.options.max_deviation;
+    if (!(bound > 0)) return false;
+    const Point &pa = mesh_.point(a), &pb = mesh_.point(b);
+    const double len = std::sqrt(CGAL::squared_distance(pa, pb));
+    if (len < 4 * least_tolerance_) return false;
+    const Point mid = CGAL::midpoint(pa, pb);
+    const auto [q, primitive] = tree_.closest_point_and_primitive(
+        mid, {anchor_[a].point, surface_.begin() + anchor_[a].triangle});
+    const auto t = static_cast<std::size_t>(primitive - surface_.begin());
+    const double tol = tolerance_[t];
+    if (len < 4 * tol) return false;
+    if (CGAL::squared_distance(mid, q) > tol * tol) return true;
+    return tol < bound && (normal_[t] * normal_[anchor_[a].triangle] < 0 ||
+                           normal_[t] * normal_[anchor_[b].triangle] < 0);
   }
 
   double length(EdgeIndex e) const {
@@ -515,7 +545,7 @@ class PatchRemesher {
         const Point mid = CGAL::midpoint(pw, target_point);
         const double len = std::sqrt(CGAL::squared_distance(pw, target_point));
         if (len > in_.options.split_above * in_.size.at(mid)) return false;
-        if (deviates(mid, len, to)) return false;
+        if (deviates(to, w)) return false;
       }
     }
     if (!move_keeps_orientation(from, target_point, false, mesh_.face(h),
@@ -668,7 +698,7 @@ class PatchRemesher {
       // The new vertex's anchor: its surface point when projected, else an end's.
       Anchor anchor = anchor_[mesh_.source(h)];
       const bool too_long = len > in_.options.split_above * target(e);
-      if (deviates(mid, len, mesh_.source(h))) {
+      if (deviates(mesh_.source(h), mesh_.target(h))) {
         // Split onto the fine surface, or the new edges would deviate as much again; where the
         // surface point is on the patch boundary only a long edge is split.
         auto on_surface = project_inside(mid, mesh_.source(h));
@@ -759,6 +789,7 @@ class PatchRemesher {
       if (!(l1 > 0 && l2 > 0 && lo > 0)) continue;
       if (n1 * n_old < cos_max_turn_ * l1 * lo || n2 * n_old < cos_max_turn_ * l2 * lo) continue;
       if (n1 * n2 < cos_max_turn_ * l1 * l2) continue;
+      if (deviates(c, d)) continue;
       CGAL::Euler::flip_edge(h, mesh_);
     }
   }
@@ -769,6 +800,27 @@ class PatchRemesher {
       if (f != Mesh::null_face()) n = n + face_normal(f, v, mesh_.point(v));
     }
     return unit(n);
+  }
+
+  /// True when `v` at the surface point `to` faces the way it did, and no way opposite to a
+  /// neighbour's (see deviates()), where the deviation is bounded: a vertex moved past a rim
+  /// onto the other face of a thin body, or a fold's other limb, would span the region.
+  bool faces_like_its_neighbours(VertexIndex v, const Anchor& to) const {
+    if (!(in_.options.max_deviation > 0)) return true;
+    if (!(tolerance_[to.triangle] < in_.options.max_deviation) &&
+        !(tolerance_[anchor_[v].triangle] < in_.options.max_deviation)) {
+      return true;
+    }
+    const Vector& n = normal_[to.triangle];
+    if (n * normal_[anchor_[v].triangle] < cos_max_turn_) return false;
+    for (VertexIndex w : mesh_.vertices_around_target(mesh_.halfedge(v))) {
+      if (n * normal_[anchor_[w].triangle] < 0 &&
+          CGAL::squared_distance(to.point, mesh_.point(w)) >=
+              in_.options.max_deviation * in_.options.max_deviation) {
+        return false;
+      }
+    }
+    return true;
   }
 
   /// The truss: every edge a spring with rest length h; a movable vertex moves along the
@@ -789,7 +841,10 @@ class PatchRemesher {
       const Vector n = vertex_normal(v);
       force = force - n * (force * n);
       const Point moved = p + force * in_.options.spring_step;
-      if (const auto projected = project_inside(moved, v)) moves.emplace_back(v, *projected);
+      // Onto the fine surface, but not past a rim onto a part that faces the other way (the
+      // other face of a thin body, a fold's other limb): the vertex would span the region.
+      const auto projected = project_inside(moved, v);
+      if (projected && faces_like_its_neighbours(v, *projected)) moves.emplace_back(v, *projected);
     }
     for (const auto& [v, to] : moves) {
       if (move_keeps_orientation(v, to.point, true)) {
@@ -828,12 +883,14 @@ class PatchRemesher {
   Mesh::Property_map<VertexIndex, bool> frozen_;
   TriangleList surface_;
   std::vector<std::uint8_t> boundary_edges_;  // per surface_ triangle: bit k = edge (k, k+1)
+  std::vector<double> tolerance_;             // per surface_ triangle: see deviates()
+  std::vector<Vector> normal_;                // per surface_ triangle, unit
+  double least_tolerance_ = 0;
   /// Per task vertex: the sibling patches (indices into SharedInput::sibling_curves) that
   /// hold it, sorted; empty off the curves.
   std::vector<std::vector<std::uint32_t>> vertex_siblings_;
   AabbTree tree_;
   double cos_max_turn_ = 0.5;
-  bool bound_deviation_ = false;  // set once the curves are coarsened
   const bool from_snapshot_;
 };
 
@@ -871,9 +928,9 @@ PatchResult remesh_patch(const PatchTask& task, PatchSnapshots* snapshots) {
   const auto start = std::chrono::steady_clock::now();
   const auto vertex_curves = curves_by_vertex(task.network);
   const SizeSampler size{task.size, task.size ? nullptr : &task.size_window};
-  const SharedInput in{task.fine,     task.network,    size,
-                       task.options,  task.keep,       task.frozen,
-                       vertex_curves, task.box_extent, task.sibling_curves};
+  const SharedInput in{task.fine,       task.network,       size,           task.options,
+                       task.keep,       task.frozen,        task.clearance, vertex_curves,
+                       task.box_extent, task.sibling_curves};
   std::vector<std::uint32_t> triangles(task.fine.triangle_count());
   std::iota(triangles.begin(), triangles.end(), 0u);
   const std::shared_ptr<const Mesh> snapshot =
@@ -891,9 +948,9 @@ PatchResult remesh_patch(const PatchTask& task, PatchSnapshots* snapshots) {
     for (std::size_t v = 0; v < all_frozen.size(); ++v) {
       if (task.network.on_curve[v]) all_frozen[v] = task.frozen[v];
     }
-    const SharedInput fallback{task.fine,     task.network,    size,
-                               task.options,  task.keep,       all_frozen,
-                               vertex_curves, task.box_extent, task.sibling_curves};
+    const SharedInput fallback{task.fine,       task.network,       size,           task.options,
+                               task.keep,       all_frozen,         task.clearance, vertex_curves,
+                               task.box_extent, task.sibling_curves};
     result = PatchRemesher(fallback, task.sides, triangles, nullptr).run(nullptr);
   }
   if (made) snapshots->store().put({task.patch, task.generation}, std::move(made));

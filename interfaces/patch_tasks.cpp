@@ -134,8 +134,10 @@ PatchTask make_patch_task(const WholeComplex& whole, std::uint32_t patch, SidePa
   task.network.on_curve.reserve(ids.size());
   task.keep.reserve(ids.size());
   task.frozen.reserve(ids.size());
+  task.clearance.reserve(whole.clearance.empty() ? 0 : ids.size());
   for (std::uint32_t v : ids) {
     task.frozen.push_back(whole.frozen[v]);
+    if (!whole.clearance.empty()) task.clearance.push_back(whole.clearance[v]);
     task.fine.points.insert(task.fine.points.end(), fine.points.begin() + 3 * v,
                             fine.points.begin() + 3 * v + 3);
     task.network.on_curve.push_back(whole.network.on_curve[v]);

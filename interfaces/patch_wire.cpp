@@ -4,6 +4,7 @@
 // checks a decoded buffer must pass. Split from surface_remesh.cpp; no CGAL.
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <limits>
@@ -15,7 +16,7 @@
 namespace seistet::interfaces {
 namespace {
 
-constexpr std::uint32_t kPatchTaskVersion = 3;
+constexpr std::uint32_t kPatchTaskVersion = 4;
 
 }  // namespace
 
@@ -45,6 +46,7 @@ void encode(const PatchTask& task, ByteWriter& out) {
   out.put_vector(task.network.edges);
   out.put_vector(task.keep);
   out.put_vector(task.frozen);
+  out.put_vector(task.clearance);
   out.put(task.generation);
   out.put_vector(task.fine_vertex);
   out.put(task.box_extent);
@@ -73,6 +75,7 @@ PatchTask decode_patch_task(ByteReader& in) {
   task.network.edges = in.get_vector<std::array<std::uint32_t, 2>>();
   task.keep = in.get_vector<std::uint8_t>();
   task.frozen = in.get_vector<std::uint8_t>();
+  task.clearance = in.get_vector<float>();
   task.generation = in.get<std::uint32_t>();
   task.fine_vertex = in.get_vector<std::uint32_t>();
   task.box_extent = in.get<std::array<double, 3>>();
@@ -86,7 +89,11 @@ PatchTask decode_patch_task(ByteReader& in) {
   const auto below = [&](std::uint32_t v) { return v < vertices; };
   bool consistent = task.fine.points.size() % 3 == 0 && task.fine.triangles.size() % 3 == 0 &&
                     task.network.on_curve.size() == vertices && task.keep.size() == vertices &&
-                    task.frozen.size() == vertices && task.fine_vertex.size() == vertices &&
+                    task.frozen.size() == vertices &&
+                    (task.clearance.empty() || task.clearance.size() == vertices) &&
+                    std::all_of(task.clearance.begin(), task.clearance.end(),
+                                [](float c) { return c >= 0 && std::isfinite(c); }) &&
+                    task.fine_vertex.size() == vertices &&
                     std::adjacent_find(task.fine_vertex.begin(), task.fine_vertex.end(),
                                        std::greater_equal<>()) == task.fine_vertex.end() &&
                     std::all_of(task.fine.triangles.begin(), task.fine.triangles.end(), below);

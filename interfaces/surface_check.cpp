@@ -2,11 +2,18 @@
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/box_intersection_d.h>
 #include <CGAL/intersections.h>
+#include <CGAL/squared_distance_3.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstddef>
+#include <cstdint>
 #include <mutex>
+#include <utility>
+#include <vector>
 
+#include "core/parallel.h"
 #include "interfaces/interface_complex.h"
 
 namespace seistet::interfaces {
@@ -95,6 +102,120 @@ std::vector<TriangleIntersection> find_self_intersections(const SurfaceComplex& 
     out.push_back(x);
   }
   return out;
+}
+
+std::vector<float> surface_clearance(const SurfaceComplex& complex, double reach, int rings,
+                                     int threads) {
+  const std::size_t n = complex.vertex_count(), m = complex.triangle_count();
+  std::vector<float> clearance(n, static_cast<float>(reach));
+  if (!(reach > 0) || m == 0) return clearance;
+  // Vertex neighbours over every patch, as offsets into one sorted list.
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> links;
+  links.reserve(6 * m);
+  for (std::size_t t = 0; t < m; ++t) {
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t a = complex.triangles[3 * t + k],
+                          b = complex.triangles[3 * t + (k + 1) % 3];
+      links.emplace_back(a, b);
+      links.emplace_back(b, a);
+    }
+  }
+  std::sort(links.begin(), links.end());
+  links.erase(std::unique(links.begin(), links.end()), links.end());
+  std::vector<std::size_t> first_link(n + 1, 0);
+  for (const auto& link : links) ++first_link[link.first + 1];
+  for (std::size_t v = 0; v < n; ++v) first_link[v + 1] += first_link[v];
+  // Triangles by the cubic cells of side `reach` their bounding boxes meet: every triangle
+  // within `reach` of a vertex meets one of the 27 cells around the vertex's cell.
+  std::array<double, 3> lo{}, hi{};
+  for (int k = 0; k < 3; ++k) lo[k] = hi[k] = complex.points[k];
+  for (std::size_t i = 0; i < complex.points.size(); ++i) {
+    lo[i % 3] = std::min(lo[i % 3], complex.points[i]);
+    hi[i % 3] = std::max(hi[i % 3], complex.points[i]);
+  }
+  std::array<std::int64_t, 3> cells{};
+  for (int k = 0; k < 3; ++k) cells[k] = static_cast<std::int64_t>((hi[k] - lo[k]) / reach) + 1;
+  const auto cell_of = [&](double x, int k) {
+    return std::clamp<std::int64_t>(static_cast<std::int64_t>((x - lo[k]) / reach), 0,
+                                    cells[k] - 1);
+  };
+  const auto key = [&](std::int64_t x, std::int64_t y, std::int64_t z) {
+    return (z * cells[1] + y) * cells[0] + x;
+  };
+  std::vector<std::pair<std::int64_t, std::uint32_t>> binned;  // (cell, triangle), sorted
+  for (std::uint32_t t = 0; t < m; ++t) {
+    std::array<std::int64_t, 3> from{}, to{};
+    for (int k = 0; k < 3; ++k) {
+      from[k] = cells[k];
+      to[k] = -1;
+      for (int c = 0; c < 3; ++c) {
+        const std::int64_t cell = cell_of(complex.points[3 * complex.triangles[3 * t + c] + k], k);
+        from[k] = std::min(from[k], cell);
+        to[k] = std::max(to[k], cell);
+      }
+    }
+    for (std::int64_t z = from[2]; z <= to[2]; ++z) {
+      for (std::int64_t y = from[1]; y <= to[1]; ++y) {
+        for (std::int64_t x = from[0]; x <= to[0]; ++x) binned.emplace_back(key(x, y, z), t);
+      }
+    }
+  }
+  std::sort(binned.begin(), binned.end());
+  run_parallel_ranges(
+      static_cast<std::int64_t>(n), threads, [&](std::int64_t begin, std::int64_t end) {
+        std::vector<std::uint32_t> near, frontier, next;  // near: within `rings` edges, sorted
+        for (auto v = static_cast<std::uint32_t>(begin); v < end; ++v) {
+          if (first_link[v] == first_link[v + 1]) continue;  // on no triangle
+          near.assign(1, v);
+          frontier.assign(1, v);
+          for (int r = 0; r < rings; ++r) {
+            next.clear();
+            for (std::uint32_t x : frontier) {
+              for (std::size_t l = first_link[x]; l < first_link[x + 1]; ++l) {
+                if (!std::binary_search(near.begin(), near.end(), links[l].second)) {
+                  next.push_back(links[l].second);
+                }
+              }
+            }
+            std::sort(next.begin(), next.end());
+            next.erase(std::unique(next.begin(), next.end()), next.end());
+            const auto old_size = static_cast<std::ptrdiff_t>(near.size());
+            near.insert(near.end(), next.begin(), next.end());
+            std::inplace_merge(near.begin(), near.begin() + old_size, near.end());
+            frontier.swap(next);
+          }
+          const Point p = vertex(complex, v);
+          double best = reach * reach;
+          std::array<std::int64_t, 3> at{};
+          for (int k = 0; k < 3; ++k) at[k] = cell_of(complex.points[3 * v + k], k);
+          for (std::int64_t z = std::max<std::int64_t>(0, at[2] - 1);
+               z <= std::min(cells[2] - 1, at[2] + 1); ++z) {
+            for (std::int64_t y = std::max<std::int64_t>(0, at[1] - 1);
+                 y <= std::min(cells[1] - 1, at[1] + 1); ++y) {
+              for (std::int64_t x = std::max<std::int64_t>(0, at[0] - 1);
+                   x <= std::min(cells[0] - 1, at[0] + 1); ++x) {
+                const std::int64_t cell = key(x, y, z);
+                for (auto it = std::lower_bound(binned.begin(), binned.end(),
+                                                std::make_pair(cell, std::uint32_t{0}));
+                     it != binned.end() && it->first == cell; ++it) {
+                  const std::uint32_t* corner = &complex.triangles[3 * it->second];
+                  if (std::binary_search(near.begin(), near.end(), corner[0]) ||
+                      std::binary_search(near.begin(), near.end(), corner[1]) ||
+                      std::binary_search(near.begin(), near.end(), corner[2])) {
+                    continue;
+                  }
+                  const Kernel::Triangle_3 tri(vertex(complex, corner[0]),
+                                               vertex(complex, corner[1]),
+                                               vertex(complex, corner[2]));
+                  best = std::min(best, CGAL::squared_distance(p, tri));
+                }
+              }
+            }
+          }
+          clearance[v] = static_cast<float>(std::sqrt(best));
+        }
+      });
+  return clearance;
 }
 
 double winding_number(const std::vector<double>& points,

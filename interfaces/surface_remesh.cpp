@@ -129,9 +129,9 @@ std::vector<TriangleIntersection> find_doubled_edges(const SurfaceComplex& c) {
 }
 
 /// The triangles of every region's closed shell that TetGen cannot mesh as meant (listed as
-/// pairs (t, t)): one that encloses almost nothing (its volume below a millionth of a sphere's
-/// of the same area), a small body whose sized surface collapsed flat; and one turned inside
-/// out, a small body whose sized surface folded through itself, so that it looks like a cavity
+/// pairs (t, t)): one that encloses almost nothing (its volume below a thousandth of a
+/// sphere's of the same area), a small body whose sized surface collapsed flat; and one turned
+/// inside out, a small body whose sized surface folded through itself, so it looks like a cavity
 /// (negative volume) but the region's winding number just beyond it, on its outer side, is -1
 /// where a true cavity's is 0 (TetGen would carve the body away).
 std::vector<TriangleIntersection> find_degenerate_shells(const SurfaceComplex& c) {
@@ -223,7 +223,10 @@ std::vector<TriangleIntersection> find_degenerate_shells(const SurfaceComplex& c
   for (std::uint32_t r = 0; r < records.size(); ++r) {
     const std::uint32_t root = find(r);
     const double sphere = area[root] * std::sqrt(area[root] / M_PI) / 6;  // volume, same area
-    if (std::abs(volume[root]) < 1e-6 * sphere || inverted[root]) {
+    // A lens 24 cells across and 2 thick has 0.36, a layer one node thick across a box 1000
+    // nodes wide 0.004; a small body collapsed to one flat tet of 0.02 deg (random model 1128)
+    // had 0.0005, and TetGen meshed it as a lone tet its neighbour did not see.
+    if (std::abs(volume[root]) < 1e-3 * sphere || inverted[root]) {
       out.push_back({records[r].second, records[r].second, {0, 0, 0}});
     }
   }
@@ -315,6 +318,12 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
       }
     }
   }
+  // The room between fine surfaces, where it is less than what the deviation bound allows:
+  // two rings of fine edges (about two grid spacings) around a vertex are its own surface.
+  const std::vector<float> clearance =
+      options.max_deviation > 0 && options.separation > 0
+          ? surface_clearance(fine, options.max_deviation / options.separation, 2, options.threads)
+          : std::vector<float>{};
   std::vector<char> dirty(patches.size(), 1);
   PatchSnapshots snapshots;  // for the patches this process remeshes again in a later round
   double patch_seconds = 0, critical_seconds = 0;
@@ -323,8 +332,9 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
   SurfaceComplex out;
   std::vector<TriangleIntersection> crossings;
   for (;; ++round) {
-    const WholeComplex whole{fine,       network,       size,       options,      keep,    frozen,
-                             generation, vertex_curves, box_extent, patch_curves, siblings};
+    const WholeComplex whole{fine,          network,    size,         options,
+                             keep,          frozen,     clearance,    generation,
+                             vertex_curves, box_extent, patch_curves, siblings};
     // Patches are independent: the pending ones go to the runner largest first, and results
     // land by patch index, so they do not depend on where or in which order they ran.
     std::vector<std::size_t> pending;

@@ -30,6 +30,17 @@ struct RemeshOptions {
   /// the pipeline set 0.75 of the smallest grid spacing, so interfaces stay within a grid
   /// spacing of the data.
   double max_deviation = -1;
+  /// Where another fine surface is near (the other face of a thin body, a neighbouring patch
+  /// at a pinch-out or a shallow wedge: surface_clearance, measured up to max_deviation /
+  /// separation), the deviation is bounded by this fraction of the clearance, but not below
+  /// `separation_floor` times max_deviation; there no vertex moves onto, and no chord sags onto,
+  /// a part of the fine surface that faces the other way, and every operation is bounded from
+  /// the first round on. So two sized surfaces, wherever each was remeshed, cannot meet where
+  /// their fine ones are more than 2 * separation_floor * max_deviation apart (1.2 grid
+  /// spacings by default); closer still, bounding harder cost more angle than it won
+  /// (docs/design.md) and the repair rounds remain. 0 disables; only with max_deviation > 0.
+  double separation = 0.3;
+  double separation_floor = 0.8;
   int threads = 2;               ///< patches remeshed concurrently (result independent of it)
 };
 
@@ -71,6 +82,9 @@ struct PatchTask {
   /// Per vertex: a fine vertex that stays where it is, with the fine triangles between such
   /// vertices kept as they are (where sized patches crossed, see RemeshStats::repair_rounds).
   std::vector<std::uint8_t> frozen;
+  /// Per vertex: its surface_clearance in the whole complex (see RemeshOptions::separation),
+  /// or empty when the deviation is not bounded by it.
+  std::vector<float> clearance;
   /// How often this patch's frozen vertices changed: a snapshot is valid for one generation.
   std::uint32_t generation = 0;
   std::vector<std::uint32_t> fine_vertex;  ///< per vertex: its fine-complex index, ascending

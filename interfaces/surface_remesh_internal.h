@@ -27,6 +27,7 @@ struct WholeComplex {
   const RemeshOptions& options;
   const std::vector<std::uint8_t>& keep;
   const std::vector<std::uint8_t>& frozen;       ///< per fine vertex
+  const std::vector<float>& clearance;           ///< per fine vertex, or empty
   const std::vector<std::uint32_t>& generation;  ///< per patch
   const std::vector<std::pair<std::uint32_t, std::uint32_t>>& vertex_curves;
   std::array<double, 3> box_extent;

@@ -698,6 +698,104 @@ TEST(SizedComplex, TwoPatchesOfOneRegionNeverShareAnEdgeOrATriangle) {
   EXPECT_GT(shell_volumes(sized, 3)[body], 0.02 * shell_volumes(fine, 3)[body]);
 }
 
+/// Appends a flat sheet of n x n vertices one metre apart at height z to `complex`, split into
+/// triangles along alternating diagonals, on the side pair `sides`.
+void add_sheet(SurfaceComplex& complex, int n, double z, SidePair sides) {
+  const auto first = static_cast<std::uint32_t>(complex.vertex_count());
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < n; ++i) complex.points.insert(complex.points.end(), {1.0 * i, 1.0 * j, z});
+  }
+  for (int j = 0; j + 1 < n; ++j) {
+    for (int i = 0; i + 1 < n; ++i) {
+      const std::uint32_t a = first + j * n + i, b = a + 1, c = a + n, d = c + 1;
+      const bool flip = (i + j) % 2 != 0;
+      for (const Triple& t : flip ? std::array<Triple, 2>{Triple{a, b, c}, Triple{b, d, c}}
+                                  : std::array<Triple, 2>{Triple{a, b, d}, Triple{a, d, c}}) {
+        complex.triangles.insert(complex.triangles.end(), t.begin(), t.end());
+        complex.sides.push_back(sides);
+      }
+    }
+  }
+}
+
+TEST(SurfaceClearance, IsTheRoomToAnotherSurfaceUpToTheReach) {
+  SurfaceComplex one;
+  add_sheet(one, 12, 0.0, {0, 1});
+  for (float c : surface_clearance(one, 2.0, 2, 2)) EXPECT_FLOAT_EQ(c, 2.0f);  // itself only
+  SurfaceComplex two = one;
+  add_sheet(two, 12, 0.4, {1, 2});
+  const std::vector<float> clearance = surface_clearance(two, 2.0, 2, 3);
+  ASSERT_EQ(clearance.size(), two.vertex_count());
+  for (float c : clearance) EXPECT_NEAR(c, 0.4f, 1e-6);
+  EXPECT_EQ(clearance, surface_clearance(two, 2.0, 2, 1));
+  // A sheet folded back on itself (one patch): its far part is the other surface.
+  SurfaceComplex folded = one;
+  for (std::uint32_t i = 0; i < 12; ++i) {  // the row y = 11 joined to the rows of the copy
+    folded.points.insert(folded.points.end(), {1.0 * i, 11.5, 0.5});
+  }
+  add_sheet(folded, 12, 1.0, {0, 1});
+  const std::uint32_t middle = 12 * 12, top = middle + 12;
+  for (std::uint32_t i = 0; i + 1 < 12; ++i) {
+    for (const Triple& t : {Triple{11 * 12 + i, 11 * 12 + i + 1, middle + i + 1},
+                            Triple{11 * 12 + i, middle + i + 1, middle + i},
+                            Triple{middle + i, middle + i + 1, top + 11 * 12 + i + 1},
+                            Triple{middle + i, top + 11 * 12 + i + 1, top + 11 * 12 + i}}) {
+      folded.triangles.insert(folded.triangles.end(), t.begin(), t.end());
+      folded.sides.push_back({0, 1});
+    }
+  }
+  const std::vector<float> fold = surface_clearance(folded, 2.0, 2, 2);
+  EXPECT_NEAR(fold[5], 1.0f, 1e-6);        // (5, 0, 0): the upper sheet over it
+  EXPECT_NEAR(fold[top + 5], 1.0f, 1e-6);  // (5, 0, 1)
+  EXPECT_GT(fold[middle + 5], 1.0f);       // on the bend: the sheets there are its own
+}
+
+/// A dome-shaped lens two nodes thick and 24 nodes across in a uniform medium (10 m nodes):
+/// its two faces are a grid spacing apart over most of it, and curved.
+Grid curved_thin_lens() {
+  Grid grid;
+  grid.nx = grid.ny = 32;
+  grid.nz = 24;
+  grid.dx = grid.dy = grid.dz = 10;
+  grid.velocity.assign(grid.node_count(), 2500.0f);
+  for (std::int64_t iy = 0; iy < grid.ny; ++iy) {
+    for (std::int64_t ix = 0; ix < grid.nx; ++ix) {
+      const double r2 = (ix - 15.5) * (ix - 15.5) + (iy - 15.5) * (iy - 15.5);
+      if (r2 > 12.0 * 12.0) continue;
+      const auto top = static_cast<std::int64_t>(std::lround(8 + 6 * r2 / 144.0));
+      for (std::int64_t iz = top; iz < top + 2; ++iz) grid.velocity[grid.index(ix, iy, iz)] = 3500;
+    }
+  }
+  return grid;
+}
+
+TEST(SizedComplex, TheFacesOfAThinCurvedLensKeepTheirRoom) {
+  const Grid grid = curved_thin_lens();
+  const Segmentation seg = segment(grid, SegmentationOptions{});
+  ASSERT_EQ(seg.regions.size(), 2u);
+  const SurfaceComplex fine = extract_fine_complex(grid, seg.label, SurfaceNetsOptions{});
+  SizeOptions size_options;
+  size_options.fmax = 2500.0 / (4 * 6 * 10.0);  // elements of six cells
+  const SizeField size(grid, size_options);
+  const CurveNetwork curves = trace_feature_curves(fine);
+  const std::int32_t lens = seg.label[grid.index(15, 15, 8)];
+  const double fine_volume = shell_volumes(fine, 2)[lens];
+  RemeshOptions options;
+  options.max_deviation = 7.5;  // as the pipeline sets it: 0.75 of the grid spacing
+  RemeshStats stats;
+  const SurfaceComplex sized = remesh_complex(fine, curves, size, options, &stats);
+  // No chord sags through the lens onto its other face, and no vertex slides around the rim
+  // onto it: nothing crosses, so no repair, and the lens keeps its volume.
+  EXPECT_EQ(stats.repair_rounds, 0);
+  EXPECT_TRUE(find_self_intersections(sized).empty());
+  EXPECT_EQ(check_region_shells(sized, 2), "");
+  EXPECT_GT(shell_volumes(sized, 2)[lens], 0.8 * fine_volume);
+  // Without the separation the same chords flatten it.
+  options.separation = 0;
+  const SurfaceComplex flattened = remesh_complex(fine, curves, size, options);
+  EXPECT_LT(shell_volumes(flattened, 2)[lens], 0.6 * fine_volume);
+}
+
 TEST(RepairZones, GrowOnlyWhereCrossingsComeBack) {
   // Pairs of right triangles with unit legs (longest edge sqrt 2) at x = 0, 100 and 1000.
   SurfaceComplex sized;
