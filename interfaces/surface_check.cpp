@@ -161,60 +161,102 @@ std::vector<float> surface_clearance(const SurfaceComplex& complex, double reach
     }
   }
   std::sort(binned.begin(), binned.end());
-  run_parallel_ranges(
-      static_cast<std::int64_t>(n), threads, [&](std::int64_t begin, std::int64_t end) {
-        std::vector<std::uint32_t> near, frontier, next;  // near: within `rings` edges, sorted
-        for (auto v = static_cast<std::uint32_t>(begin); v < end; ++v) {
-          if (first_link[v] == first_link[v + 1]) continue;  // on no triangle
-          near.assign(1, v);
-          frontier.assign(1, v);
-          for (int r = 0; r < rings; ++r) {
-            next.clear();
-            for (std::uint32_t x : frontier) {
-              for (std::size_t l = first_link[x]; l < first_link[x + 1]; ++l) {
-                if (!std::binary_search(near.begin(), near.end(), links[l].second)) {
-                  next.push_back(links[l].second);
-                }
-              }
-            }
-            std::sort(next.begin(), next.end());
-            next.erase(std::unique(next.begin(), next.end()), next.end());
-            const auto old_size = static_cast<std::ptrdiff_t>(near.size());
-            near.insert(near.end(), next.begin(), next.end());
-            std::inplace_merge(near.begin(), near.begin() + old_size, near.end());
-            frontier.swap(next);
-          }
-          const Point p = vertex(complex, v);
-          double best = reach * reach;
-          std::array<std::int64_t, 3> at{};
-          for (int k = 0; k < 3; ++k) at[k] = cell_of(complex.points[3 * v + k], k);
-          for (std::int64_t z = std::max<std::int64_t>(0, at[2] - 1);
-               z <= std::min(cells[2] - 1, at[2] + 1); ++z) {
-            for (std::int64_t y = std::max<std::int64_t>(0, at[1] - 1);
-                 y <= std::min(cells[1] - 1, at[1] + 1); ++y) {
-              for (std::int64_t x = std::max<std::int64_t>(0, at[0] - 1);
-                   x <= std::min(cells[0] - 1, at[0] + 1); ++x) {
-                const std::int64_t cell = key(x, y, z);
-                for (auto it = std::lower_bound(binned.begin(), binned.end(),
-                                                std::make_pair(cell, std::uint32_t{0}));
-                     it != binned.end() && it->first == cell; ++it) {
-                  const std::uint32_t* corner = &complex.triangles[3 * it->second];
-                  if (std::binary_search(near.begin(), near.end(), corner[0]) ||
-                      std::binary_search(near.begin(), near.end(), corner[1]) ||
-                      std::binary_search(near.begin(), near.end(), corner[2])) {
-                    continue;
-                  }
-                  const Kernel::Triangle_3 tri(vertex(complex, corner[0]),
-                                               vertex(complex, corner[1]),
-                                               vertex(complex, corner[2]));
-                  best = std::min(best, CGAL::squared_distance(p, tri));
-                }
-              }
+  std::vector<std::array<double, 6>> bounds(m);  // per triangle: lowest x, y, z, then highest
+  for (std::size_t t = 0; t < m; ++t) {
+    for (int k = 0; k < 3; ++k) {
+      bounds[t][k] = bounds[t][k + 3] = complex.points[3 * complex.triangles[3 * t] + k];
+      for (int c = 1; c < 3; ++c) {
+        const double x = complex.points[3 * complex.triangles[3 * t + c] + k];
+        bounds[t][k] = std::min(bounds[t][k], x);
+        bounds[t][k + 3] = std::max(bounds[t][k + 3], x);
+      }
+    }
+  }
+  // The vertices by cell: the triangles of a cell's 27 neighbours are gathered once for all of
+  // its vertices.
+  std::vector<std::pair<std::int64_t, std::uint32_t>> by_cell;  // (cell, vertex), sorted
+  by_cell.reserve(n);
+  for (std::uint32_t v = 0; v < n; ++v) {
+    if (first_link[v] == first_link[v + 1]) continue;  // on no triangle
+    by_cell.emplace_back(
+        key(cell_of(complex.points[3 * v], 0), cell_of(complex.points[3 * v + 1], 1),
+            cell_of(complex.points[3 * v + 2], 2)),
+        v);
+  }
+  std::sort(by_cell.begin(), by_cell.end());
+  std::vector<std::size_t> group_start;
+  for (std::size_t i = 0; i < by_cell.size(); ++i) {
+    if (i == 0 || by_cell[i].first != by_cell[i - 1].first) group_start.push_back(i);
+  }
+  group_start.push_back(by_cell.size());
+  const auto groups = static_cast<std::int64_t>(group_start.size() - 1);
+  run_parallel_ranges(groups, threads, [&](std::int64_t first_group, std::int64_t last_group) {
+    std::vector<std::uint32_t> candidates, near, frontier, next;
+    for (std::int64_t g = first_group; g < last_group; ++g) {
+      const std::uint32_t some_vertex = by_cell[group_start[g]].second;
+      std::array<std::int64_t, 3> at{};
+      for (int k = 0; k < 3; ++k) at[k] = cell_of(complex.points[3 * some_vertex + k], k);
+      candidates.clear();
+      for (std::int64_t z = std::max<std::int64_t>(0, at[2] - 1);
+           z <= std::min(cells[2] - 1, at[2] + 1); ++z) {
+        for (std::int64_t y = std::max<std::int64_t>(0, at[1] - 1);
+             y <= std::min(cells[1] - 1, at[1] + 1); ++y) {
+          for (std::int64_t x = std::max<std::int64_t>(0, at[0] - 1);
+               x <= std::min(cells[0] - 1, at[0] + 1); ++x) {
+            const std::int64_t cell = key(x, y, z);
+            for (auto it = std::lower_bound(binned.begin(), binned.end(),
+                                            std::make_pair(cell, std::uint32_t{0}));
+                 it != binned.end() && it->first == cell; ++it) {
+              candidates.push_back(it->second);
             }
           }
-          clearance[v] = static_cast<float>(std::sqrt(best));
         }
-      });
+      }
+      for (std::size_t i = group_start[g]; i < group_start[g + 1]; ++i) {
+        const std::uint32_t v = by_cell[i].second;
+        near.assign(1, v);
+        frontier.assign(1, v);
+        for (int r = 0; r < rings; ++r) {
+          next.clear();
+          for (std::uint32_t w : frontier) {
+            for (std::size_t l = first_link[w]; l < first_link[w + 1]; ++l) {
+              if (!std::binary_search(near.begin(), near.end(), links[l].second)) {
+                next.push_back(links[l].second);
+              }
+            }
+          }
+          std::sort(next.begin(), next.end());
+          next.erase(std::unique(next.begin(), next.end()), next.end());
+          const auto old_size = static_cast<std::ptrdiff_t>(near.size());
+          near.insert(near.end(), next.begin(), next.end());
+          std::inplace_merge(near.begin(), near.begin() + old_size, near.end());
+          frontier.swap(next);
+        }
+        const Point p = vertex(complex, v);
+        double best = reach * reach;
+        for (std::uint32_t t : candidates) {
+          // Its bounding box first: most triangles of the cells are out of reach.
+          double box_d2 = 0;
+          for (int k = 0; k < 3; ++k) {
+            const double c = complex.points[3 * v + k];
+            const double out = std::max({bounds[t][k] - c, c - bounds[t][k + 3], 0.0});
+            box_d2 += out * out;
+          }
+          if (box_d2 >= best) continue;
+          const std::uint32_t* corner = &complex.triangles[3 * t];
+          if (std::binary_search(near.begin(), near.end(), corner[0]) ||
+              std::binary_search(near.begin(), near.end(), corner[1]) ||
+              std::binary_search(near.begin(), near.end(), corner[2])) {
+            continue;
+          }
+          const Kernel::Triangle_3 tri(vertex(complex, corner[0]), vertex(complex, corner[1]),
+                                       vertex(complex, corner[2]));
+          best = std::min(best, CGAL::squared_distance(p, tri));
+        }
+        clearance[v] = static_cast<float>(std::sqrt(best));
+      }
+    }
+  });
   return clearance;
 }
 
