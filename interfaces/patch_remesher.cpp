@@ -803,8 +803,9 @@ class PatchRemesher {
   }
 
   /// True when `v` at the surface point `to` faces the way it did, and no way opposite to a
-  /// neighbour's (see deviates()), where the deviation is bounded: a vertex moved past a rim
-  /// onto the other face of a thin body, or a fold's other limb, would span the region.
+  /// neighbour's more than a deviation bound away, wherever another surface is near (its
+  /// tolerance below the bound, see deviates()): a vertex moved past a rim onto the other face
+  /// of a thin body, or a fold's other limb, would span the region.
   bool faces_like_its_neighbours(VertexIndex v, const Anchor& to) const {
     if (!(in_.options.max_deviation > 0)) return true;
     if (!(tolerance_[to.triangle] < in_.options.max_deviation) &&
