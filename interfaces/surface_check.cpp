@@ -10,6 +10,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <mutex>
+#include <numeric>
 #include <utility>
 #include <vector>
 
@@ -104,84 +105,155 @@ std::vector<TriangleIntersection> find_self_intersections(const SurfaceComplex& 
   return out;
 }
 
+namespace {
+
+/// Each vertex's neighbours over every patch, as compressed rows: v's are
+/// `targets[first[v]] .. targets[first[v + 1] - 1]`, sorted.
+struct VertexLinks {
+  std::vector<std::size_t> first;
+  std::vector<std::uint32_t> targets;
+
+  explicit VertexLinks(const SurfaceComplex& complex) : first(complex.vertex_count() + 1, 0) {
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> links;
+    links.reserve(6 * complex.triangle_count());
+    for (std::size_t t = 0; t < complex.triangle_count(); ++t) {
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t a = complex.triangles[3 * t + k],
+                            b = complex.triangles[3 * t + (k + 1) % 3];
+        links.emplace_back(a, b);
+        links.emplace_back(b, a);
+      }
+    }
+    std::sort(links.begin(), links.end());
+    links.erase(std::unique(links.begin(), links.end()), links.end());
+    targets.reserve(links.size());
+    for (const auto& [from, to] : links) {
+      ++first[from + 1];
+      targets.push_back(to);
+    }
+    std::partial_sum(first.begin(), first.end(), first.begin());
+  }
+
+  bool isolated(std::uint32_t v) const { return first[v] == first[v + 1]; }
+
+  /// The vertices within `rings` edges of `v` (itself included) into `near`, sorted;
+  /// `frontier` and `next` are scratch.
+  void within(std::uint32_t v, int rings, std::vector<std::uint32_t>& near,
+              std::vector<std::uint32_t>& frontier, std::vector<std::uint32_t>& next) const {
+    near.assign(1, v);
+    frontier.assign(1, v);
+    for (int r = 0; r < rings; ++r) {
+      next.clear();
+      for (std::uint32_t w : frontier) {
+        for (std::size_t l = first[w]; l < first[w + 1]; ++l) {
+          if (!std::binary_search(near.begin(), near.end(), targets[l])) next.push_back(targets[l]);
+        }
+      }
+      std::sort(next.begin(), next.end());
+      next.erase(std::unique(next.begin(), next.end()), next.end());
+      const auto old_size = static_cast<std::ptrdiff_t>(near.size());
+      near.insert(near.end(), next.begin(), next.end());
+      std::inplace_merge(near.begin(), near.begin() + old_size, near.end());
+      frontier.swap(next);
+    }
+  }
+};
+
+/// The triangles of a complex by the cubic cells of side `size` that their bounding boxes meet,
+/// so every triangle within `size` of a point meets one of the 27 cells around the point's.
+struct TriangleBins {
+  std::array<double, 3> lo{};
+  std::array<std::int64_t, 3> cells{};
+  double size = 1;
+  std::vector<std::array<double, 6>> bounds;  ///< per triangle: lowest x, y, z, then highest
+  std::vector<std::pair<std::int64_t, std::uint32_t>> binned;  ///< (cell, triangle), sorted
+
+  TriangleBins(const SurfaceComplex& complex, double cell_size)
+      : size(cell_size), bounds(complex.triangle_count()) {
+    std::array<double, 3> hi{};
+    for (int k = 0; k < 3; ++k) lo[k] = hi[k] = complex.points[k];
+    for (std::size_t i = 0; i < complex.points.size(); ++i) {
+      lo[i % 3] = std::min(lo[i % 3], complex.points[i]);
+      hi[i % 3] = std::max(hi[i % 3], complex.points[i]);
+    }
+    for (int k = 0; k < 3; ++k) cells[k] = static_cast<std::int64_t>((hi[k] - lo[k]) / size) + 1;
+    for (std::uint32_t t = 0; t < bounds.size(); ++t) {
+      auto& box = bounds[t];
+      for (int k = 0; k < 3; ++k) {
+        box[k] = box[k + 3] = complex.points[3 * complex.triangles[3 * t] + k];
+        for (int c = 1; c < 3; ++c) {
+          const double x = complex.points[3 * complex.triangles[3 * t + c] + k];
+          box[k] = std::min(box[k], x);
+          box[k + 3] = std::max(box[k + 3], x);
+        }
+      }
+      for (std::int64_t z = cell_of(box[2], 2); z <= cell_of(box[5], 2); ++z) {
+        for (std::int64_t y = cell_of(box[1], 1); y <= cell_of(box[4], 1); ++y) {
+          for (std::int64_t x = cell_of(box[0], 0); x <= cell_of(box[3], 0); ++x) {
+            binned.emplace_back(key({x, y, z}), t);
+          }
+        }
+      }
+    }
+    std::sort(binned.begin(), binned.end());
+  }
+
+  std::int64_t cell_of(double x, int k) const {
+    return std::clamp<std::int64_t>(static_cast<std::int64_t>((x - lo[k]) / size), 0, cells[k] - 1);
+  }
+  std::array<std::int64_t, 3> cell_of(const double* p) const {
+    return {cell_of(p[0], 0), cell_of(p[1], 1), cell_of(p[2], 2)};
+  }
+  std::int64_t key(const std::array<std::int64_t, 3>& at) const {
+    return (at[2] * cells[1] + at[1]) * cells[0] + at[0];
+  }
+
+  /// The triangles of the 27 cells around `at` into `out` (some more than once).
+  void around(const std::array<std::int64_t, 3>& at, std::vector<std::uint32_t>& out) const {
+    out.clear();
+    for (std::int64_t z = std::max<std::int64_t>(0, at[2] - 1);
+         z <= std::min(cells[2] - 1, at[2] + 1); ++z) {
+      for (std::int64_t y = std::max<std::int64_t>(0, at[1] - 1);
+           y <= std::min(cells[1] - 1, at[1] + 1); ++y) {
+        for (std::int64_t x = std::max<std::int64_t>(0, at[0] - 1);
+             x <= std::min(cells[0] - 1, at[0] + 1); ++x) {
+          const std::int64_t cell = key({x, y, z});
+          for (auto it = std::lower_bound(binned.begin(), binned.end(),
+                                          std::make_pair(cell, std::uint32_t{0}));
+               it != binned.end() && it->first == cell; ++it) {
+            out.push_back(it->second);
+          }
+        }
+      }
+    }
+  }
+
+  /// Squared distance from `p` to triangle `t`'s bounding box.
+  double box_distance2(std::uint32_t t, const double* p) const {
+    double d2 = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double out = std::max({bounds[t][k] - p[k], p[k] - bounds[t][k + 3], 0.0});
+      d2 += out * out;
+    }
+    return d2;
+  }
+};
+
+}  // namespace
+
 std::vector<float> surface_clearance(const SurfaceComplex& complex, double reach, int rings,
                                      int threads) {
-  const std::size_t n = complex.vertex_count(), m = complex.triangle_count();
+  const std::size_t n = complex.vertex_count();
   std::vector<float> clearance(n, static_cast<float>(reach));
-  if (!(reach > 0) || m == 0) return clearance;
-  // Vertex neighbours over every patch, as offsets into one sorted list.
-  std::vector<std::pair<std::uint32_t, std::uint32_t>> links;
-  links.reserve(6 * m);
-  for (std::size_t t = 0; t < m; ++t) {
-    for (int k = 0; k < 3; ++k) {
-      const std::uint32_t a = complex.triangles[3 * t + k],
-                          b = complex.triangles[3 * t + (k + 1) % 3];
-      links.emplace_back(a, b);
-      links.emplace_back(b, a);
-    }
-  }
-  std::sort(links.begin(), links.end());
-  links.erase(std::unique(links.begin(), links.end()), links.end());
-  std::vector<std::size_t> first_link(n + 1, 0);
-  for (const auto& link : links) ++first_link[link.first + 1];
-  for (std::size_t v = 0; v < n; ++v) first_link[v + 1] += first_link[v];
-  // Triangles by the cubic cells of side `reach` their bounding boxes meet: every triangle
-  // within `reach` of a vertex meets one of the 27 cells around the vertex's cell.
-  std::array<double, 3> lo{}, hi{};
-  for (int k = 0; k < 3; ++k) lo[k] = hi[k] = complex.points[k];
-  for (std::size_t i = 0; i < complex.points.size(); ++i) {
-    lo[i % 3] = std::min(lo[i % 3], complex.points[i]);
-    hi[i % 3] = std::max(hi[i % 3], complex.points[i]);
-  }
-  std::array<std::int64_t, 3> cells{};
-  for (int k = 0; k < 3; ++k) cells[k] = static_cast<std::int64_t>((hi[k] - lo[k]) / reach) + 1;
-  const auto cell_of = [&](double x, int k) {
-    return std::clamp<std::int64_t>(static_cast<std::int64_t>((x - lo[k]) / reach), 0,
-                                    cells[k] - 1);
-  };
-  const auto key = [&](std::int64_t x, std::int64_t y, std::int64_t z) {
-    return (z * cells[1] + y) * cells[0] + x;
-  };
-  std::vector<std::pair<std::int64_t, std::uint32_t>> binned;  // (cell, triangle), sorted
-  for (std::uint32_t t = 0; t < m; ++t) {
-    std::array<std::int64_t, 3> from{}, to{};
-    for (int k = 0; k < 3; ++k) {
-      from[k] = cells[k];
-      to[k] = -1;
-      for (int c = 0; c < 3; ++c) {
-        const std::int64_t cell = cell_of(complex.points[3 * complex.triangles[3 * t + c] + k], k);
-        from[k] = std::min(from[k], cell);
-        to[k] = std::max(to[k], cell);
-      }
-    }
-    for (std::int64_t z = from[2]; z <= to[2]; ++z) {
-      for (std::int64_t y = from[1]; y <= to[1]; ++y) {
-        for (std::int64_t x = from[0]; x <= to[0]; ++x) binned.emplace_back(key(x, y, z), t);
-      }
-    }
-  }
-  std::sort(binned.begin(), binned.end());
-  std::vector<std::array<double, 6>> bounds(m);  // per triangle: lowest x, y, z, then highest
-  for (std::size_t t = 0; t < m; ++t) {
-    for (int k = 0; k < 3; ++k) {
-      bounds[t][k] = bounds[t][k + 3] = complex.points[3 * complex.triangles[3 * t] + k];
-      for (int c = 1; c < 3; ++c) {
-        const double x = complex.points[3 * complex.triangles[3 * t + c] + k];
-        bounds[t][k] = std::min(bounds[t][k], x);
-        bounds[t][k + 3] = std::max(bounds[t][k + 3], x);
-      }
-    }
-  }
+  if (!(reach > 0) || complex.triangle_count() == 0) return clearance;
+  const VertexLinks links(complex);
+  const TriangleBins bins(complex, reach);
   // The vertices by cell: the triangles of a cell's 27 neighbours are gathered once for all of
   // its vertices.
   std::vector<std::pair<std::int64_t, std::uint32_t>> by_cell;  // (cell, vertex), sorted
   by_cell.reserve(n);
   for (std::uint32_t v = 0; v < n; ++v) {
-    if (first_link[v] == first_link[v + 1]) continue;  // on no triangle
-    by_cell.emplace_back(
-        key(cell_of(complex.points[3 * v], 0), cell_of(complex.points[3 * v + 1], 1),
-            cell_of(complex.points[3 * v + 2], 2)),
-        v);
+    if (!links.isolated(v)) by_cell.emplace_back(bins.key(bins.cell_of(&complex.points[3 * v])), v);
   }
   std::sort(by_cell.begin(), by_cell.end());
   std::vector<std::size_t> group_start;
@@ -193,56 +265,15 @@ std::vector<float> surface_clearance(const SurfaceComplex& complex, double reach
   run_parallel_ranges(groups, threads, [&](std::int64_t first_group, std::int64_t last_group) {
     std::vector<std::uint32_t> candidates, near, frontier, next;
     for (std::int64_t g = first_group; g < last_group; ++g) {
-      const std::uint32_t some_vertex = by_cell[group_start[g]].second;
-      std::array<std::int64_t, 3> at{};
-      for (int k = 0; k < 3; ++k) at[k] = cell_of(complex.points[3 * some_vertex + k], k);
-      candidates.clear();
-      for (std::int64_t z = std::max<std::int64_t>(0, at[2] - 1);
-           z <= std::min(cells[2] - 1, at[2] + 1); ++z) {
-        for (std::int64_t y = std::max<std::int64_t>(0, at[1] - 1);
-             y <= std::min(cells[1] - 1, at[1] + 1); ++y) {
-          for (std::int64_t x = std::max<std::int64_t>(0, at[0] - 1);
-               x <= std::min(cells[0] - 1, at[0] + 1); ++x) {
-            const std::int64_t cell = key(x, y, z);
-            for (auto it = std::lower_bound(binned.begin(), binned.end(),
-                                            std::make_pair(cell, std::uint32_t{0}));
-                 it != binned.end() && it->first == cell; ++it) {
-              candidates.push_back(it->second);
-            }
-          }
-        }
-      }
+      bins.around(bins.cell_of(&complex.points[3 * by_cell[group_start[g]].second]), candidates);
       for (std::size_t i = group_start[g]; i < group_start[g + 1]; ++i) {
         const std::uint32_t v = by_cell[i].second;
-        near.assign(1, v);
-        frontier.assign(1, v);
-        for (int r = 0; r < rings; ++r) {
-          next.clear();
-          for (std::uint32_t w : frontier) {
-            for (std::size_t l = first_link[w]; l < first_link[w + 1]; ++l) {
-              if (!std::binary_search(near.begin(), near.end(), links[l].second)) {
-                next.push_back(links[l].second);
-              }
-            }
-          }
-          std::sort(next.begin(), next.end());
-          next.erase(std::unique(next.begin(), next.end()), next.end());
-          const auto old_size = static_cast<std::ptrdiff_t>(near.size());
-          near.insert(near.end(), next.begin(), next.end());
-          std::inplace_merge(near.begin(), near.begin() + old_size, near.end());
-          frontier.swap(next);
-        }
+        links.within(v, rings, near, frontier, next);
         const Point p = vertex(complex, v);
         double best = reach * reach;
         for (std::uint32_t t : candidates) {
           // Its bounding box first: most triangles of the cells are out of reach.
-          double box_d2 = 0;
-          for (int k = 0; k < 3; ++k) {
-            const double c = complex.points[3 * v + k];
-            const double out = std::max({bounds[t][k] - c, c - bounds[t][k + 3], 0.0});
-            box_d2 += out * out;
-          }
-          if (box_d2 >= best) continue;
+          if (bins.box_distance2(t, &complex.points[3 * v]) >= best) continue;
           const std::uint32_t* corner = &complex.triangles[3 * t];
           if (std::binary_search(near.begin(), near.end(), corner[0]) ||
               std::binary_search(near.begin(), near.end(), corner[1]) ||

@@ -26,9 +26,9 @@ struct RemeshOptions {
   double spring_step = 0.15;     ///< fraction of the net spring force moved per sweep
   double max_normal_turn_deg = 60;  ///< an operation may not turn a triangle normal further
   /// Largest distance (m) of a sized edge's midpoint from the fine surface: longer chords are
-  /// split, collapses and flips that would make one are refused. 0 disables; negative (the default) lets
-  /// the pipeline set 0.75 of the smallest grid spacing, so interfaces stay within a grid
-  /// spacing of the data.
+  /// split, collapses and flips that would make one are refused. 0 disables; negative (the
+  /// default) lets the pipeline set 0.75 of the smallest grid spacing, so interfaces stay
+  /// within a grid spacing of the data.
   double max_deviation = -1;
   /// Where another fine surface is near (the other face of a thin body, a neighbouring patch
   /// at a pinch-out or a shallow wedge: surface_clearance, measured up to max_deviation /
