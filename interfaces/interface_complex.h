@@ -103,10 +103,12 @@ std::vector<TriangleIntersection> find_self_intersections(
     const std::vector<std::uint32_t>* among = nullptr);
 
 /// Per vertex of `complex`: the distance to the nearest triangle of the complex (of any patch)
-/// none of whose vertices lies within `rings` edges of it, capped at `reach`. Near a vertex the
-/// surface is excluded that way, so what is left is another surface (a neighbouring patch, the
-/// other face of a thin body, a region's far side at a pinch-out): the room a remeshed surface
-/// has there before it could meet another. Deterministic for any `threads`.
+/// none of whose vertices lies within `rings` edges of it, capped at `reach`, leaving out the
+/// triangles of the vertex's own patches (side pairs) that face the way it does there. Near a
+/// vertex the surface is excluded that way, and so is its own sheet farther off, so what is
+/// left is another surface (a neighbouring patch, the other face of a thin body or a fold,
+/// whose triangles face the other way, a region's far side at a pinch-out): the room a
+/// remeshed surface has there before it could meet another. Deterministic for any `threads`.
 std::vector<float> surface_clearance(const SurfaceComplex& complex, double reach, int rings,
                                      int threads);
 

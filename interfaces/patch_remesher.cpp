@@ -172,6 +172,7 @@ class PatchRemesher {
     }
     coarsen_curves(result.failed_curve_vertices);
     if (!result.failed_curve_vertices.empty()) return result;
+    bound_everywhere_ = true;
     for (int it = before_curves; it < in_.options.iterations; ++it) remesh_round();
     for (int s = 0; s < in_.options.relaxation_steps; ++s) {
       flip_edges(FlipGoal::kAngles);
@@ -431,9 +432,17 @@ class PatchRemesher {
   /// surface is near, the nearest fine point may be on the far face of a thin body, close to a
   /// chord that sags through the body: a nearest point that faces away from either end counts
   /// as deviating too. Short edges are not tested: they cannot deviate that much.
+  /// Before the curves are coarsened only chords near another surface (at either end) are
+  /// bounded: elsewhere the bound matters for the final surface only, which the later rounds
+  /// keep, and on the fine mesh of the first rounds the surface queries would cost much and
+  /// change little.
   bool deviates(VertexIndex a, VertexIndex b) const {
     const double bound = in_.options.max_deviation;
     if (!(bound > 0)) return false;
+    if (!bound_everywhere_ && !(tolerance_[anchor_[a].triangle] < bound) &&
+        !(tolerance_[anchor_[b].triangle] < bound)) {
+      return false;
+    }
     const Point &pa = mesh_.point(a), &pb = mesh_.point(b);
     const double len = std::sqrt(CGAL::squared_distance(pa, pb));
     if (len < 4 * least_tolerance_) return false;
@@ -887,6 +896,7 @@ class PatchRemesher {
   std::vector<double> tolerance_;             // per surface_ triangle: see deviates()
   std::vector<Vector> normal_;                // per surface_ triangle, unit
   double least_tolerance_ = 0;
+  bool bound_everywhere_ = false;  // set once the curves are coarsened, see deviates()
   /// Per task vertex: the sibling patches (indices into SharedInput::sibling_curves) that
   /// hold it, sorted; empty off the curves.
   std::vector<std::vector<std::uint32_t>> vertex_siblings_;

@@ -107,6 +107,15 @@ std::vector<TriangleIntersection> find_self_intersections(const SurfaceComplex& 
 
 namespace {
 
+/// Row starts of a per-vertex table with `per_corner` entries for each triangle corner at the
+/// vertex: row v is [result[v], result[v + 1]).
+std::vector<std::size_t> rows_by_corner(const SurfaceComplex& complex, std::size_t per_corner) {
+  std::vector<std::size_t> row(complex.vertex_count() + 1, 0);
+  for (std::uint32_t v : complex.triangles) row[v + 1] += per_corner;
+  std::partial_sum(row.begin(), row.end(), row.begin());
+  return row;
+}
+
 /// Each vertex's neighbours over every patch, as compressed rows: v's are
 /// `targets[first[v]] .. targets[first[v + 1] - 1]`, sorted.
 struct VertexLinks {
@@ -114,24 +123,26 @@ struct VertexLinks {
   std::vector<std::uint32_t> targets;
 
   explicit VertexLinks(const SurfaceComplex& complex) : first(complex.vertex_count() + 1, 0) {
-    std::vector<std::pair<std::uint32_t, std::uint32_t>> links;
-    links.reserve(6 * complex.triangle_count());
+    // Each corner's two neighbours in its triangle, by vertex (counted, not sorted: a complex
+    // has millions of corners), then each vertex's few made sorted and unique.
+    const std::vector<std::size_t> row = rows_by_corner(complex, 2);
+    std::vector<std::uint32_t> all(row.back());
+    std::vector<std::size_t> fill(row.begin(), row.end() - 1);
     for (std::size_t t = 0; t < complex.triangle_count(); ++t) {
       for (int k = 0; k < 3; ++k) {
-        const std::uint32_t a = complex.triangles[3 * t + k],
-                            b = complex.triangles[3 * t + (k + 1) % 3];
-        links.emplace_back(a, b);
-        links.emplace_back(b, a);
+        const std::uint32_t v = complex.triangles[3 * t + k];
+        all[fill[v]++] = complex.triangles[3 * t + (k + 1) % 3];
+        all[fill[v]++] = complex.triangles[3 * t + (k + 2) % 3];
       }
     }
-    std::sort(links.begin(), links.end());
-    links.erase(std::unique(links.begin(), links.end()), links.end());
-    targets.reserve(links.size());
-    for (const auto& [from, to] : links) {
-      ++first[from + 1];
-      targets.push_back(to);
+    targets.reserve(all.size() / 2);
+    for (std::size_t v = 0; v + 1 < row.size(); ++v) {
+      const auto begin = all.begin() + static_cast<std::ptrdiff_t>(row[v]);
+      const auto end = all.begin() + static_cast<std::ptrdiff_t>(row[v + 1]);
+      std::sort(begin, end);
+      targets.insert(targets.end(), begin, std::unique(begin, end));
+      first[v + 1] = targets.size();
     }
-    std::partial_sum(first.begin(), first.end(), first.begin());
   }
 
   bool isolated(std::uint32_t v) const { return first[v] == first[v + 1]; }
@@ -156,6 +167,92 @@ struct VertexLinks {
       std::inplace_merge(near.begin(), near.begin() + old_size, near.end());
       frontier.swap(next);
     }
+  }
+};
+
+/// Each triangle's normal (its corners' cross product: twice its area long, pointing from the
+/// `below` side to the `above` one) and, per vertex, the sum of its triangles' normals in each
+/// patch (side pair) it is on.
+struct PatchNormals {
+  std::vector<std::array<double, 3>> triangle;
+  std::vector<std::size_t> first;                              ///< per vertex, into `at`
+  std::vector<std::pair<SidePair, std::array<double, 3>>> at;  ///< by vertex, then patch
+
+  explicit PatchNormals(const SurfaceComplex& complex)
+      : triangle(complex.triangle_count()), first(complex.vertex_count() + 1, 0) {
+    // Each vertex's triangles, ascending (counted by vertex, filled in triangle order).
+    const std::vector<std::size_t> row = rows_by_corner(complex, 1);
+    std::vector<std::uint32_t> incident(row.back());
+    std::vector<std::size_t> fill(row.begin(), row.end() - 1);
+    for (std::uint32_t t = 0; t < triangle.size(); ++t) {
+      const double* a = &complex.points[3 * complex.triangles[3 * t]];
+      const double* b = &complex.points[3 * complex.triangles[3 * t + 1]];
+      const double* c = &complex.points[3 * complex.triangles[3 * t + 2]];
+      const double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+      const double w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+      triangle[t] = {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2],
+                     u[0] * w[1] - u[1] * w[0]};
+      for (int k = 0; k < 3; ++k) incident[fill[complex.triangles[3 * t + k]]++] = t;
+    }
+    for (std::uint32_t v = 0; v + 1 < first.size(); ++v) {
+      first[v] = at.size();
+      for (std::size_t i = row[v]; i < row[v + 1]; ++i) {
+        const std::uint32_t t = incident[i];
+        auto it = std::find_if(at.begin() + static_cast<std::ptrdiff_t>(first[v]), at.end(),
+                               [&](const auto& entry) { return entry.first == complex.sides[t]; });
+        if (it == at.end()) it = at.insert(at.end(), {complex.sides[t], {0, 0, 0}});
+        for (int k = 0; k < 3; ++k) it->second[k] += triangle[t][k];
+      }
+    }
+    first.back() = at.size();
+  }
+
+  /// True when triangle `t` is on a patch of `v` and faces the way `v` does there: the same
+  /// sheet, or one facing the same way (two sheets of one side pair around a thin region face
+  /// opposite ways, since the region is on the same side of both).
+  bool faces_like(std::uint32_t v, std::uint32_t t, const SidePair& patch) const {
+    for (std::size_t i = first[v]; i < first[v + 1]; ++i) {
+      if (!(at[i].first == patch)) continue;
+      const auto& n = at[i].second;
+      return n[0] * triangle[t][0] + n[1] * triangle[t][1] + n[2] * triangle[t][2] > 0;
+    }
+    return false;
+  }
+
+  /// True when all of `candidates` are on one patch that every vertex of [first, last) is on
+  /// too, and their normals and the vertices' normals there are all within 44 degrees of their
+  /// mean: then each candidate faces the way each vertex does (faces_like), with no exact test.
+  template <typename Iterator>
+  bool one_sheet(const std::vector<std::uint32_t>& candidates, Iterator first_vertex,
+                 Iterator last_vertex, const std::vector<SidePair>& sides) const {
+    if (candidates.empty()) return false;
+    const SidePair patch = sides[candidates.front()];
+    std::array<double, 3> mean{0, 0, 0};
+    for (std::uint32_t t : candidates) {
+      if (!(sides[t] == patch)) return false;
+      for (int k = 0; k < 3; ++k) mean[k] += triangle[t][k];
+    }
+    const auto near_mean = [&](const std::array<double, 3>& n) {
+      constexpr double kCos44 = 0.7193398003386512;
+      const double d = n[0] * mean[0] + n[1] * mean[1] + n[2] * mean[2];
+      const double n2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
+      const double m2 = mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2];
+      return d > 0 && d * d > kCos44 * kCos44 * n2 * m2;
+    };
+    for (std::uint32_t t : candidates) {
+      if (!near_mean(triangle[t])) return false;
+    }
+    for (Iterator it = first_vertex; it != last_vertex; ++it) {
+      const std::uint32_t v = it->second;
+      bool on_patch = false;
+      for (std::size_t i = first[v]; i < first[v + 1]; ++i) {
+        if (!(at[i].first == patch)) continue;
+        if (!near_mean(at[i].second)) return false;
+        on_patch = true;
+      }
+      if (!on_patch) return false;
+    }
+    return true;
   }
 };
 
@@ -247,6 +344,7 @@ std::vector<float> surface_clearance(const SurfaceComplex& complex, double reach
   std::vector<float> clearance(n, static_cast<float>(reach));
   if (!(reach > 0) || complex.triangle_count() == 0) return clearance;
   const VertexLinks links(complex);
+  const PatchNormals normals(complex);
   const TriangleBins bins(complex, reach);
   // The vertices by cell: the triangles of a cell's 27 neighbours are gathered once for all of
   // its vertices.
@@ -266,14 +364,24 @@ std::vector<float> surface_clearance(const SurfaceComplex& complex, double reach
     std::vector<std::uint32_t> candidates, near, frontier, next;
     for (std::int64_t g = first_group; g < last_group; ++g) {
       bins.around(bins.cell_of(&complex.points[3 * by_cell[group_start[g]].second]), candidates);
+      if (normals.one_sheet(
+              candidates, by_cell.begin() + static_cast<std::ptrdiff_t>(group_start[g]),
+              by_cell.begin() + static_cast<std::ptrdiff_t>(group_start[g + 1]), complex.sides)) {
+        continue;  // the reach everywhere: faces_like leaves out every candidate
+      }
       for (std::size_t i = group_start[g]; i < group_start[g + 1]; ++i) {
         const std::uint32_t v = by_cell[i].second;
-        links.within(v, rings, near, frontier, next);
+        bool near_known = false;  // the rings, found for the first candidate that needs them
         const Point p = vertex(complex, v);
         double best = reach * reach;
         for (std::uint32_t t : candidates) {
           // Its bounding box first: most triangles of the cells are out of reach.
           if (bins.box_distance2(t, &complex.points[3 * v]) >= best) continue;
+          if (normals.faces_like(v, t, complex.sides[t])) continue;
+          if (!near_known) {
+            links.within(v, rings, near, frontier, next);
+            near_known = true;
+          }
           const std::uint32_t* corner = &complex.triangles[3 * t];
           if (std::binary_search(near.begin(), near.end(), corner[0]) ||
               std::binary_search(near.begin(), near.end(), corner[1]) ||

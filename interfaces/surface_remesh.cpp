@@ -233,6 +233,51 @@ std::vector<TriangleIntersection> find_degenerate_shells(const SurfaceComplex& c
   return out;
 }
 
+/// What the sized complex may not hand on: crossing triangles, doubled edges, flat shells.
+std::vector<TriangleIntersection> find_defects(const SurfaceComplex& sized) {
+  std::vector<TriangleIntersection> found = find_self_intersections(sized, kMaxCrossings);
+  for (const auto& more : {find_doubled_edges(sized), find_degenerate_shells(sized)}) {
+    found.insert(found.end(), more.begin(), more.end());
+  }
+  return found;
+}
+
+/// slide_curve_vertices on a complex without defects, then the slides of the curve vertices of
+/// triangles in any defect undone until none is left (all of them, if that takes long). Returns
+/// the number of curve vertices that stay slid.
+std::size_t slide_curves_apart_from_crossings(SurfaceComplex& sized, const SurfaceComplex& fine,
+                                              const CurveNetwork& network,
+                                              const std::vector<std::uint8_t>& keep,
+                                              const RemeshOptions& options) {
+  if (options.curve_slide_sweeps <= 0) return 0;
+  const std::vector<double> before = sized.points;
+  std::size_t slid = detail::slide_curve_vertices(
+      sized, fine, network, keep, options.curve_slide_sweeps, options.max_deviation);
+  constexpr int kUndoPasses = 4;
+  for (int pass = 0; slid > 0; ++pass) {
+    const std::vector<TriangleIntersection> defects = find_defects(sized);
+    if (defects.empty()) break;
+    if (pass == kUndoPasses) {
+      sized.points = before;
+      return 0;
+    }
+    for (const TriangleIntersection& d : defects) {
+      for (std::uint32_t t : {d.first, d.second}) {
+        for (int k = 0; k < 3; ++k) {
+          const std::uint32_t v = sized.triangles[3 * t + k];
+          if (!std::equal(before.begin() + 3 * v, before.begin() + 3 * v + 3,
+                          sized.points.begin() + 3 * v)) {
+            std::copy(before.begin() + 3 * v, before.begin() + 3 * v + 3,
+                      sized.points.begin() + 3 * v);
+            --slid;
+          }
+        }
+      }
+    }
+  }
+  return slid;
+}
+
 /// The fallback toward the fine surface where sized triangles cross: every fine vertex within
 /// the zones from `first_zone` on (add_repair_zones) is frozen; a frozen curve vertex is also
 /// kept (`newly_kept`), so every patch along that curve keeps it. Patches with a newly frozen
@@ -384,10 +429,7 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     if (newly_kept.empty()) {
       // The curves are settled: the patches fit together; check that they do not cross.
       out = assemble_sized(fine, network, keep, patches, results);
-      crossings = find_self_intersections(out, kMaxCrossings);
-      for (const auto& defects : {find_doubled_edges(out), find_degenerate_shells(out)}) {
-        crossings.insert(crossings.end(), defects.begin(), defects.end());
-      }
+      crossings = find_defects(out);
       if (crossings.empty() || repair_round == kMaxRepairRounds) break;
       const std::size_t first_zone = repair_zones.size();
       add_repair_zones(out, crossings, repair_zones);
@@ -413,6 +455,8 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
       throw MeshingError("surface remeshing: curve coarsening and repair did not converge");
     }
   }
+  const std::size_t slid =
+      crossings.empty() ? slide_curves_apart_from_crossings(out, fine, network, keep, options) : 0;
   std::size_t kept_count = 0;
   for (std::uint32_t v = 0; v < fine.vertex_count(); ++v)
     kept_count += keep[v] && network.on_curve[v];
@@ -427,6 +471,7 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     stats->curves = network.curves.size();
     stats->curve_vertices_kept = kept_count;
     stats->curve_rounds = round + 1;
+    stats->curve_vertices_slid = slid;
     stats->patch_seconds = patch_seconds;
     stats->patch_critical_seconds = critical_seconds;
     double min_angle = 180, sum = 0;

@@ -41,6 +41,10 @@ struct RemeshOptions {
   /// (docs/design.md) and the repair rounds remain. 0 disables; only with max_deviation > 0.
   double separation = 0.3;
   double separation_floor = 0.8;
+  /// Passes that slide the sized curve vertices along their curves, once the patches fit
+  /// together, to raise the smallest angle beside them (detail::slide_curve_vertices); a slide
+  /// that makes triangles cross is undone. 0 disables.
+  int curve_slide_sweeps = 3;
   int threads = 2;               ///< patches remeshed concurrently (result independent of it)
 };
 
@@ -49,6 +53,7 @@ struct RemeshStats {
   std::size_t curves = 0;
   std::size_t curve_vertices_kept = 0;
   int curve_rounds = 0;  ///< passes needed until every patch could coarsen its curves
+  std::size_t curve_vertices_slid = 0;  ///< see RemeshOptions::curve_slide_sweeps
   /// Wall time of the patch remeshing, summed over all patches and rounds, and its critical
   /// path: the sum over the rounds of the slowest patch, below which no number of ranks gets.
   double patch_seconds = 0, patch_critical_seconds = 0;
@@ -170,7 +175,9 @@ using PatchRunner = std::function<std::vector<PatchResult>(const PatchRound& rou
 /// hold it are redone in another round (from their snapshots). Then, with the curves fixed: edge
 /// split and collapse to the target length, valence flips, and the seismic paper's truss relaxation
 /// (each edge a spring with rest length h at its midpoint) with vertices projected back onto the
-/// fine patch. Sized vertices are numbered canonically: kept curve vertices by fine index, then
+/// fine patch. Last, the kept curve vertices slide along their fine curves where that raises
+/// the smallest angle beside them (RemeshOptions::curve_slide_sweeps), unless triangles would
+/// cross. Sized vertices are numbered canonically: kept curve vertices by fine index, then
 /// each patch's vertices in patch order. Each round's patches run on `runner`, by default on
 /// options.threads threads; the result does not depend on it. Throws MeshingError when a patch
 /// cannot be built (non-manifold input).

@@ -68,4 +68,19 @@ void add_repair_zones(const SurfaceComplex& sized,
                       const std::vector<TriangleIntersection>& crossings,
                       std::vector<RepairZone>& zones);
 
+/// Slides each kept curve vertex of `sized` that is not a curve end (sized ids as
+/// assemble_sized numbers them: kept curve vertices first, by fine index) along its fine curve,
+/// between where its two kept neighbours on the curve are, to the place that most raises the
+/// smallest angle of the sized triangles around it, in `sweeps` passes over the curves in order.
+/// Curve coarsening keeps a fine vertex wherever a patch could not remove it, often one fine
+/// edge from the next kept one, and every triangle on that chord is a needle. A slide turns no
+/// triangle around the vertex by more than 30 degrees, no chord to a neighbour passes farther
+/// than `max_deviation` (when positive) from a fine curve vertex it spans, and the vertex stays
+/// on the fine curve (on a box face or a block cut when the curve is). Returns the number of
+/// vertices moved.
+/// Deterministic; only positions change. The caller checks for crossings.
+std::size_t slide_curve_vertices(SurfaceComplex& sized, const SurfaceComplex& fine,
+                                 const CurveNetwork& network, const std::vector<std::uint8_t>& keep,
+                                 int sweeps, double max_deviation);
+
 }  // namespace seistet::interfaces::detail

@@ -393,6 +393,7 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
                    {"curves", r.surface.curves},
                    {"curve_vertices_kept", r.surface.curve_vertices_kept},
                    {"curve_rounds", r.surface.curve_rounds},
+                   {"curve_vertices_slid", r.surface.curve_vertices_slid},
                    {"repair_rounds", r.surface.repair_rounds},
                    {"frozen_vertices", r.surface.frozen_vertices},
                    {"patch_seconds", r.surface.patch_seconds},
