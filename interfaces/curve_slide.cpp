@@ -2,6 +2,7 @@
 // Sliding the sized curve vertices along their fine curves (detail::slide_curve_vertices).
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -113,23 +114,23 @@ std::size_t slide_curve_vertices(SurfaceComplex& sized, const SurfaceComplex& fi
       }
     }
   }
-  auto normal_of = [&](std::uint32_t t, std::uint32_t moved, const Vec3& to) {
-    Vec3 p[3];
+  // The corners of sized triangle t, with `moved` at `to`.
+  auto corners = [&](std::uint32_t t, std::uint32_t moved, const Vec3& to) {
+    std::array<Vec3, 3> p;
     for (int k = 0; k < 3; ++k) {
       const std::uint32_t c = sized.triangles[3 * t + k];
       p[k] = c == moved ? to : at(sized.points, c);
     }
+    return p;
+  };
+  auto normal_of = [&](std::uint32_t t, std::uint32_t moved, const Vec3& to) {
+    const auto p = corners(t, moved, to);
     return cross(sub(p[1].data(), p[0].data()), sub(p[2].data(), p[0].data()));
   };
   auto worst_cos = [&](std::uint32_t v, const Vec3& to) {
     double worst = -1;
     for (std::uint32_t i = first[v]; i < first[v + 1]; ++i) {
-      const std::uint32_t t = around[i];
-      Vec3 p[3];
-      for (int k = 0; k < 3; ++k) {
-        const std::uint32_t c = sized.triangles[3 * t + k];
-        p[k] = c == v ? to : at(sized.points, c);
-      }
+      const auto p = corners(around[i], v, to);
       worst = std::max(worst, smallest_angle_cos(p[0], p[1], p[2]));
     }
     return worst;

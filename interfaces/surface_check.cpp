@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "core/parallel.h"
+#include "core/vec3.h"
 #include "interfaces/interface_complex.h"
 
 namespace seistet::interfaces {
@@ -174,9 +175,9 @@ struct VertexLinks {
 /// `below` side to the `above` one) and, per vertex, the sum of its triangles' normals in each
 /// patch (side pair) it is on.
 struct PatchNormals {
-  std::vector<std::array<double, 3>> triangle;
-  std::vector<std::size_t> first;                              ///< per vertex, into `at`
-  std::vector<std::pair<SidePair, std::array<double, 3>>> at;  ///< by vertex, then patch
+  std::vector<Vec3> triangle;
+  std::vector<std::size_t> first;             ///< per vertex, into `at`
+  std::vector<std::pair<SidePair, Vec3>> at;  ///< by vertex, then patch
 
   explicit PatchNormals(const SurfaceComplex& complex)
       : triangle(complex.triangle_count()), first(complex.vertex_count() + 1, 0) {
@@ -186,12 +187,8 @@ struct PatchNormals {
     std::vector<std::size_t> fill(row.begin(), row.end() - 1);
     for (std::uint32_t t = 0; t < triangle.size(); ++t) {
       const double* a = &complex.points[3 * complex.triangles[3 * t]];
-      const double* b = &complex.points[3 * complex.triangles[3 * t + 1]];
-      const double* c = &complex.points[3 * complex.triangles[3 * t + 2]];
-      const double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
-      const double w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-      triangle[t] = {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2],
-                     u[0] * w[1] - u[1] * w[0]};
+      triangle[t] = cross(sub(&complex.points[3 * complex.triangles[3 * t + 1]], a),
+                          sub(&complex.points[3 * complex.triangles[3 * t + 2]], a));
       for (int k = 0; k < 3; ++k) incident[fill[complex.triangles[3 * t + k]]++] = t;
     }
     for (std::uint32_t v = 0; v + 1 < first.size(); ++v) {
@@ -200,7 +197,7 @@ struct PatchNormals {
         const std::uint32_t t = incident[i];
         auto it = std::find_if(at.begin() + static_cast<std::ptrdiff_t>(first[v]), at.end(),
                                [&](const auto& entry) { return entry.first == complex.sides[t]; });
-        if (it == at.end()) it = at.insert(at.end(), {complex.sides[t], {0, 0, 0}});
+        if (it == at.end()) it = at.insert(at.end(), {complex.sides[t], Vec3{0, 0, 0}});
         for (int k = 0; k < 3; ++k) it->second[k] += triangle[t][k];
       }
     }
@@ -213,8 +210,7 @@ struct PatchNormals {
   bool faces_like(std::uint32_t v, std::uint32_t t, const SidePair& patch) const {
     for (std::size_t i = first[v]; i < first[v + 1]; ++i) {
       if (!(at[i].first == patch)) continue;
-      const auto& n = at[i].second;
-      return n[0] * triangle[t][0] + n[1] * triangle[t][1] + n[2] * triangle[t][2] > 0;
+      return dot(at[i].second, triangle[t]) > 0;
     }
     return false;
   }
@@ -227,17 +223,15 @@ struct PatchNormals {
                  Iterator last_vertex, const std::vector<SidePair>& sides) const {
     if (candidates.empty()) return false;
     const SidePair patch = sides[candidates.front()];
-    std::array<double, 3> mean{0, 0, 0};
+    Vec3 mean{0, 0, 0};
     for (std::uint32_t t : candidates) {
       if (!(sides[t] == patch)) return false;
       for (int k = 0; k < 3; ++k) mean[k] += triangle[t][k];
     }
-    const auto near_mean = [&](const std::array<double, 3>& n) {
+    const auto near_mean = [&](const Vec3& n) {
       constexpr double kCos44 = 0.7193398003386512;
-      const double d = n[0] * mean[0] + n[1] * mean[1] + n[2] * mean[2];
-      const double n2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
-      const double m2 = mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2];
-      return d > 0 && d * d > kCos44 * kCos44 * n2 * m2;
+      const double d = dot(n, mean);
+      return d > 0 && d * d > kCos44 * kCos44 * dot(n, n) * dot(mean, mean);
     };
     for (std::uint32_t t : candidates) {
       if (!near_mean(triangle[t])) return false;

@@ -245,16 +245,22 @@ std::vector<TriangleIntersection> find_defects(const SurfaceComplex& sized) {
 /// slide_curve_vertices on a complex without defects, then the slides of the curve vertices of
 /// triangles in any defect undone until none is left (all of them, if that takes long). Returns
 /// the number of curve vertices that stay slid.
-std::size_t slide_curves_apart_from_crossings(SurfaceComplex& sized, const SurfaceComplex& fine,
-                                              const CurveNetwork& network,
-                                              const std::vector<std::uint8_t>& keep,
-                                              const RemeshOptions& options) {
+std::size_t slide_curves_without_defects(SurfaceComplex& sized, const SurfaceComplex& fine,
+                                         const CurveNetwork& network,
+                                         const std::vector<std::uint8_t>& keep,
+                                         const RemeshOptions& options) {
   if (options.curve_slide_sweeps <= 0) return 0;
   const std::vector<double> before = sized.points;
-  std::size_t slid = detail::slide_curve_vertices(
-      sized, fine, network, keep, options.curve_slide_sweeps, options.max_deviation);
+  auto slid = [&](std::uint32_t v) {
+    return !std::equal(before.begin() + 3 * v, before.begin() + 3 * v + 3,
+                       sized.points.begin() + 3 * v);
+  };
+  if (detail::slide_curve_vertices(sized, fine, network, keep, options.curve_slide_sweeps,
+                                   options.max_deviation) == 0) {
+    return 0;
+  }
   constexpr int kUndoPasses = 4;
-  for (int pass = 0; slid > 0; ++pass) {
+  for (int pass = 0;; ++pass) {
     const std::vector<TriangleIntersection> defects = find_defects(sized);
     if (defects.empty()) break;
     if (pass == kUndoPasses) {
@@ -265,17 +271,17 @@ std::size_t slide_curves_apart_from_crossings(SurfaceComplex& sized, const Surfa
       for (std::uint32_t t : {d.first, d.second}) {
         for (int k = 0; k < 3; ++k) {
           const std::uint32_t v = sized.triangles[3 * t + k];
-          if (!std::equal(before.begin() + 3 * v, before.begin() + 3 * v + 3,
-                          sized.points.begin() + 3 * v)) {
+          if (slid(v)) {
             std::copy(before.begin() + 3 * v, before.begin() + 3 * v + 3,
                       sized.points.begin() + 3 * v);
-            --slid;
           }
         }
       }
     }
   }
-  return slid;
+  std::size_t count = 0;
+  for (std::uint32_t v = 0; v < sized.vertex_count(); ++v) count += slid(v);
+  return count;
 }
 
 /// The fallback toward the fine surface where sized triangles cross: every fine vertex within
@@ -456,7 +462,7 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     }
   }
   const std::size_t slid =
-      crossings.empty() ? slide_curves_apart_from_crossings(out, fine, network, keep, options) : 0;
+      crossings.empty() ? slide_curves_without_defects(out, fine, network, keep, options) : 0;
   std::size_t kept_count = 0;
   for (std::uint32_t v = 0; v < fine.vertex_count(); ++v)
     kept_count += keep[v] && network.on_curve[v];
