@@ -12,6 +12,7 @@
 
 #include "core/errors.h"
 #include "core/parallel.h"
+#include "core/vec3.h"
 #include "interfaces/interface_complex.h"
 
 namespace seistet::interfaces {
@@ -65,6 +66,57 @@ auto by_y_slab(std::int64_t ny, int threads, Slab slab) {
   run_parallel(order, threads,
                [&](std::size_t k) { results[k] = slab(static_cast<std::int64_t>(k) - 1); });
   return results;
+}
+
+/// Four dual vertices around a node edge, counter-clockwise about the normal from `below` into
+/// `above`.
+using Quad = std::array<std::uint32_t, 4>;
+
+/// Appends the two triangles of `quad`, split along its diagonal 0-2 or 1-3.
+void append_split(const Quad& quad, bool along_02, std::vector<std::uint32_t>& corners) {
+  if (along_02) {
+    corners.insert(corners.end(), {quad[0], quad[1], quad[2], quad[0], quad[2], quad[3]});
+  } else {
+    corners.insert(corners.end(), {quad[0], quad[1], quad[3], quad[1], quad[2], quad[3]});
+  }
+}
+
+/// The cosine of the smallest angle of triangle (a, b, c) of `points` (1 when degenerate).
+double min_angle_cos(const std::vector<double>& points, std::uint32_t a, std::uint32_t b,
+                     std::uint32_t c) {
+  const Vec3 ab = sub(&points[3 * b], &points[3 * a]), bc = sub(&points[3 * c], &points[3 * b]),
+             ca = sub(&points[3 * a], &points[3 * c]);
+  std::array<double, 3> side{dot(bc, bc), dot(ca, ca), dot(ab, ab)};
+  std::sort(side.begin(), side.end());  // the smallest angle is opposite the shortest side
+  const double denom = 2 * std::sqrt(side[1] * side[2]);
+  return denom > 0 ? (side[1] + side[2] - side[0]) / denom : 1.0;
+}
+
+/// Splits every quad again, now that its vertices are smoothed, along the diagonal whose two
+/// triangles have the larger smallest angle, unless only the other split leaves them unfolded.
+/// Where smoothing straightens a curve, three of a quad's vertices end nearly in line, and the
+/// split chosen before (the shorter diagonal) can make them a triangle of a fraction of a degree
+/// that every later stage has to keep where it falls back to the fine surface.
+void split_quads_by_angle(const std::vector<Quad>& quads, SurfaceComplex& out) {
+  const auto& p = out.points;
+  auto folded = [&](std::uint32_t a, std::uint32_t b, std::uint32_t c, std::uint32_t d) {
+    // Triangles (a, b, c) and (a, c, d) facing opposite ways.
+    const Vec3 n1 = cross(sub(&p[3 * b], &p[3 * a]), sub(&p[3 * c], &p[3 * a]));
+    const Vec3 n2 = cross(sub(&p[3 * c], &p[3 * a]), sub(&p[3 * d], &p[3 * a]));
+    return !(dot(n1, n2) > 0);
+  };
+  out.triangles.clear();
+  out.triangles.reserve(6 * quads.size());
+  for (const Quad& q : quads) {
+    const bool folded_02 = folded(q[0], q[1], q[2], q[3]);
+    const bool folded_13 = folded(q[1], q[2], q[3], q[0]);
+    const double cos_02 =
+        std::max(min_angle_cos(p, q[0], q[1], q[2]), min_angle_cos(p, q[0], q[2], q[3]));
+    const double cos_13 =
+        std::max(min_angle_cos(p, q[0], q[1], q[3]), min_angle_cos(p, q[1], q[2], q[3]));
+    const bool along_02 = folded_02 != folded_13 ? folded_13 : cos_02 <= cos_13;
+    append_split(q, along_02, out.triangles);
+  }
 }
 
 /// Smoothing within the cells can fold triangles across each other where sheets meet at a
@@ -232,8 +284,9 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
   // Pass 2: one quad per node edge with a surface-making label change, counter-clockwise about
   // the edge direction, then flipped so that its normal points from `below` into `above`.
   struct Triangles {
-    std::vector<std::uint32_t> corners;
-    std::vector<SidePair> sides;
+    std::vector<Quad> quads;
+    std::vector<std::uint32_t> corners;  ///< each quad split along its shorter diagonal
+    std::vector<SidePair> sides;         ///< per triangle
   };
   auto triangle_slabs = by_y_slab(grid.ny, options.threads, [&](std::int64_t iy) {
     Triangles found;
@@ -260,7 +313,7 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
           const std::int32_t lq =
               interior ? node_label[corner_offset[1 << axis]] : labels.at(q[0], q[1], q[2]);
           if (!makes_surface(lp, lq)) continue;
-          std::array<std::uint32_t, 4> quad;
+          Quad quad;
           constexpr int kOffsets[4][2] = {{-1, -1}, {0, -1}, {0, 0}, {-1, 0}};
           for (int k = 0; k < 4; ++k) {
             std::array<std::int64_t, 3> c = p;
@@ -271,29 +324,23 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
           }
           SidePair sides{std::min(lp, lq), std::max(lp, lq)};
           if (lp != sides.below) std::swap(quad[1], quad[3]);
-          // Split along the shorter diagonal: better triangles, and a deterministic choice.
+          // Split along the shorter diagonal for the smoothing (split_quads_by_angle splits
+          // again once the vertices have moved).
           auto dist2 = [&](std::uint32_t a, std::uint32_t b) {
-            double s = 0;
-            for (int k = 0; k < 3; ++k) {
-              const double d = out.points[3 * a + k] - out.points[3 * b + k];
-              s += d * d;
-            }
-            return s;
+            const Vec3 d = sub(&out.points[3 * a], &out.points[3 * b]);
+            return dot(d, d);
           };
-          if (dist2(quad[0], quad[2]) <= dist2(quad[1], quad[3])) {
-            found.corners.insert(found.corners.end(), {quad[0], quad[1], quad[2]});
-            found.corners.insert(found.corners.end(), {quad[0], quad[2], quad[3]});
-          } else {
-            found.corners.insert(found.corners.end(), {quad[0], quad[1], quad[3]});
-            found.corners.insert(found.corners.end(), {quad[1], quad[2], quad[3]});
-          }
+          append_split(quad, dist2(quad[0], quad[2]) <= dist2(quad[1], quad[3]), found.corners);
+          found.quads.push_back(quad);
           found.sides.insert(found.sides.end(), {sides, sides});
         }
       }
     }
     return found;
   });
+  std::vector<Quad> quads;
   for (const Triangles& slab : triangle_slabs) {
+    quads.insert(quads.end(), slab.quads.begin(), slab.quads.end());
     out.triangles.insert(out.triangles.end(), slab.corners.begin(), slab.corners.end());
     out.sides.insert(out.sides.end(), slab.sides.begin(), slab.sides.end());
   }
@@ -390,6 +437,7 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
         });
     out.points.swap(next);
   }
+  split_quads_by_angle(quads, out);
   untangle(out, unsmoothed, vertex_cell, spacing, extent, feature_degree);
   return out;
 }

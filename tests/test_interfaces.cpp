@@ -661,6 +661,57 @@ TEST(FineComplex, CurveNeighboursKeepTheMarginOffTheirSharedCellFace) {
             10);
 }
 
+/// The largest angle of triangle (a, b, c) of `c`, in degrees.
+double largest_angle_deg(const SurfaceComplex& c, std::uint32_t a, std::uint32_t b,
+                         std::uint32_t d) {
+  const std::array<std::array<double, 3>, 3> p{point(c, a), point(c, b), point(c, d)};
+  double largest = 0;
+  for (int k = 0; k < 3; ++k) {
+    const auto &o = p[k], &u = p[(k + 1) % 3], &w = p[(k + 2) % 3];
+    double uw = 0;
+    for (int i = 0; i < 3; ++i) uw += (u[i] - o[i]) * (w[i] - o[i]);
+    largest =
+        std::max(largest, std::acos(std::clamp(uw / (distance(o, u) * distance(o, w)), -1.0, 1.0)) *
+                              180 / kPi);
+  }
+  return largest;
+}
+
+TEST(FineComplex, NoQuadIsSplitIntoAFlatTriangleWhereItsOtherSplitIsNot) {
+  // Smoothing straightens a feature curve, and three vertices of a quad on it end nearly in
+  // line. Split along the diagonal between the outer two (the shorter one before smoothing),
+  // they made a triangle of a fraction of a degree, which the repair keeps where it falls back
+  // to the fine surface (gempy2 at 1.5 Hz: a 0.3 deg sized triangle and a 0.27 deg tet).
+  // Triangles 2q and 2q + 1 are the two halves of quad q.
+  const std::string path = std::string(SEISTET_SHARED_DATA) + "/gempy/gempy2.rsf";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " is not here";
+  const Grid grid = io::read_rsf(path);
+  const SurfaceComplex fine =
+      extract_fine_complex(grid, segment(grid, SegmentationOptions{}).label, SurfaceNetsOptions{});
+  ASSERT_EQ(fine.triangle_count() % 2, 0u);
+  constexpr double kFlat = 170;
+  int flat = 0, needlessly_flat = 0;
+  for (std::size_t q = 0; q < fine.triangle_count() / 2; ++q) {
+    const std::uint32_t* t = &fine.triangles[6 * q];
+    // The halves share their diagonal: (a, b, c) and (a, c, d), in either order of corners.
+    std::array<std::uint32_t, 3> first{t[0], t[1], t[2]};
+    const std::set<std::uint32_t> second{t[3], t[4], t[5]};
+    while (!(second.count(first[0]) && second.count(first[2]))) {
+      std::rotate(first.begin(), first.begin() + 1, first.end());
+    }
+    const auto [a, b, c] = first;
+    std::uint32_t d = 0;
+    for (std::uint32_t v : second) d = v != a && v != c ? v : d;
+    const double chosen =
+        std::max(largest_angle_deg(fine, a, b, c), largest_angle_deg(fine, a, c, d));
+    const double other =
+        std::max(largest_angle_deg(fine, a, b, d), largest_angle_deg(fine, b, c, d));
+    flat += chosen > kFlat;
+    needlessly_flat += chosen > kFlat && other <= kFlat;
+  }
+  EXPECT_EQ(needlessly_flat, 0) << "of " << flat << " quads with a flat half";
+}
+
 TEST(SizedComplex, TwoPatchesOfOneRegionNeverShareAnEdgeOrATriangle) {
   const Grid grid = thin_body_on_an_interface();
   const Segmentation seg = segment(grid, SegmentationOptions{});
