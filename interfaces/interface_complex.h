@@ -102,6 +102,12 @@ std::vector<TriangleIntersection> find_self_intersections(
     const SurfaceComplex& complex, std::size_t max_pairs = 100,
     const std::vector<std::uint32_t>* among = nullptr);
 
+/// The intersecting pairs, as find_self_intersections, that hold a triangle of `listed`: where
+/// only those triangles moved, the only new crossings a complex can have.
+std::vector<TriangleIntersection> find_intersections_of(const SurfaceComplex& complex,
+                                                        const std::vector<std::uint32_t>& listed,
+                                                        std::size_t max_pairs = 100);
+
 /// Per vertex of `complex`: the distance to the nearest triangle of the complex (of any patch)
 /// none of whose vertices lies within `rings` edges of it, capped at `reach`, leaving out the
 /// triangles of the vertex's own patches (side pairs) that face the way it does there. Near a

@@ -71,27 +71,36 @@ bool triangles_intersect(const SurfaceComplex& c, std::uint32_t s, std::uint32_t
   return true;  // three shared vertices: a duplicated triangle
 }
 
-}  // namespace
+using TrianglePairs = std::vector<std::pair<std::uint32_t, std::uint32_t>>;
 
-std::vector<TriangleIntersection> find_self_intersections(const SurfaceComplex& complex,
-                                                          std::size_t max_pairs,
-                                                          const std::vector<std::uint32_t>* among) {
+/// The boxes of triangles `among[0 .. count)` (or 0 .. count when `among` is null).
+std::vector<Box> triangle_boxes(const SurfaceComplex& complex, std::uint32_t count,
+                                const std::vector<std::uint32_t>* among) {
   std::vector<Box> boxes;
-  boxes.reserve(among ? among->size() : complex.triangle_count());
-  const auto count = static_cast<std::uint32_t>(among ? among->size() : complex.triangle_count());
+  boxes.reserve(count);
   for (std::uint32_t i = 0; i < count; ++i) {
     const std::uint32_t t = among ? (*among)[i] : i;
     CGAL::Bbox_3 bb;
     for (int k = 0; k < 3; ++k) bb += vertex(complex, complex.triangles[3 * t + k]).bbox();
     boxes.emplace_back(bb, t);
   }
-  std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;
-  CGAL::box_self_intersection_d(boxes.begin(), boxes.end(), [&](const Box& x, const Box& y) {
-    if (pairs.size() >= 16 * max_pairs) return;
+  return boxes;
+}
+
+/// The callback of a box intersection: the pairs whose triangles intersect, (smaller, larger).
+auto collect_intersecting(const SurfaceComplex& complex, std::size_t max_pairs,
+                          TrianglePairs& pairs) {
+  return [&complex, max_pairs, &pairs](const Box& x, const Box& y) {
+    if (pairs.size() >= 16 * max_pairs || x.info() == y.info()) return;
     if (triangles_intersect(complex, x.info(), y.info())) {
       pairs.emplace_back(std::min(x.info(), y.info()), std::max(x.info(), y.info()));
     }
-  });
+  };
+}
+
+/// The first `max_pairs` distinct pairs, sorted, each with the centroid of its first triangle.
+std::vector<TriangleIntersection> sorted_intersections(const SurfaceComplex& complex,
+                                                       TrianglePairs pairs, std::size_t max_pairs) {
   std::sort(pairs.begin(), pairs.end());
   pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
   if (pairs.size() > max_pairs) pairs.resize(max_pairs);
@@ -104,6 +113,32 @@ std::vector<TriangleIntersection> find_self_intersections(const SurfaceComplex& 
     out.push_back(x);
   }
   return out;
+}
+
+}  // namespace
+
+std::vector<TriangleIntersection> find_self_intersections(const SurfaceComplex& complex,
+                                                          std::size_t max_pairs,
+                                                          const std::vector<std::uint32_t>* among) {
+  const auto count = static_cast<std::uint32_t>(among ? among->size() : complex.triangle_count());
+  std::vector<Box> boxes = triangle_boxes(complex, count, among);
+  TrianglePairs pairs;
+  CGAL::box_self_intersection_d(boxes.begin(), boxes.end(),
+                                collect_intersecting(complex, max_pairs, pairs));
+  return sorted_intersections(complex, std::move(pairs), max_pairs);
+}
+
+std::vector<TriangleIntersection> find_intersections_of(const SurfaceComplex& complex,
+                                                        const std::vector<std::uint32_t>& listed,
+                                                        std::size_t max_pairs) {
+  std::vector<Box> listed_boxes =
+      triangle_boxes(complex, static_cast<std::uint32_t>(listed.size()), &listed);
+  std::vector<Box> all_boxes =
+      triangle_boxes(complex, static_cast<std::uint32_t>(complex.triangle_count()), nullptr);
+  TrianglePairs pairs;
+  CGAL::box_intersection_d(listed_boxes.begin(), listed_boxes.end(), all_boxes.begin(),
+                           all_boxes.end(), collect_intersecting(complex, max_pairs, pairs));
+  return sorted_intersections(complex, std::move(pairs), max_pairs);
 }
 
 namespace {

@@ -244,7 +244,9 @@ std::vector<TriangleIntersection> find_defects(const SurfaceComplex& sized) {
 
 /// slide_curve_vertices on a complex without defects, then the slides of the curve vertices of
 /// triangles in any defect undone until none is left (all of them, if that takes long). Returns
-/// the number of curve vertices that stay slid.
+/// the number of curve vertices that stay slid. Slides move vertices and change no connectivity,
+/// so the only new defects can be crossings of the triangles around slid vertices and flat
+/// shells.
 std::size_t slide_curves_without_defects(SurfaceComplex& sized, const SurfaceComplex& fine,
                                          const CurveNetwork& network,
                                          const std::vector<std::uint8_t>& keep,
@@ -261,7 +263,14 @@ std::size_t slide_curves_without_defects(SurfaceComplex& sized, const SurfaceCom
   }
   constexpr int kUndoPasses = 4;
   for (int pass = 0;; ++pass) {
-    const std::vector<TriangleIntersection> defects = find_defects(sized);
+    std::vector<std::uint32_t> moved;
+    for (std::uint32_t t = 0; t < sized.triangle_count(); ++t) {
+      const std::uint32_t* v = &sized.triangles[3 * t];
+      if (slid(v[0]) || slid(v[1]) || slid(v[2])) moved.push_back(t);
+    }
+    std::vector<TriangleIntersection> defects = find_intersections_of(sized, moved, kMaxCrossings);
+    const std::vector<TriangleIntersection> flat = find_degenerate_shells(sized);
+    defects.insert(defects.end(), flat.begin(), flat.end());
     if (defects.empty()) break;
     if (pass == kUndoPasses) {
       sized.points = before;
