@@ -67,6 +67,11 @@ struct FeatureEdge {
   int signature = 0;
 };
 
+/// (a, b, triangle) for every triangle edge (a < b) both of whose ends lie on triangles of
+/// several side pairs (the only edges that can be feature edges), sorted.
+std::vector<std::array<std::uint32_t, 3>> edges_between_mixed_vertices(
+    const SurfaceComplex& complex);
+
 /// Every feature edge, sorted by (a, b).
 std::vector<FeatureEdge> classify_feature_edges(const SurfaceComplex& complex);
 
@@ -101,6 +106,21 @@ struct TriangleIntersection {
 std::vector<TriangleIntersection> find_self_intersections(
     const SurfaceComplex& complex, std::size_t max_pairs = 100,
     const std::vector<std::uint32_t>* among = nullptr);
+
+/// A region's opening at a feature edge: the angle, through the region, from one of its two
+/// triangles there to the other about the edge. No tet of the region at that edge can have a
+/// larger dihedral angle there.
+struct RegionWedge {
+  std::uint32_t a = 0, b = 0;  ///< the edge, a < b
+  std::int32_t region = 0;
+  std::uint32_t first = 0, second = 0;  ///< the two triangles bounding the region at the edge
+  double degrees = 0;                   ///< 0 .. 360
+};
+
+/// The opening of every region (not air or a box side) at every feature edge of `complex` (an
+/// edge whose triangles lie on several side pairs) where exactly two triangles bound it, sorted
+/// by edge and region. Triangles are oriented from `below` into `above`.
+std::vector<RegionWedge> region_wedges(const SurfaceComplex& complex);
 
 /// The intersecting pairs, as find_self_intersections, that hold a triangle of `listed`: where
 /// only those triangles moved, the only new crossings a complex can have.

@@ -141,6 +141,62 @@ std::vector<TriangleIntersection> find_intersections_of(const SurfaceComplex& co
   return sorted_intersections(complex, std::move(pairs), max_pairs);
 }
 
+std::vector<RegionWedge> region_wedges(const SurfaceComplex& complex) {
+  const std::vector<std::array<std::uint32_t, 3>> edges = edges_between_mixed_vertices(complex);
+  const auto point = [&](std::uint32_t v) { return &complex.points[3 * v]; };
+  const auto unit = [](const Vec3& v) {
+    const double l = norm(v);
+    return l > 0 ? Vec3{v[0] / l, v[1] / l, v[2] / l} : v;
+  };
+  std::vector<RegionWedge> out;
+  std::vector<std::pair<std::int32_t, std::uint32_t>> bounding;  // (region, triangle)
+  for (std::size_t i = 0, j = 0; i < edges.size(); i = j) {
+    bool feature = false;
+    for (j = i + 1; j < edges.size() && edges[j][0] == edges[i][0] && edges[j][1] == edges[i][1];
+         ++j) {
+      feature = feature || !(complex.sides[edges[j][2]] == complex.sides[edges[i][2]]);
+    }
+    if (!feature) continue;
+    bounding.clear();
+    for (std::size_t k = i; k < j; ++k) {
+      const SidePair& sides = complex.sides[edges[k][2]];
+      for (const std::int32_t region : {sides.below, sides.above}) {
+        if (!is_outside(region)) bounding.emplace_back(region, edges[k][2]);
+      }
+    }
+    std::sort(bounding.begin(), bounding.end());
+    const double* a = point(edges[i][0]);
+    const Vec3 along = unit(sub(point(edges[i][1]), a));
+    for (std::size_t k = 0; k < bounding.size(); ++k) {
+      const bool alone = (k == 0 || bounding[k - 1].first != bounding[k].first) &&
+                         k + 2 <= bounding.size() && bounding[k + 1].first == bounding[k].first &&
+                         (k + 2 == bounding.size() || bounding[k + 2].first != bounding[k].first);
+      if (!alone) continue;
+      const std::int32_t region = bounding[k].first;
+      // Per triangle: its direction away from the edge, and the way into the region.
+      std::array<Vec3, 2> away, into;
+      for (int s = 0; s < 2; ++s) {
+        const std::uint32_t t = bounding[k + s].second;
+        const std::uint32_t* c = &complex.triangles[3 * t];
+        const std::uint32_t apex = c[0] != edges[i][0] && c[0] != edges[i][1]   ? c[0]
+                                   : c[1] != edges[i][0] && c[1] != edges[i][1] ? c[1]
+                                                                                : c[2];
+        const Vec3 w = sub(point(apex), a);
+        const double d = dot(w, along);
+        away[s] = unit({w[0] - d * along[0], w[1] - d * along[1], w[2] - d * along[2]});
+        const Vec3 n = unit(cross(sub(point(c[1]), point(c[0])), sub(point(c[2]), point(c[0]))));
+        const double sign = complex.sides[t].below == region ? -1 : 1;
+        into[s] = {sign * n[0], sign * n[1], sign * n[2]};
+      }
+      double degrees = std::atan2(dot(away[1], into[0]), dot(away[1], away[0])) * 180 / M_PI;
+      if (degrees < 0) degrees += 360;
+      out.push_back(
+          {edges[i][0], edges[i][1], region, bounding[k].second, bounding[k + 1].second, degrees});
+    }
+  }
+  return out;
+}
+
 namespace {
 
 /// Row starts of a per-vertex table with `per_corner` entries for each triangle corner at the

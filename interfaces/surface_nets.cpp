@@ -442,9 +442,8 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
   return out;
 }
 
-std::vector<FeatureEdge> classify_feature_edges(const SurfaceComplex& complex) {
-  // Both ends of a feature edge touch triangles of several SidePairs: only edges between such
-  // "mixed" vertices (a few percent) need sorting.
+std::vector<std::array<std::uint32_t, 3>> edges_between_mixed_vertices(
+    const SurfaceComplex& complex) {
   const std::size_t nv = complex.vertex_count();
   enum : std::uint8_t { kUnseen, kOnePair, kMixed };
   std::vector<std::uint8_t> state(nv, kUnseen);
@@ -460,20 +459,29 @@ std::vector<FeatureEdge> classify_feature_edges(const SurfaceComplex& complex) {
       }
     }
   }
-  // (edge, side pair) for every such triangle edge; an edge is a feature when its records
-  // disagree.
+  std::vector<std::array<std::uint32_t, 3>> out;
+  for (std::uint32_t t = 0; t < complex.triangle_count(); ++t) {
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t a = complex.triangles[3 * t + k];
+      const std::uint32_t b = complex.triangles[3 * t + (k + 1) % 3];
+      if (state[a] == kMixed && state[b] == kMixed)
+        out.push_back({std::min(a, b), std::max(a, b), t});
+    }
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+std::vector<FeatureEdge> classify_feature_edges(const SurfaceComplex& complex) {
+  // (edge, side pair) for every triangle edge that can be a feature (between two vertices on
+  // several side pairs, a few percent); an edge is a feature when its records disagree.
   struct EdgeRecord {
     std::uint32_t a, b;
     SidePair sides;
   };
   std::vector<EdgeRecord> records;
-  for (std::size_t t = 0; t < complex.triangle_count(); ++t) {
-    for (int k = 0; k < 3; ++k) {
-      std::uint32_t a = complex.triangles[3 * t + k], b = complex.triangles[3 * t + (k + 1) % 3];
-      if (state[a] != kMixed || state[b] != kMixed) continue;
-      if (a > b) std::swap(a, b);
-      records.push_back({a, b, complex.sides[t]});
-    }
+  for (const auto& [a, b, t] : edges_between_mixed_vertices(complex)) {
+    records.push_back({a, b, complex.sides[t]});
   }
   std::sort(records.begin(), records.end(), [](const EdgeRecord& x, const EdgeRecord& y) {
     return std::tie(x.a, x.b, x.sides.below, x.sides.above) <

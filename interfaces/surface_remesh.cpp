@@ -15,6 +15,7 @@
 #include <map>
 #include <numeric>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -76,6 +77,8 @@ void check_result(const PatchResult& r, const SurfaceComplex& fine, const CurveN
 constexpr int kMaxRounds = 60;        ///< patch rounds in all (curve rounds and repairs)
 constexpr int kMaxRepairRounds = 10;  ///< a zone grows twofold where crossings come back
 constexpr std::size_t kMaxCrossings = 1 << 16;
+/// Repair rounds for closed openings (RemeshOptions::min_wedge_deg); crossings have the others.
+constexpr int kMaxWedgeRounds = 3;
 
 using PatchList = std::vector<std::pair<SidePair, std::vector<std::uint32_t>>>;
 
@@ -233,6 +236,88 @@ std::vector<TriangleIntersection> find_degenerate_shells(const SurfaceComplex& c
   return out;
 }
 
+/// The smallest fine opening of a region along the curve between two kept vertices (a < b, by
+/// their sized ids).
+struct SpanOpening {
+  std::uint32_t a = 0, b = 0;
+  std::int32_t region = 0;
+  double degrees = 360;
+  bool operator<(const SpanOpening& o) const {
+    return std::tie(a, b, region) < std::tie(o.a, o.b, o.region);
+  }
+};
+
+/// The fine openings (region_wedges of the fine complex) gathered over each curve span between
+/// kept vertices, sorted; the span's ends are named by their ids in the sized complex
+/// (assemble_sized numbers the kept curve vertices first, in fine order).
+std::vector<SpanOpening> fine_span_openings(const std::vector<RegionWedge>& fine_wedges,
+                                            const CurveNetwork& network,
+                                            const std::vector<std::uint8_t>& keep) {
+  std::vector<std::uint32_t> sized_id(keep.size(), kNoFineVertex);
+  std::uint32_t next = 0;
+  for (std::uint32_t v = 0; v < keep.size(); ++v) {
+    if (keep[v] && network.on_curve[v]) sized_id[v] = next++;
+  }
+  std::vector<SpanOpening> spans, span;
+  for (const auto& curve : network.curves) {
+    std::uint32_t start = kNoFineVertex;
+    for (std::size_t i = 0; i < curve.size(); ++i) {
+      const std::uint32_t v = curve[i];
+      if (i > 0 && start != kNoFineVertex) {
+        const std::uint32_t lo = std::min(curve[i - 1], v), hi = std::max(curve[i - 1], v);
+        auto it = std::lower_bound(
+            fine_wedges.begin(), fine_wedges.end(), std::make_pair(lo, hi),
+            [](const RegionWedge& w, const std::pair<std::uint32_t, std::uint32_t>& e) {
+              return std::make_pair(w.a, w.b) < e;
+            });
+        for (; it != fine_wedges.end() && it->a == lo && it->b == hi; ++it) {
+          auto found = std::find_if(span.begin(), span.end(),
+                                    [&](const SpanOpening& o) { return o.region == it->region; });
+          if (found == span.end()) found = span.insert(span.end(), {0, 0, it->region, 360});
+          found->degrees = std::min(found->degrees, it->degrees);
+        }
+      }
+      if (sized_id[v] == kNoFineVertex) continue;
+      if (start != kNoFineVertex) {
+        for (SpanOpening& o : span) {
+          o.a = std::min(sized_id[start], sized_id[v]);
+          o.b = std::max(sized_id[start], sized_id[v]);
+          spans.push_back(o);
+        }
+      }
+      span.clear();
+      start = v;
+    }
+  }
+  std::sort(spans.begin(), spans.end());
+  return spans;
+}
+
+/// The sized curve chords where a region's opening (`sized_wedges`, region_wedges of `sized`)
+/// is below `floor_deg` and more than a degree below the smallest fine one along the chord's
+/// span (the remeshing closed it), each as the pair of triangles bounding the region there.
+std::vector<TriangleIntersection> find_closed_wedges(const SurfaceComplex& sized,
+                                                     const std::vector<RegionWedge>& sized_wedges,
+                                                     const std::vector<SpanOpening>& spans,
+                                                     double floor_deg) {
+  std::vector<TriangleIntersection> out;
+  if (!(floor_deg > 0)) return out;
+  for (const RegionWedge& w : sized_wedges) {
+    if (!(w.degrees < floor_deg)) continue;
+    const SpanOpening key{w.a, w.b, w.region, 0};
+    const auto it = std::lower_bound(spans.begin(), spans.end(), key);
+    if (it == spans.end() || it->a != w.a || it->b != w.b || it->region != w.region) continue;
+    if (!(w.degrees < it->degrees - 1)) continue;
+    TriangleIntersection x{w.first, w.second, {0, 0, 0}};
+    for (int k = 0; k < 3; ++k) {
+      for (int j = 0; j < 3; ++j)
+        x.at[j] += sized.points[3 * sized.triangles[3 * w.first + k] + j] / 3;
+    }
+    out.push_back(x);
+  }
+  return out;
+}
+
 /// What the sized complex may not hand on: crossing triangles, doubled edges, flat shells.
 std::vector<TriangleIntersection> find_defects(const SurfaceComplex& sized) {
   std::vector<TriangleIntersection> found = find_self_intersections(sized, kMaxCrossings);
@@ -245,14 +330,23 @@ std::vector<TriangleIntersection> find_defects(const SurfaceComplex& sized) {
 /// slide_curve_vertices on a complex without defects, then the slides of the curve vertices of
 /// triangles in any defect undone until none is left (all of them, if that takes long). Returns
 /// the number of curve vertices that stay slid. Slides move vertices and change no connectivity,
-/// so the only new defects can be crossings of the triangles around slid vertices and flat
-/// shells.
+/// so the only new defects can be crossings of the triangles around slid vertices, flat shells
+/// and openings they close (find_closed_wedges over `spans`; those closed before do not count).
 std::size_t slide_curves_without_defects(SurfaceComplex& sized, const SurfaceComplex& fine,
                                          const CurveNetwork& network,
                                          const std::vector<std::uint8_t>& keep,
+                                         const std::vector<SpanOpening>& spans,
                                          const RemeshOptions& options) {
   if (options.curve_slide_sweeps <= 0) return 0;
   const std::vector<double> before = sized.points;
+  const auto closed_wedges = [&] {
+    auto found = find_closed_wedges(sized, region_wedges(sized), spans, options.min_wedge_deg);
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;
+    for (const auto& w : found) pairs.emplace_back(w.first, w.second);
+    std::sort(pairs.begin(), pairs.end());
+    return std::make_pair(found, pairs);
+  };
+  const auto closed_before = closed_wedges().second;
   auto slid = [&](std::uint32_t v) {
     return !std::equal(before.begin() + 3 * v, before.begin() + 3 * v + 3,
                        sized.points.begin() + 3 * v);
@@ -271,6 +365,12 @@ std::size_t slide_curves_without_defects(SurfaceComplex& sized, const SurfaceCom
     std::vector<TriangleIntersection> defects = find_intersections_of(sized, moved, kMaxCrossings);
     const std::vector<TriangleIntersection> flat = find_degenerate_shells(sized);
     defects.insert(defects.end(), flat.begin(), flat.end());
+    for (const TriangleIntersection& w : closed_wedges().first) {
+      if (!std::binary_search(closed_before.begin(), closed_before.end(),
+                              std::make_pair(w.first, w.second))) {
+        defects.push_back(w);
+      }
+    }
     if (defects.empty()) break;
     if (pass == kUndoPasses) {
       sized.points = before;
@@ -388,6 +488,10 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
   PatchSnapshots snapshots;  // for the patches this process remeshes again in a later round
   double patch_seconds = 0, critical_seconds = 0;
   int round = 0, repair_round = 0;
+  // Openings of regions at the fine curves, and how often closed sized ones were repaired.
+  const std::vector<RegionWedge> fine_wedges = region_wedges(fine);
+  int wedge_rounds = 0;
+  std::size_t closed_wedges_repaired = 0;
   std::vector<RepairZone> repair_zones;
   SurfaceComplex out;
   std::vector<TriangleIntersection> crossings;
@@ -442,12 +546,21 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     std::fill(dirty.begin(), dirty.end(), 0);
     bool repairing = false;
     if (newly_kept.empty()) {
-      // The curves are settled: the patches fit together; check that they do not cross.
+      // The curves are settled: the patches fit together; check that they do not cross, then
+      // that they closed no opening.
       out = assemble_sized(fine, network, keep, patches, results);
       crossings = find_defects(out);
-      if (crossings.empty() || repair_round == kMaxRepairRounds) break;
+      std::vector<TriangleIntersection> to_repair = crossings;
+      if (crossings.empty() && wedge_rounds < kMaxWedgeRounds) {
+        to_repair = find_closed_wedges(out, region_wedges(out),
+                                       fine_span_openings(fine_wedges, network, keep),
+                                       options.min_wedge_deg);
+        closed_wedges_repaired += to_repair.size();
+        wedge_rounds += !to_repair.empty();
+      }
+      if (to_repair.empty() || repair_round == kMaxRepairRounds) break;
       const std::size_t first_zone = repair_zones.size();
-      add_repair_zones(out, crossings, repair_zones);
+      add_repair_zones(out, to_repair, repair_zones);
       if (!freeze_around(repair_zones, first_zone, fine, network, vertex_patch, frozen, newly_kept,
                          dirty)) {
         break;  // the fine complex itself crosses here: nothing finer to fall back to
@@ -470,8 +583,10 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
       throw MeshingError("surface remeshing: curve coarsening and repair did not converge");
     }
   }
+  const std::vector<SpanOpening> spans = fine_span_openings(fine_wedges, network, keep);
   const std::size_t slid =
-      crossings.empty() ? slide_curves_without_defects(out, fine, network, keep, options) : 0;
+      crossings.empty() ? slide_curves_without_defects(out, fine, network, keep, spans, options)
+                        : 0;
   std::size_t kept_count = 0;
   for (std::uint32_t v = 0; v < fine.vertex_count(); ++v)
     kept_count += keep[v] && network.on_curve[v];
@@ -487,6 +602,14 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     stats->curve_vertices_kept = kept_count;
     stats->curve_rounds = round + 1;
     stats->curve_vertices_slid = slid;
+    stats->closed_wedges_repaired = closed_wedges_repaired;
+    const std::vector<RegionWedge> sized_wedges = region_wedges(out);
+    stats->closed_wedges_left =
+        find_closed_wedges(out, sized_wedges, spans, options.min_wedge_deg).size();
+    for (const RegionWedge& w : fine_wedges)
+      stats->min_fine_opening_deg = std::min(stats->min_fine_opening_deg, w.degrees);
+    for (const RegionWedge& w : sized_wedges)
+      stats->min_sized_opening_deg = std::min(stats->min_sized_opening_deg, w.degrees);
     stats->patch_seconds = patch_seconds;
     stats->patch_critical_seconds = critical_seconds;
     double min_angle = 180, sum = 0;

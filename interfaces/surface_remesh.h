@@ -45,6 +45,11 @@ struct RemeshOptions {
   /// together, to raise the smallest angle beside them (detail::slide_curve_vertices); a slide
   /// that makes triangles cross is undone. 0 disables.
   int curve_slide_sweeps = 3;
+  /// Where a region closes at a curve (a pinch-out, a wedge between faults) its sized opening
+  /// there may not fall below this (degrees) while the fine one is more than a degree wider:
+  /// such a place is repaired like a crossing, given back its fine triangles. No tet in an
+  /// opening can have a larger dihedral angle there. 0 disables.
+  double min_wedge_deg = 8;
   int threads = 2;               ///< patches remeshed concurrently (result independent of it)
 };
 
@@ -54,6 +59,12 @@ struct RemeshStats {
   std::size_t curve_vertices_kept = 0;
   int curve_rounds = 0;  ///< passes needed until every patch could coarsen its curves
   std::size_t curve_vertices_slid = 0;  ///< see RemeshOptions::curve_slide_sweeps
+  /// Sized openings of a region at a curve that the remeshing had closed (RemeshOptions::
+  /// min_wedge_deg), over all repair rounds, and those left at the end.
+  std::size_t closed_wedges_repaired = 0, closed_wedges_left = 0;
+  /// The smallest opening of a region at a curve (region_wedges), fine and sized (360 where
+  /// there is no curve): no tet there can have a larger dihedral angle than the sized one.
+  double min_fine_opening_deg = 360, min_sized_opening_deg = 360;
   /// Wall time of the patch remeshing, summed over all patches and rounds, and its critical
   /// path: the sum over the rounds of the slowest patch, below which no number of ranks gets.
   double patch_seconds = 0, patch_critical_seconds = 0;

@@ -771,6 +771,39 @@ void add_sheet(SurfaceComplex& complex, int n, double z, SidePair sides, bool fa
   }
 }
 
+TEST(RegionWedges, AreTheOpeningsOfTheRegionsAroundAnEdgeWhereThreeMeet) {
+  // Three half-planes about the x axis at 0, alpha and 180 + alpha / 2 degrees (in the y-z
+  // plane): region 0 between the first two, 2 between the last two, 1 between the last and
+  // the first. A half-plane's triangle normal points toward increasing angle; the triangle is
+  // reversed where that is not from its lower region into its higher one.
+  const double alpha = 3;
+  SurfaceComplex c;
+  c.points = {0, 0, 0, 1, 0, 0};
+  auto half_plane = [&](double degrees, SidePair sides, bool reversed) {
+    const double r = degrees * kPi / 180;
+    const auto apex = static_cast<std::uint32_t>(c.vertex_count());
+    c.points.insert(c.points.end(), {0.5, std::cos(r), std::sin(r)});
+    c.triangles.insert(c.triangles.end(), {0, reversed ? apex : 1u, reversed ? 1u : apex});
+    c.sides.push_back(sides);
+  };
+  half_plane(0, {0, 1}, true);
+  half_plane(alpha, {0, 2}, false);
+  half_plane(180 + alpha / 2, {1, 2}, true);
+  const std::vector<RegionWedge> wedges = region_wedges(c);
+  ASSERT_EQ(wedges.size(), 3u);
+  const double expected[3] = {alpha, 180 - alpha / 2, 180 - alpha / 2};
+  for (const RegionWedge& w : wedges) {
+    EXPECT_EQ(w.a, 0u);
+    EXPECT_EQ(w.b, 1u);
+    ASSERT_GE(w.region, 0);
+    ASSERT_LT(w.region, 3);
+    EXPECT_NEAR(w.degrees, expected[w.region], 1e-9) << "region " << w.region;
+  }
+  // The same triangles on one side pair: no feature edge, no opening.
+  for (SidePair& sides : c.sides) sides = {0, 1};
+  EXPECT_TRUE(region_wedges(c).empty());
+}
+
 TEST(SurfaceClearance, IsTheRoomToAnotherSurfaceUpToTheReach) {
   SurfaceComplex one;
   add_sheet(one, 12, 0.0, {0, 1});

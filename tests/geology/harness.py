@@ -38,6 +38,23 @@ def md5(path):
     return h.hexdigest()
 
 
+def opening_problems(prefix, rec):
+    """Openings of a region at a curve that the remeshing closed are repaired (RemeshOptions::
+    min_wedge_deg): unless the report says some were left, no sized opening is below both the
+    floor and a degree under the smallest fine one."""
+    try:
+        s = json.load(open(prefix + ".report.json"))["surfaces"]
+        rec["closed_wedges_repaired"] = s["closed_wedges_repaired"]
+        rec["min_sized_opening_deg"] = s["min_sized_opening_deg"]
+        bound = min(s["min_wedge_deg"], s["min_fine_opening_deg"] - 1)
+        if s["closed_wedges_left"] == 0 and s["min_sized_opening_deg"] < bound - 1e-9:
+            return [f"a sized opening of {s['min_sized_opening_deg']:.2f} deg (fine "
+                    f"{s['min_fine_opening_deg']:.2f}, floor {s['min_wedge_deg']})"]
+    except (OSError, KeyError, ValueError) as error:
+        return [f"no openings in the report: {error!r}"]
+    return []
+
+
 def run_model(binary, seed, cells, workdir, size="small", ranks=1, mpiexec="mpiexec",
               extra=(), timeout=300, keep=False, name=None, min_dihedral=MIN_DIHEDRAL_DEG,
               regions_must_follow=True):
@@ -105,6 +122,7 @@ def run_given_model(binary, model, name, cells, workdir, ranks=1, mpiexec="mpiex
             step_problems.append(f"time step not measured: {step}")
     except (OSError, KeyError, ValueError) as error:
         step_problems.append(f"no time step in the report: {error!r}")
+    step_problems += opening_problems(prefix, rec)
     causes = list(result["problems"]) + step_problems
     rec["region_cause"] = "; ".join(result["region_problems"])
     if regions_must_follow:
