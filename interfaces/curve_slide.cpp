@@ -92,12 +92,9 @@ double squared_distance_to_segment(const Vec3& p, const Vec3& a, const Vec3& b) 
 std::size_t slide_curve_vertices(SurfaceComplex& sized, const SurfaceComplex& fine,
                                  const CurveNetwork& network, const std::vector<std::uint8_t>& keep,
                                  int sweeps, double max_deviation) {
-  // Sized ids of the kept curve vertices: by fine index, first (see assemble_sized).
-  std::vector<std::uint32_t> sized_id(fine.vertex_count(), kNoFineVertex);
-  std::uint32_t kept = 0;
-  for (std::uint32_t v = 0; v < fine.vertex_count(); ++v) {
-    if (keep[v] && network.on_curve[v]) sized_id[v] = kept++;
-  }
+  const std::vector<std::uint32_t> sized_id = sized_ids_of_kept_curve_vertices(network, keep);
+  const auto kept = static_cast<std::uint32_t>(std::count_if(
+      sized_id.begin(), sized_id.end(), [](std::uint32_t id) { return id != kNoFineVertex; }));
   // The sized triangles around each kept curve vertex (compressed rows).
   std::vector<std::uint32_t> first(kept + 1, 0), around;
   for (std::uint32_t corner : sized.triangles) {

@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "core/errors.h"
+#include "core/vec3.h"
 #include "interfaces/surface_remesh.h"
 #include "interfaces/surface_remesh_geometry.h"
 #include "interfaces/surface_remesh_internal.h"
@@ -34,14 +35,9 @@ namespace seistet::interfaces {
 namespace detail {
 
 double min_angle_cos(const Point& a, const Point& b, const Point& c) {
-  const double ab = CGAL::squared_distance(a, b), bc = CGAL::squared_distance(b, c),
-               ca = CGAL::squared_distance(c, a);
-  double opposite = ab, s1 = bc, s2 = ca;
-  if (bc < opposite) opposite = bc, s1 = ab, s2 = ca;
-  if (ca < opposite) opposite = ca, s1 = ab, s2 = bc;
-  const double denom = 2 * std::sqrt(s1 * s2);
-  if (!(denom > 0)) return 1;
-  return std::clamp((s1 + s2 - opposite) / denom, -1.0, 1.0);
+  const double pa[3] = {a.x(), a.y(), a.z()}, pb[3] = {b.x(), b.y(), b.z()},
+               pc[3] = {c.x(), c.y(), c.z()};
+  return smallest_angle_cos(pa, pb, pc);
 }
 
 }  // namespace detail

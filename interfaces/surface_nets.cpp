@@ -81,17 +81,6 @@ void append_split(const Quad& quad, bool along_02, std::vector<std::uint32_t>& c
   }
 }
 
-/// The cosine of the smallest angle of triangle (a, b, c) of `points` (1 when degenerate).
-double min_angle_cos(const std::vector<double>& points, std::uint32_t a, std::uint32_t b,
-                     std::uint32_t c) {
-  const Vec3 ab = sub(&points[3 * b], &points[3 * a]), bc = sub(&points[3 * c], &points[3 * b]),
-             ca = sub(&points[3 * a], &points[3 * c]);
-  std::array<double, 3> side{dot(bc, bc), dot(ca, ca), dot(ab, ab)};
-  std::sort(side.begin(), side.end());  // the smallest angle is opposite the shortest side
-  const double denom = 2 * std::sqrt(side[1] * side[2]);
-  return denom > 0 ? (side[1] + side[2] - side[0]) / denom : 1.0;
-}
-
 /// Splits every quad again, now that its vertices are smoothed, along the diagonal whose two
 /// triangles have the larger smallest angle, unless only the other split leaves them unfolded.
 /// Where smoothing straightens a curve, three of a quad's vertices end nearly in line, and the
@@ -110,10 +99,11 @@ void split_quads_by_angle(const std::vector<Quad>& quads, SurfaceComplex& out) {
   for (const Quad& q : quads) {
     const bool folded_02 = folded(q[0], q[1], q[2], q[3]);
     const bool folded_13 = folded(q[1], q[2], q[3], q[0]);
-    const double cos_02 =
-        std::max(min_angle_cos(p, q[0], q[1], q[2]), min_angle_cos(p, q[0], q[2], q[3]));
-    const double cos_13 =
-        std::max(min_angle_cos(p, q[0], q[1], q[3]), min_angle_cos(p, q[1], q[2], q[3]));
+    const auto cos_of = [&](std::uint32_t a, std::uint32_t b, std::uint32_t c) {
+      return smallest_angle_cos(&p[3 * a], &p[3 * b], &p[3 * c]);
+    };
+    const double cos_02 = std::max(cos_of(q[0], q[1], q[2]), cos_of(q[0], q[2], q[3]));
+    const double cos_13 = std::max(cos_of(q[0], q[1], q[3]), cos_of(q[1], q[2], q[3]));
     const bool along_02 = folded_02 != folded_13 ? folded_13 : cos_02 <= cos_13;
     append_split(q, along_02, out.triangles);
   }

@@ -88,10 +88,10 @@ SurfaceComplex assemble_sized(const SurfaceComplex& fine, const CurveNetwork& ne
                               const std::vector<std::uint8_t>& keep, const PatchList& patches,
                               const std::vector<PatchResult>& results) {
   SurfaceComplex out;
-  std::vector<std::uint32_t> sized_id(fine.vertex_count(), kNoFineVertex);
+  const std::vector<std::uint32_t> sized_id =
+      detail::sized_ids_of_kept_curve_vertices(network, keep);
   for (std::uint32_t v = 0; v < fine.vertex_count(); ++v) {
-    if (!keep[v] || !network.on_curve[v]) continue;
-    sized_id[v] = static_cast<std::uint32_t>(out.vertex_count());
+    if (sized_id[v] == kNoFineVertex) continue;
     out.points.insert(out.points.end(), fine.points.begin() + 3 * v,
                       fine.points.begin() + 3 * v + 3);
   }
@@ -253,11 +253,8 @@ struct SpanOpening {
 std::vector<SpanOpening> fine_span_openings(const std::vector<RegionWedge>& fine_wedges,
                                             const CurveNetwork& network,
                                             const std::vector<std::uint8_t>& keep) {
-  std::vector<std::uint32_t> sized_id(keep.size(), kNoFineVertex);
-  std::uint32_t next = 0;
-  for (std::uint32_t v = 0; v < keep.size(); ++v) {
-    if (keep[v] && network.on_curve[v]) sized_id[v] = next++;
-  }
+  const std::vector<std::uint32_t> sized_id =
+      detail::sized_ids_of_kept_curve_vertices(network, keep);
   std::vector<SpanOpening> spans, span;
   for (const auto& curve : network.curves) {
     std::uint32_t start = kNoFineVertex;
@@ -649,6 +646,16 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
 }
 
 namespace detail {
+
+std::vector<std::uint32_t> sized_ids_of_kept_curve_vertices(const CurveNetwork& network,
+                                                            const std::vector<std::uint8_t>& keep) {
+  std::vector<std::uint32_t> sized_id(keep.size(), kNoFineVertex);
+  std::uint32_t next = 0;
+  for (std::uint32_t v = 0; v < keep.size(); ++v) {
+    if (keep[v] && network.on_curve[v]) sized_id[v] = next++;
+  }
+  return sized_id;
+}
 
 void add_repair_zones(const SurfaceComplex& sized,
                       const std::vector<TriangleIntersection>& crossings,

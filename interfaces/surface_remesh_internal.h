@@ -68,6 +68,11 @@ void add_repair_zones(const SurfaceComplex& sized,
                       const std::vector<TriangleIntersection>& crossings,
                       std::vector<RepairZone>& zones);
 
+/// Per fine vertex: its id in the sized complex when it is a kept curve vertex (the sized
+/// complex numbers those first, by fine index), else kNoFineVertex.
+std::vector<std::uint32_t> sized_ids_of_kept_curve_vertices(const CurveNetwork& network,
+                                                            const std::vector<std::uint8_t>& keep);
+
 /// Slides each kept curve vertex of `sized` that is not a curve end (sized ids as
 /// assemble_sized numbers them: kept curve vertices first, by fine index) along its fine curve,
 /// between where its two kept neighbours on the curve are, to the place that most raises the

@@ -2,6 +2,7 @@
 #pragma once
 // Small 3-vector helpers for geometry on plain coordinate arrays (x, y, z).
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 
@@ -18,5 +19,18 @@ inline Vec3 cross(const Vec3& a, const Vec3& b) {
 }
 inline double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 inline double norm(const Vec3& a) { return std::sqrt(dot(a, a)); }
+
+/// The cosine of the smallest angle of triangle (a, b, c), the one opposite its shortest side
+/// (law of cosines on the squared sides); 1 when degenerate.
+inline double smallest_angle_cos(const double* a, const double* b, const double* c) {
+  const Vec3 ab = sub(b, a), bc = sub(c, b), ca = sub(a, c);
+  const double lab = dot(ab, ab), lbc = dot(bc, bc), lca = dot(ca, ca);
+  double opposite = lab, s1 = lbc, s2 = lca;
+  if (lbc < opposite) opposite = lbc, s1 = lab, s2 = lca;
+  if (lca < opposite) opposite = lca, s1 = lab, s2 = lbc;
+  const double denom = 2 * std::sqrt(s1 * s2);
+  if (!(denom > 0)) return 1;
+  return std::clamp((s1 + s2 - opposite) / denom, -1.0, 1.0);
+}
 
 }  // namespace seistet
