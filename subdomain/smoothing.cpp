@@ -26,26 +26,6 @@ void length_scale(Vec3& v, double factor) {
   for (double& c : v) c *= factor;
 }
 
-// The cosine of the tet's smallest dihedral angle (the largest of the six cosines; 1 when flat).
-double smallest_dihedral_cosine(const std::array<const double*, 4>& p) {
-  // Outward normals of the faces opposite each corner; the dihedral angle at the edge between
-  // faces a and b has cosine -n_a . n_b / (|n_a| |n_b|).
-  std::array<Vec3, 4> n;
-  for (int c = 0; c < 4; ++c) {
-    const double* a = p[(c + 1) % 4];
-    const double* b = p[(c + 2) % 4];
-    const double* d = p[(c + 3) % 4];
-    n[c] = cross(sub(b, a), sub(d, a));
-    const double length = std::sqrt(dot(n[c], n[c]));
-    if (!(length > 0)) return 1;
-    length_scale(n[c], (dot(n[c], sub(p[c], a)) > 0 ? -1 : 1) / length);
-  }
-  double largest = -1;
-  for (int a = 0; a < 4; ++a)
-    for (int b = a + 1; b < 4; ++b) largest = std::max(largest, -dot(n[a], n[b]));
-  return largest;
-}
-
 class Smoother {
  public:
   Smoother(const std::vector<double>& boundary_points, std::vector<double>& interior_points,
@@ -205,6 +185,25 @@ class Smoother {
 };
 
 }  // namespace
+
+double smallest_dihedral_cosine(const std::array<const double*, 4>& p) {
+  // Outward normals of the faces opposite each corner; the dihedral angle at the edge between
+  // faces a and b has cosine -n_a . n_b / (|n_a| |n_b|).
+  std::array<Vec3, 4> n;
+  for (int c = 0; c < 4; ++c) {
+    const double* a = p[(c + 1) % 4];
+    const double* b = p[(c + 2) % 4];
+    const double* d = p[(c + 3) % 4];
+    n[c] = cross(sub(b, a), sub(d, a));
+    const double length = std::sqrt(dot(n[c], n[c]));
+    if (!(length > 0)) return 1;
+    length_scale(n[c], (dot(n[c], sub(p[c], a)) > 0 ? -1 : 1) / length);
+  }
+  double largest = -1;
+  for (int a = 0; a < 4; ++a)
+    for (int b = a + 1; b < 4; ++b) largest = std::max(largest, -dot(n[a], n[b]));
+  return largest;
+}
 
 double tet_stiffness(const std::array<const double*, 4>& p, double velocity) {
   const Vec3 e1 = sub(p[1], p[0]), e2 = sub(p[2], p[0]), e3 = sub(p[3], p[0]);

@@ -36,6 +36,10 @@ std::vector<SubdomainInput> assemble_subdomains(const interfaces::SurfaceComplex
 /// the tet allows. +inf when flat.
 double tet_stiffness(const std::array<const double*, 4>& p, double velocity);
 
+/// The cosine of the smallest dihedral angle of the tet p[0..3] (the largest of its six
+/// cosines, so a cap's angle near 180 degrees does not hide its small ones); 1 when flat.
+double smallest_dihedral_cosine(const std::array<const double*, 4>& p);
+
 /// Interior vertex smoothing after TetGen, aimed at the explicit time step: each sweep visits
 /// the `share` of interior vertices whose stars hold the stiffest tets (largest
 /// 4 v^2 sum |grad phi|^2, the trace of the tet's own lumped M^-1 K), stiffest first, and moves
@@ -86,6 +90,29 @@ std::vector<ReliefPoint> relief_points(const std::vector<double>& points,
                                        const std::vector<std::uint32_t>& tets,
                                        const ReliefOptions& options);
 
+/// Flips after TetGen and the relief (improve_by_flips): each tet whose smallest dihedral angle
+/// is below `below_deg`, worst first, is replaced with its neighbours by the best of the 2-3
+/// flips across its faces and the removals of its edges (the ring of tets around an edge
+/// retriangulated, Klincsek's dynamic programme over the ring polygon), when that raises the
+/// smallest angle of the tets it replaces and leaves no vertex it touches with a larger
+/// K_ii / m_i (mass-lumped P1 acoustic operator, `velocity` at the tets' centroids; the
+/// Rayleigh quotient of M^-1 K at the vertex) than the largest among them before or
+/// `free_stiffness_share` of the subdomain's largest at the start: a vertex left with few tets
+/// would set the time step. Faces of the subdomain's boundary are never
+/// flipped, edges on it never removed, no vertex moves: conformity, the surfaces and the box
+/// stay exact. TetGen's own optimisation (-O) flips by the largest dihedral angle and leaves
+/// flat tets whose largest angles sit at interior edges.
+struct FlipOptions {
+  double below_deg = 15;                   ///< 0: none
+  std::size_t max_ring = 8;                ///< longest ring of an edge that is removed
+  std::size_t max_operations_per_tet = 4;  ///< budget, per tet below `below_deg` at the start
+  double min_gain_cosine = 1e-9;           ///< how much the replaced tets' worst must improve
+  /// 0: no flip raises a vertex's K_ii / m_i above the largest of the vertices it touches.
+  /// Measured on 300 random models: 0 gave 204 passing, 0.5 207 with the same median step,
+  /// no guard 209 but the step down by over 1 % in 45 (to 0.54 of before).
+  double free_stiffness_share = 0.5;
+};
+
 struct VolumeOptions {
   /// TetGen -q radius-edge bound and minimum dihedral angle (degrees) for refinement.
   double max_radius_edge = 1.4;
@@ -98,6 +125,7 @@ struct VolumeOptions {
   int optimisation_level = 7;
   double max_dihedral_deg = 140;
   ReliefOptions relief;
+  FlipOptions flips;
   SmoothingOptions smoothing;
 };
 
@@ -138,5 +166,13 @@ std::size_t relieve_slivers(const std::vector<double>& boundary_points,
                             const std::vector<std::uint32_t>& boundary_triangles,
                             SubdomainMesh& mesh, const SizeLookup& velocity,
                             const ReliefOptions& options);
+
+/// Improves `mesh` (whose first vertices are `boundary_points`, bounded by `boundary_triangles`)
+/// by flips as FlipOptions says; its tets come out positively oriented (a negative tet has its
+/// last two corners swapped). Deterministic. Returns the flips made.
+std::size_t improve_by_flips(const std::vector<double>& boundary_points,
+                             const std::vector<std::uint32_t>& boundary_triangles,
+                             SubdomainMesh& mesh, const SizeLookup& velocity,
+                             const FlipOptions& options);
 
 }  // namespace seistet::subdomain

@@ -160,17 +160,17 @@ SubdomainResult run_task(const SubdomainTask& task, const VolumeOptions& options
   const interfaces::ModelWindow& window = task.window;
   const SizeLookup size = [&window](const double* p) { return window.size_at(p); };
   SubdomainMesh mesh = mesh_subdomain(task.input, size, options);
-  if (options.relief.below_deg > 0) {
-    const SizeLookup velocity = [&window](const double* p) { return window.velocity_at(p); };
+  const SizeLookup velocity = [&window](const double* p) { return window.velocity_at(p); };
+  if (options.relief.below_deg > 0)
     relieve_slivers(task.input.points, task.input.triangles, mesh, velocity, options.relief);
-  }
+  improve_by_flips(task.input.points, task.input.triangles, mesh, velocity, options.flips);
   SubdomainResult result = oriented_result(task.input, std::move(mesh));
   if (options.smoothing.sweeps > 0) {
-    // Velocities at the centroids TetGen and the relief left; they are sampled again below.
-    std::vector<double> velocity(result.tet_count());
-    for (std::size_t t = 0; t < velocity.size(); ++t)
-      velocity[t] = window.velocity_at(centroid(task.input, result, t).data());
-    smooth_for_time_step(task.input.points, result.interior_points, result.tets, velocity,
+    // Velocities at the centroids TetGen, the relief and the flips left; sampled again below.
+    std::vector<double> tet_velocity(result.tet_count());
+    for (std::size_t t = 0; t < tet_velocity.size(); ++t)
+      tet_velocity[t] = velocity(centroid(task.input, result, t).data());
+    smooth_for_time_step(task.input.points, result.interior_points, result.tets, tet_velocity,
                          options.smoothing);
   }
   result.id = task.id;

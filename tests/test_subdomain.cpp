@@ -372,6 +372,87 @@ TEST(SliverRelief, TheInsertedPointReplacesTheFlatTetKeepingTheVolume) {
     EXPECT_GT(signed_volume(p, &mesh.tets[t]), 0) << "tet " << t / 4 << " keeps the orientation";
 }
 
+// Smallest dihedral angle (degrees), volume and positivity of a subdomain mesh.
+struct MeshFigures {
+  double smallest = 180, volume = 0;
+  bool positive = true;
+};
+MeshFigures figures(const std::vector<double>& boundary_points, const SubdomainMesh& m) {
+  std::vector<double> p = boundary_points;
+  p.insert(p.end(), m.interior_points.begin(), m.interior_points.end());
+  MeshFigures f;
+  for (std::size_t t = 0; t < m.tets.size(); t += 4) {
+    const double v = signed_volume(p, &m.tets[t]);
+    f.positive = f.positive && v > 0;
+    f.volume += std::abs(v);
+    f.smallest =
+        std::min(f.smallest, quality::tet_shape({&p[3 * m.tets[t]], &p[3 * m.tets[t + 1]],
+                                                 &p[3 * m.tets[t + 2]], &p[3 * m.tets[t + 3]]})
+                                 .min_dihedral);
+  }
+  return f;
+}
+
+const SizeLookup kWater = [](const double*) { return 1500.0; };
+
+TEST(Flips, RemovingTheInteriorEdgeOfTheFlatBaseLeavesTwoGoodTets) {
+  // The pyramid's flat tet abcd has two hull faces; its interior edge ad has a ring of three
+  // tets, whose removal (a 3-2 flip) splits the base along bc instead: two tall tets.
+  const Pyramid pyramid(0.2);
+  SubdomainMesh mesh;
+  mesh.boundary_vertex_count = 5;
+  mesh.tets = pyramid.tets;
+  const MeshFigures before = figures(pyramid.points, mesh);
+  ASSERT_LT(before.smallest, 2.0);
+  EXPECT_EQ(improve_by_flips(pyramid.points, pyramid.hull, mesh, kWater, FlipOptions{}), 1u);
+  EXPECT_EQ(mesh.tets.size(), 4 * 2u);
+  const MeshFigures after = figures(pyramid.points, mesh);
+  EXPECT_TRUE(after.positive);
+  EXPECT_NEAR(after.volume, before.volume, 1e-9 * before.volume);
+  EXPECT_GT(after.smallest, 5.0);
+  EXPECT_EQ(hull_faces(mesh.tets), sorted_triangles(pyramid.hull));
+}
+
+TEST(Flips, NeverFlipABoundaryFace) {
+  // The same pyramid with its base split along ad as hull faces too: edge ad is then on the
+  // boundary and nothing may change.
+  const Pyramid pyramid(0.2);
+  std::vector<std::uint32_t> hull = pyramid.hull;
+  hull.insert(hull.end(), {0, 1, 3, 0, 3, 2});
+  SubdomainMesh mesh;
+  mesh.boundary_vertex_count = 5;
+  mesh.tets = pyramid.tets;
+  EXPECT_EQ(improve_by_flips(pyramid.points, hull, mesh, kWater, FlipOptions{}), 0u);
+  EXPECT_EQ(mesh.tets, pyramid.tets);
+}
+
+TEST(Flips, RaiseTheSmallestAngleOfATetGenMeshKeepingItsBoundaryAndVolume) {
+  // TetGen without its optimisation and with a loose radius-edge bound leaves slivers.
+  const SubdomainInput in = cube_surface(100, 3);
+  VolumeOptions loose;
+  loose.optimisation_level = 0;
+  loose.max_radius_edge = 2;
+  loose.min_dihedral_deg = 0;
+  SubdomainMesh mesh = mesh_subdomain(in, lookup(constant_size(25)), loose);
+  const MeshFigures before = figures(in.points, mesh);
+  ASSERT_LT(before.smallest, 10.0);
+  SubdomainMesh flipped = mesh;
+  FlipOptions options;
+  options.below_deg = 30;
+  EXPECT_GT(improve_by_flips(in.points, in.triangles, flipped, kWater, options), 0u);
+  const MeshFigures after = figures(in.points, flipped);
+  EXPECT_TRUE(after.positive);
+  EXPECT_NEAR(after.volume, 1e6, 1e-9 * 1e6);
+  EXPECT_GT(after.smallest, before.smallest + 1.0);
+  EXPECT_EQ(hull_faces(flipped.tets), sorted_triangles(in.triangles));
+  std::set<std::uint32_t> used(flipped.tets.begin(), flipped.tets.end());
+  EXPECT_EQ(used.size(), in.points.size() / 3 + flipped.interior_points.size() / 3);
+  // Deterministic.
+  SubdomainMesh again = mesh;
+  improve_by_flips(in.points, in.triangles, again, kWater, options);
+  EXPECT_EQ(again.tets, flipped.tets);
+}
+
 // Self-intersecting input (a duplicated face, two overlapping cubes) is not given to
 // mesh_subdomain here: TetGen 1.5.0 crashes in its own cleanup (tetgenmesh::freememory) after
 // detecting it, before mesh_subdomain can turn the error into a MeshingError. The pipeline runs
