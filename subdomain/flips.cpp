@@ -8,7 +8,6 @@
 #include <cstdint>
 #include <map>
 #include <set>
-#include <unordered_map>
 #include <vector>
 
 #include "core/vec3.h"
@@ -26,15 +25,6 @@ std::array<std::uint32_t, 3> sorted_face(std::uint32_t a, std::uint32_t b, std::
   std::sort(f.begin(), f.end());
   return f;
 }
-
-struct FaceHash {
-  std::size_t operator()(const std::array<std::uint32_t, 3>& f) const {
-    std::uint64_t h = f[0];
-    h = h * 0x9E3779B97F4A7C15ull ^ f[1];
-    h = h * 0x9E3779B97F4A7C15ull ^ f[2];
-    return static_cast<std::size_t>(h ^ (h >> 29));
-  }
-};
 
 // The face of a tet opposite corner k, as its three corners.
 std::array<std::uint32_t, 3> face_opposite(const Tet& t, int k) {
@@ -62,17 +52,24 @@ class FlipImprover {
     stiffness_.assign(nv, 0);
     mass_.assign(nv, 0);
     for (std::size_t f = 0; f + 2 < boundary_triangles.size(); f += 3) {
-      constrained_.insert(
+      constrained_.push_back(
           sorted_face(boundary_triangles[f], boundary_triangles[f + 1], boundary_triangles[f + 2]));
     }
+    std::sort(constrained_.begin(), constrained_.end());
     const std::size_t nt = mesh_.tets.size() / 4;
     tets_.resize(nt);
     alive_.assign(nt, true);
     neighbour_.assign(nt, {kNoTet, kNoTet, kNoTet, kNoTet});
     cosine_.resize(nt);
     velocity_of_.resize(nt);
-    std::unordered_map<std::array<std::uint32_t, 3>, std::pair<std::size_t, int>, FaceHash> open;
-    open.reserve(2 * nt);
+    struct FaceOfTet {
+      std::array<std::uint32_t, 3> face;
+      std::uint32_t tet;
+      int corner;
+      bool operator<(const FaceOfTet& o) const { return face < o.face; }
+    };
+    std::vector<FaceOfTet> faces;
+    faces.reserve(4 * nt);
     for (std::size_t t = 0; t < nt; ++t) {
       Tet& tet = tets_[t];
       std::copy(&mesh_.tets[4 * t], &mesh_.tets[4 * t] + 4, tet.begin());
@@ -82,18 +79,22 @@ class FlipImprover {
       cosine_[t] = cosine_of(tet);
       velocity_of_[t] = velocity_at(tet);
       accumulate(tet, velocity_of_[t], 1);
-      for (int k = 0; k < 4; ++k) {
-        const auto face = face_opposite(tet, k);
-        if (constrained_.count(face)) continue;
-        const auto found = open.find(face);
-        if (found == open.end()) {
-          open.emplace(face, std::make_pair(t, k));
-        } else {
-          neighbour_[t][k] = static_cast<std::int64_t>(found->second.first);
-          neighbour_[found->second.first][found->second.second] = static_cast<std::int64_t>(t);
-          open.erase(found);
-        }
+      for (int k = 0; k < 4; ++k)
+        faces.push_back({face_opposite(tet, k), static_cast<std::uint32_t>(t), k});
+    }
+    // Faces met twice join two tets, unless they are boundary triangles (all three corners on
+    // the boundary, and among the input triangles).
+    std::sort(faces.begin(), faces.end());
+    for (std::size_t i = 0; i + 1 < faces.size(); ++i) {
+      if (faces[i].face != faces[i + 1].face) continue;
+      const auto& f = faces[i].face;
+      const bool on_boundary =
+          f[2] < nb_ && std::binary_search(constrained_.begin(), constrained_.end(), f);
+      if (!on_boundary) {
+        neighbour_[faces[i].tet][faces[i].corner] = faces[i + 1].tet;
+        neighbour_[faces[i + 1].tet][faces[i + 1].corner] = faces[i].tet;
       }
+      ++i;
     }
   }
 
@@ -125,7 +126,60 @@ class FlipImprover {
         if (cosine_[made] > target) queue.insert({-cosine_[made], made});
       ++flips;
     }
+    flips += flip_for_step();
     write_back();
+    return flips;
+  }
+
+  // The vertices with the largest K_ii / m_i (over `step_share_visited` of the subdomain's
+  // largest), stiffest first: each gets the flip across the face opposite it in one of its
+  // tets, or the removal of an edge of such a face (both give it tets whose opposite faces are
+  // farther), that lowers the largest K_ii / m_i of the vertices the flip touches most, while
+  // the new tets' smallest angle stays above the replaced tets' or `step_keeps_deg`.
+  std::size_t flip_for_step() {
+    if (options_.step_share_visited <= 0) return 0;
+    double largest = 0;
+    for (std::size_t v = 0; v < mass_.size(); ++v)
+      if (mass_[v] > 0) largest = std::max(largest, stiffness_[v] / mass_[v]);
+    std::vector<std::pair<double, std::uint32_t>> order;
+    for (std::uint32_t v = 0; v < mass_.size(); ++v) {
+      if (mass_[v] > 0 && stiffness_[v] / mass_[v] >= options_.step_share_visited * largest)
+        order.push_back({-stiffness_[v] / mass_[v], v});
+    }
+    std::sort(order.begin(), order.end());
+    build_stars();
+    const double kept = std::cos(options_.step_keeps_deg * 3.14159265358979323846 / 180);
+    std::size_t flips = 0;
+    for (const auto& entry : order) {
+      const std::uint32_t v = entry.second;
+      for (int round = 0; round < 4; ++round) {
+        Retriangulation best;
+        double best_after = stiffness_[v] / mass_[v];
+        for (const std::size_t t : star_of(v)) {
+          if (!alive_[t]) continue;
+          const int k = corner_of(tets_[t], v);
+          std::vector<Retriangulation> candidates;
+          candidates.push_back(two_three(t, k));
+          for (int a = 1; a < 4; ++a)
+            for (int b = a + 1; b < 4; ++b)
+              candidates.push_back(edge_removal(tets_[t][(k + a) % 4], tets_[t][(k + b) % 4], t));
+          for (Retriangulation& candidate : candidates) {
+            if (candidate.removed.empty()) continue;
+            double replaced = -1;
+            for (const std::size_t r : candidate.removed) replaced = std::max(replaced, cosine_[r]);
+            if (candidate.worst_cosine > std::max(replaced, kept)) continue;
+            const auto [before, after] = touched_ratios(candidate);
+            if (after < before * (1 - 1e-6) && after < best_after) {
+              best_after = after;
+              best = std::move(candidate);
+            }
+          }
+        }
+        if (best.removed.empty()) break;
+        apply(best);
+        ++flips;
+      }
+    }
     return flips;
   }
 
@@ -148,6 +202,27 @@ class FlipImprover {
     for (int k = 0; k < 4; ++k)
       if (t[k] == v) return k;
     return -1;
+  }
+
+  void build_stars() {
+    star_first_.assign(mass_.size() + 1, 0);
+    for (std::size_t t = 0; t < tets_.size(); ++t)
+      if (alive_[t])
+        for (const std::uint32_t v : tets_[t]) ++star_first_[v + 1];
+    for (std::size_t v = 0; v < mass_.size(); ++v) star_first_[v + 1] += star_first_[v];
+    star_.resize(star_first_.back());
+    std::vector<std::size_t> fill(star_first_.begin(), star_first_.end() - 1);
+    for (std::size_t t = 0; t < tets_.size(); ++t)
+      if (alive_[t])
+        for (const std::uint32_t v : tets_[t]) star_[fill[v]++] = t;
+  }
+  std::vector<std::size_t> star_of(std::uint32_t v) const {
+    std::vector<std::size_t> star(star_.begin() + static_cast<std::ptrdiff_t>(star_first_[v]),
+                                  star_.begin() + static_cast<std::ptrdiff_t>(star_first_[v + 1]));
+    const auto added = added_star_.find(v);
+    if (added != added_star_.end())
+      star.insert(star.end(), added->second.begin(), added->second.end());
+    return star;
   }
 
   // The velocity at the tet's centroid.
@@ -185,10 +260,16 @@ class FlipImprover {
   // vertex, a lower bound of its largest eigenvalue) over the vertices it touches no larger: a
   // flip that leaves a vertex with few or flat tets would lower the time step.
   bool keeps_step(const Retriangulation& change) const {
+    const auto [before, after] = touched_ratios(change);
+    return after <= std::max(before, allowed_ratio_);
+  }
+
+  // The largest K_ii / m_i over the vertices the change touches, before and after it.
+  std::pair<double, double> touched_ratios(const Retriangulation& change) const {
     std::map<std::uint32_t, std::pair<double, double>> corner;  // K_ii and m_i after the change
     for (const std::size_t r : change.removed)
       for (const std::uint32_t v : tets_[r]) corner[v] = {stiffness_[v], mass_[v]};
-    double before = allowed_ratio_;
+    double before = 0;
     for (const auto& [v, km] : corner) before = std::max(before, km.first / km.second);
     std::array<double, 4> k{};
     for (const std::size_t r : change.removed) {
@@ -200,9 +281,9 @@ class FlipImprover {
       const double m = corner_terms(t, velocity_at(t), k);
       for (int c = 0; c < 4; ++c) corner[t[c]].first += k[c], corner[t[c]].second += m;
     }
-    for (const auto& [v, km] : corner)
-      if (!(km.first <= before * km.second)) return false;
-    return true;
+    double after = 0;
+    for (const auto& [v, km] : corner) after = std::max(after, km.first / km.second);
+    return {before, after};
   }
 
   // Keeps the candidate as the best when it raises the smallest angle of the tets it replaces,
@@ -346,6 +427,8 @@ class FlipImprover {
       cosine_.push_back(cosine_of(tet));
       velocity_of_.push_back(velocity_at(tet));
       accumulate(tet, velocity_of_.back(), 1);
+      if (!star_first_.empty())
+        for (const std::uint32_t v : tet) added_star_[v].push_back(t);
       made.push_back(t);
       for (int k = 0; k < 4; ++k) {
         const auto face = face_opposite(tet, k);
@@ -386,8 +469,13 @@ class FlipImprover {
   const FlipOptions& options_;
   std::size_t nb_;
   double allowed_ratio_ = 0;  // K_ii / m_i any vertex may get (FlipOptions::free_stiffness_share)
-  std::vector<double> stiffness_, mass_;  // per vertex: K_ii and m_i over the alive tets
-  std::set<std::array<std::uint32_t, 3>> constrained_;
+  std::vector<double> stiffness_, mass_;
+  // Tets around each vertex for the step flips, dead ones among them: those alive when they
+  // start (CSR) and those made since.
+  std::vector<std::size_t> star_first_, star_;
+  std::map<std::uint32_t, std::vector<std::size_t>>
+      added_star_;  // per vertex: K_ii and m_i over the alive tets
+  std::vector<std::array<std::uint32_t, 3>> constrained_;  // the boundary triangles, sorted
   std::vector<Tet> tets_;
   std::vector<bool> alive_;
   std::vector<std::array<std::int64_t, 4>> neighbour_;

@@ -111,6 +111,12 @@ struct FlipOptions {
   /// Measured on 300 random models: 0 gave 204 passing, 0.5 207 with the same median step,
   /// no guard 209 but the step down by over 1 % in 45 (to 0.54 of before).
   double free_stiffness_share = 0.5;
+  /// Then the vertices whose K_ii / m_i is at least this share of the subdomain's largest get
+  /// flips that lower it (0: none).
+  double step_share_visited = 0.5;
+  /// Those flips may lower the smallest angle of the tets they replace only while it stays
+  /// above this (as the smoothing), so the mesh's smallest angle cannot fall.
+  double step_keeps_deg = 25;
 };
 
 struct VolumeOptions {

@@ -426,6 +426,38 @@ TEST(Flips, NeverFlipABoundaryFace) {
   EXPECT_EQ(mesh.tets, pyramid.tets);
 }
 
+TEST(Flips, GiveAVertexCloseToItsOppositeFaceTetsWhoseFacesAreFarther) {
+  // Vertex v = 0 stands 2 m above the equilateral triangle abc (edge 10 m), w 10 m below it:
+  // v's only tet is squat, its K_vv / m_v (4 v^2 / 2^2 here) the largest of the bipyramid.
+  // The 2-3 flip gives v three tets whose faces opposite it are farther; the angle phase is
+  // off (below_deg tiny), so the step phase does it.
+  const double r = 10 / std::sqrt(3.0);
+  const std::vector<double> points{0, 0, 2, r, 0, 0, -r / 2, 5, 0, -r / 2, -5, 0, 0, 0, -10};
+  SubdomainMesh mesh;
+  mesh.boundary_vertex_count = 5;
+  mesh.tets = {0, 1, 3, 2, 4, 1, 2, 3};
+  const std::vector<std::uint32_t> hull{0, 1, 2, 0, 2, 3, 0, 3, 1, 4, 2, 1, 4, 3, 2, 4, 1, 3};
+  const MeshFigures before = figures(points, mesh);
+  ASSERT_TRUE(before.positive);
+  const double dt_before = stable_dt(points, mesh.tets);
+  FlipOptions options;
+  options.below_deg = 1e-3;
+  EXPECT_EQ(improve_by_flips(points, hull, mesh, kWater, options), 1u);
+  EXPECT_EQ(mesh.tets.size(), 4 * 3u);
+  const MeshFigures after = figures(points, mesh);
+  EXPECT_TRUE(after.positive);
+  EXPECT_NEAR(after.volume, before.volume, 1e-9 * before.volume);
+  EXPECT_GE(after.smallest, std::min(before.smallest, options.step_keeps_deg));
+  EXPECT_EQ(hull_faces(mesh.tets), sorted_triangles(hull));
+  EXPECT_GT(stable_dt(points, mesh.tets), 1.2 * dt_before);
+  // Off: nothing changes.
+  SubdomainMesh kept;
+  kept.boundary_vertex_count = 5;
+  kept.tets = {0, 1, 3, 2, 4, 1, 2, 3};
+  options.step_share_visited = 0;
+  EXPECT_EQ(improve_by_flips(points, hull, kept, kWater, options), 0u);
+}
+
 TEST(Flips, RaiseTheSmallestAngleOfATetGenMeshKeepingItsBoundaryAndVolume) {
   // TetGen without its optimisation and with a loose radius-edge bound leaves slivers.
   const SubdomainInput in = cube_surface(100, 3);
