@@ -41,14 +41,16 @@ struct Retriangulation {
 class FlipImprover {
  public:
   FlipImprover(const std::vector<double>& boundary_points,
-               const std::vector<std::uint32_t>& boundary_triangles, SubdomainMesh& mesh,
+               const std::vector<std::uint32_t>& boundary_triangles,
+               const std::vector<double>& interior_points, std::vector<std::uint32_t>& tets,
                const SizeLookup& velocity, const FlipOptions& options)
       : boundary_(boundary_points),
-        mesh_(mesh),
+        interior_(interior_points),
+        tets_out_(tets),
         velocity_(velocity),
         options_(options),
         nb_(boundary_points.size() / 3) {
-    const std::size_t nv = nb_ + mesh_.interior_points.size() / 3;
+    const std::size_t nv = nb_ + interior_.size() / 3;
     stiffness_.assign(nv, 0);
     mass_.assign(nv, 0);
     for (std::size_t f = 0; f + 2 < boundary_triangles.size(); f += 3) {
@@ -56,7 +58,7 @@ class FlipImprover {
           sorted_face(boundary_triangles[f], boundary_triangles[f + 1], boundary_triangles[f + 2]));
     }
     std::sort(constrained_.begin(), constrained_.end());
-    const std::size_t nt = mesh_.tets.size() / 4;
+    const std::size_t nt = tets_out_.size() / 4;
     tets_.resize(nt);
     alive_.assign(nt, true);
     neighbour_.assign(nt, {kNoTet, kNoTet, kNoTet, kNoTet});
@@ -72,7 +74,7 @@ class FlipImprover {
     faces.reserve(4 * nt);
     for (std::size_t t = 0; t < nt; ++t) {
       Tet& tet = tets_[t];
-      std::copy(&mesh_.tets[4 * t], &mesh_.tets[4 * t] + 4, tet.begin());
+      std::copy(&tets_out_[4 * t], &tets_out_[4 * t] + 4, tet.begin());
       // The relief and TetGen share one orientation; oriented_result makes it positive the
       // same way (swapping the last two corners), so an untouched mesh is unchanged.
       if (orientation(tet) == CGAL::NEGATIVE) std::swap(tet[2], tet[3]);
@@ -185,7 +187,7 @@ class FlipImprover {
 
  private:
   const double* point(std::uint32_t v) const {
-    return v < nb_ ? &boundary_[3 * v] : &mesh_.interior_points[3 * (v - nb_)];
+    return v < nb_ ? &boundary_[3 * v] : &interior_[3 * (v - nb_)];
   }
   CGAL::Orientation orientation(const Tet& t) const {
     std::array<Kernel::Point_3, 4> q;
@@ -458,13 +460,14 @@ class FlipImprover {
   }
 
   void write_back() {
-    mesh_.tets.clear();
+    tets_out_.clear();
     for (std::size_t t = 0; t < tets_.size(); ++t)
-      if (alive_[t]) mesh_.tets.insert(mesh_.tets.end(), tets_[t].begin(), tets_[t].end());
+      if (alive_[t]) tets_out_.insert(tets_out_.end(), tets_[t].begin(), tets_[t].end());
   }
 
   const std::vector<double>& boundary_;
-  SubdomainMesh& mesh_;
+  const std::vector<double>& interior_;
+  std::vector<std::uint32_t>& tets_out_;
   const SizeLookup& velocity_;
   const FlipOptions& options_;
   std::size_t nb_;
@@ -487,10 +490,12 @@ class FlipImprover {
 
 std::size_t improve_by_flips(const std::vector<double>& boundary_points,
                              const std::vector<std::uint32_t>& boundary_triangles,
-                             SubdomainMesh& mesh, const SizeLookup& velocity,
+                             const std::vector<double>& interior_points,
+                             std::vector<std::uint32_t>& tets, const SizeLookup& velocity,
                              const FlipOptions& options) {
-  if (options.below_deg <= 0 || mesh.tets.empty()) return 0;
-  FlipImprover improver(boundary_points, boundary_triangles, mesh, velocity, options);
+  if (options.below_deg <= 0 || tets.empty()) return 0;
+  FlipImprover improver(boundary_points, boundary_triangles, interior_points, tets, velocity,
+                        options);
   return improver.run();
 }
 

@@ -173,12 +173,14 @@ std::size_t relieve_slivers(const std::vector<double>& boundary_points,
                             SubdomainMesh& mesh, const SizeLookup& velocity,
                             const ReliefOptions& options);
 
-/// Improves `mesh` (whose first vertices are `boundary_points`, bounded by `boundary_triangles`)
-/// by flips as FlipOptions says; its tets come out positively oriented (a negative tet has its
-/// last two corners swapped). Deterministic. Returns the flips made.
+/// Improves the oriented tets `tets` (4 per tet; vertex v < B is boundary vertex v of
+/// `boundary_points`, B + k interior vertex k of `interior_points`), bounded by
+/// `boundary_triangles`, by flips as FlipOptions says; the tets come out positively oriented
+/// (a negative tet has its last two corners swapped). Deterministic. Returns the flips made.
 std::size_t improve_by_flips(const std::vector<double>& boundary_points,
                              const std::vector<std::uint32_t>& boundary_triangles,
-                             SubdomainMesh& mesh, const SizeLookup& velocity,
+                             const std::vector<double>& interior_points,
+                             std::vector<std::uint32_t>& tets, const SizeLookup& velocity,
                              const FlipOptions& options);
 
 }  // namespace seistet::subdomain

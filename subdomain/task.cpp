@@ -163,7 +163,8 @@ SubdomainResult run_task(const SubdomainTask& task, const VolumeOptions& options
   const SizeLookup velocity = [&window](const double* p) { return window.velocity_at(p); };
   if (options.relief.below_deg > 0)
     relieve_slivers(task.input.points, task.input.triangles, mesh, velocity, options.relief);
-  improve_by_flips(task.input.points, task.input.triangles, mesh, velocity, options.flips);
+  improve_by_flips(task.input.points, task.input.triangles, mesh.interior_points, mesh.tets,
+                   velocity, options.flips);
   SubdomainResult result = oriented_result(task.input, std::move(mesh));
   if (options.smoothing.sweeps > 0) {
     // Velocities at the centroids TetGen, the relief and the flips left; sampled again below.

@@ -404,7 +404,9 @@ TEST(Flips, RemovingTheInteriorEdgeOfTheFlatBaseLeavesTwoGoodTets) {
   mesh.tets = pyramid.tets;
   const MeshFigures before = figures(pyramid.points, mesh);
   ASSERT_LT(before.smallest, 2.0);
-  EXPECT_EQ(improve_by_flips(pyramid.points, pyramid.hull, mesh, kWater, FlipOptions{}), 1u);
+  EXPECT_EQ(improve_by_flips(pyramid.points, pyramid.hull, mesh.interior_points, mesh.tets, kWater,
+                             FlipOptions{}),
+            1u);
   EXPECT_EQ(mesh.tets.size(), 4 * 2u);
   const MeshFigures after = figures(pyramid.points, mesh);
   EXPECT_TRUE(after.positive);
@@ -422,7 +424,9 @@ TEST(Flips, NeverFlipABoundaryFace) {
   SubdomainMesh mesh;
   mesh.boundary_vertex_count = 5;
   mesh.tets = pyramid.tets;
-  EXPECT_EQ(improve_by_flips(pyramid.points, hull, mesh, kWater, FlipOptions{}), 0u);
+  EXPECT_EQ(improve_by_flips(pyramid.points, hull, mesh.interior_points, mesh.tets, kWater,
+                             FlipOptions{}),
+            0u);
   EXPECT_EQ(mesh.tets, pyramid.tets);
 }
 
@@ -442,7 +446,7 @@ TEST(Flips, GiveAVertexCloseToItsOppositeFaceTetsWhoseFacesAreFarther) {
   const double dt_before = stable_dt(points, mesh.tets);
   FlipOptions options;
   options.below_deg = 1e-3;
-  EXPECT_EQ(improve_by_flips(points, hull, mesh, kWater, options), 1u);
+  EXPECT_EQ(improve_by_flips(points, hull, mesh.interior_points, mesh.tets, kWater, options), 1u);
   EXPECT_EQ(mesh.tets.size(), 4 * 3u);
   const MeshFigures after = figures(points, mesh);
   EXPECT_TRUE(after.positive);
@@ -455,7 +459,7 @@ TEST(Flips, GiveAVertexCloseToItsOppositeFaceTetsWhoseFacesAreFarther) {
   kept.boundary_vertex_count = 5;
   kept.tets = {0, 1, 3, 2, 4, 1, 2, 3};
   options.step_share_visited = 0;
-  EXPECT_EQ(improve_by_flips(points, hull, kept, kWater, options), 0u);
+  EXPECT_EQ(improve_by_flips(points, hull, kept.interior_points, kept.tets, kWater, options), 0u);
 }
 
 TEST(Flips, RaiseTheSmallestAngleOfATetGenMeshKeepingItsBoundaryAndVolume) {
@@ -471,7 +475,9 @@ TEST(Flips, RaiseTheSmallestAngleOfATetGenMeshKeepingItsBoundaryAndVolume) {
   SubdomainMesh flipped = mesh;
   FlipOptions options;
   options.below_deg = 30;
-  EXPECT_GT(improve_by_flips(in.points, in.triangles, flipped, kWater, options), 0u);
+  EXPECT_GT(improve_by_flips(in.points, in.triangles, flipped.interior_points, flipped.tets, kWater,
+                             options),
+            0u);
   const MeshFigures after = figures(in.points, flipped);
   EXPECT_TRUE(after.positive);
   EXPECT_NEAR(after.volume, 1e6, 1e-9 * 1e6);
@@ -481,7 +487,7 @@ TEST(Flips, RaiseTheSmallestAngleOfATetGenMeshKeepingItsBoundaryAndVolume) {
   EXPECT_EQ(used.size(), in.points.size() / 3 + flipped.interior_points.size() / 3);
   // Deterministic.
   SubdomainMesh again = mesh;
-  improve_by_flips(in.points, in.triangles, again, kWater, options);
+  improve_by_flips(in.points, in.triangles, again.interior_points, again.tets, kWater, options);
   EXPECT_EQ(again.tets, flipped.tets);
 }
 
