@@ -325,7 +325,20 @@ class FlipImprover {
       result.made.push_back(made);
       result.worst_cosine = std::max(result.worst_cosine, cosine_of(made));
     }
-    return result;
+    return fills_the_same_space(result) ? result : Retriangulation{};
+  }
+
+  // Six times the volume of the positively oriented tet.
+  double six_volume(const Tet& t) const {
+    const double* p0 = point(t[0]);
+    return dot(sub(point(t[1]), p0), cross(sub(point(t[2]), p0), sub(point(t[3]), p0)));
+  }
+  // A safeguard beside the orientation tests: the made tets have the removed tets' volume.
+  bool fills_the_same_space(const Retriangulation& change) const {
+    double removed = 0, made = 0;
+    for (const std::size_t r : change.removed) removed += six_volume(tets_[r]);
+    for (const Tet& t : change.made) made += six_volume(t);
+    return std::abs(made - removed) <= 1e-9 * removed;
   }
 
   // The tets around edge (a, b) and the ring of their other corners in order, or nothing when
@@ -403,7 +416,7 @@ class FlipImprover {
       pending.push_back({i, k});
       pending.push_back({k, j});
     }
-    return result;
+    return fills_the_same_space(result) ? result : Retriangulation{};
   }
 
   // Replaces the removed tets by the made ones and links the made ones to each other and to
