@@ -109,7 +109,7 @@ class FlipImprover {
     const double target = std::cos(options_.below_deg * 3.14159265358979323846 / 180);
     // Worst first; ties by tet index, so the order is deterministic.
     std::set<std::pair<double, std::size_t>> queue;
-    for (std::size_t t = 0; t < tets_.size(); ++t)
+    for (std::size_t t = 0; t < tets_.size() && options_.below_deg > 0; ++t)
       if (cosine_[t] > target) queue.insert({-cosine_[t], t});
     std::size_t flips = 0;
     const std::size_t budget = options_.max_operations_per_tet * (queue.size() + 1);
@@ -506,7 +506,7 @@ std::size_t improve_by_flips(const std::vector<double>& boundary_points,
                              const std::vector<double>& interior_points,
                              std::vector<std::uint32_t>& tets, const SizeLookup& velocity,
                              const FlipOptions& options) {
-  if (options.below_deg <= 0 || tets.empty()) return 0;
+  if (tets.empty() || (options.below_deg <= 0 && options.step_share_visited <= 0)) return 0;
   FlipImprover improver(boundary_points, boundary_triangles, interior_points, tets, velocity,
                         options);
   return improver.run();

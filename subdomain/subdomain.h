@@ -98,12 +98,12 @@ std::vector<ReliefPoint> relief_points(const std::vector<double>& points,
 /// K_ii / m_i (mass-lumped P1 acoustic operator, `velocity` at the tets' centroids; the
 /// Rayleigh quotient of M^-1 K at the vertex) than the largest among them before or
 /// `free_stiffness_share` of the subdomain's largest at the start: a vertex left with few tets
-/// would set the time step. Faces of the subdomain's boundary are never
-/// flipped, edges on it never removed, no vertex moves: conformity, the surfaces and the box
-/// stay exact. TetGen's own optimisation (-O) flips by the largest dihedral angle and leaves
-/// flat tets whose largest angles sit at interior edges.
+/// would set the time step. Then a second phase flips for the step (`step_share_visited`).
+/// Faces of the subdomain's boundary are never flipped, edges on it never removed, no vertex
+/// moves: conformity, the surfaces and the box stay exact. TetGen's own optimisation (-O) flips
+/// by the largest dihedral angle and leaves flat tets whose largest angles sit at interior edges.
 struct FlipOptions {
-  double below_deg = 15;                   ///< 0: none
+  double below_deg = 15;                   ///< 0: no angle phase
   std::size_t max_ring = 8;                ///< longest ring of an edge that is removed
   std::size_t max_operations_per_tet = 4;  ///< budget, per tet below `below_deg` at the start
   double min_gain_cosine = 1e-9;           ///< how much the replaced tets' worst must improve
@@ -112,7 +112,7 @@ struct FlipOptions {
   /// no guard 209 but the step down by over 1 % in 45 (to 0.54 of before).
   double free_stiffness_share = 0.5;
   /// Then the vertices whose K_ii / m_i is at least this share of the subdomain's largest get
-  /// flips that lower it (0: none).
+  /// flips that lower it (0: no step phase).
   double step_share_visited = 0.5;
   /// Those flips may lower the smallest angle of the tets they replace only while it stays
   /// above this (as the smoothing), so the mesh's smallest angle cannot fall.
@@ -173,7 +173,7 @@ std::size_t relieve_slivers(const std::vector<double>& boundary_points,
                             SubdomainMesh& mesh, const SizeLookup& velocity,
                             const ReliefOptions& options);
 
-/// Improves the oriented tets `tets` (4 per tet; vertex v < B is boundary vertex v of
+/// Improves the tets `tets` (4 per tet, either orientation; vertex v < B is boundary vertex v of
 /// `boundary_points`, B + k interior vertex k of `interior_points`), bounded by
 /// `boundary_triangles`, by flips as FlipOptions says; the tets come out positively oriented
 /// (a negative tet has its last two corners swapped). Deterministic. Returns the flips made.

@@ -434,7 +434,7 @@ TEST(Flips, GiveAVertexCloseToItsOppositeFaceTetsWhoseFacesAreFarther) {
   // Vertex v = 0 stands 2 m above the equilateral triangle abc (edge 10 m), w 10 m below it:
   // v's only tet is squat, its K_vv / m_v (4 v^2 / 2^2 here) the largest of the bipyramid.
   // The 2-3 flip gives v three tets whose faces opposite it are farther; the angle phase is
-  // off (below_deg tiny), so the step phase does it.
+  // off, so the step phase does it.
   const double r = 10 / std::sqrt(3.0);
   const std::vector<double> points{0, 0, 2, r, 0, 0, -r / 2, 5, 0, -r / 2, -5, 0, 0, 0, -10};
   SubdomainMesh mesh;
@@ -445,7 +445,7 @@ TEST(Flips, GiveAVertexCloseToItsOppositeFaceTetsWhoseFacesAreFarther) {
   ASSERT_TRUE(before.positive);
   const double dt_before = stable_dt(points, mesh.tets);
   FlipOptions options;
-  options.below_deg = 1e-3;
+  options.below_deg = 0;
   EXPECT_EQ(improve_by_flips(points, hull, mesh.interior_points, mesh.tets, kWater, options), 1u);
   EXPECT_EQ(mesh.tets.size(), 4 * 3u);
   const MeshFigures after = figures(points, mesh);
