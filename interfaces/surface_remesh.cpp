@@ -337,13 +337,12 @@ std::size_t slide_curves_without_defects(SurfaceComplex& sized, const SurfaceCom
   if (options.curve_slide_sweeps <= 0) return 0;
   const std::vector<double> before = sized.points;
   const auto closed_wedges = [&] {
-    auto found = find_closed_wedges(sized, region_wedges(sized), spans, options.min_wedge_deg);
-    std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;
-    for (const auto& w : found) pairs.emplace_back(w.first, w.second);
-    std::sort(pairs.begin(), pairs.end());
-    return std::make_pair(found, pairs);
+    return find_closed_wedges(sized, region_wedges(sized), spans, options.min_wedge_deg);
   };
-  const auto closed_before = closed_wedges().second;
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> closed_before;
+  for (const TriangleIntersection& w : closed_wedges())
+    closed_before.emplace_back(w.first, w.second);
+  std::sort(closed_before.begin(), closed_before.end());
   auto slid = [&](std::uint32_t v) {
     return !std::equal(before.begin() + 3 * v, before.begin() + 3 * v + 3,
                        sized.points.begin() + 3 * v);
@@ -362,7 +361,7 @@ std::size_t slide_curves_without_defects(SurfaceComplex& sized, const SurfaceCom
     std::vector<TriangleIntersection> defects = find_intersections_of(sized, moved, kMaxCrossings);
     const std::vector<TriangleIntersection> flat = find_degenerate_shells(sized);
     defects.insert(defects.end(), flat.begin(), flat.end());
-    for (const TriangleIntersection& w : closed_wedges().first) {
+    for (const TriangleIntersection& w : closed_wedges()) {
       if (!std::binary_search(closed_before.begin(), closed_before.end(),
                               std::make_pair(w.first, w.second))) {
         defects.push_back(w);

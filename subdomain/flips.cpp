@@ -247,14 +247,10 @@ class FlipImprover {
   }
   // K_ii = |grad phi_i|^2 V of each corner (into k) and the lumped mass V / (4 v^2) per corner.
   double corner_terms(const Tet& t, double velocity, std::array<double, 4>& k) const {
-    const double* p0 = point(t[0]);
-    const Vec3 e1 = sub(point(t[1]), p0), e2 = sub(point(t[2]), p0), e3 = sub(point(t[3]), p0);
-    const double det = std::abs(dot(e1, cross(e2, e3)));
-    const std::array<Vec3, 3> g{cross(e2, e3), cross(e3, e1), cross(e1, e2)};
-    const Vec3 g0{-(g[0][0] + g[1][0] + g[2][0]), -(g[0][1] + g[1][1] + g[2][1]),
-                  -(g[0][2] + g[1][2] + g[2][2])};
-    k = {dot(g0, g0), dot(g[0], g[0]), dot(g[1], g[1]), dot(g[2], g[2])};
-    for (double& term : k) term /= 6 * det;
+    std::array<Vec3, 4> g;
+    const double det =
+        std::abs(scaled_corner_gradients({point(t[0]), point(t[1]), point(t[2]), point(t[3])}, g));
+    for (int c = 0; c < 4; ++c) k[c] = dot(g[c], g[c]) / (6 * det);
     return det / (24 * velocity * velocity);
   }
 

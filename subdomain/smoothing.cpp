@@ -205,14 +205,20 @@ double smallest_dihedral_cosine(const std::array<const double*, 4>& p) {
   return largest;
 }
 
-double tet_stiffness(const std::array<const double*, 4>& p, double velocity) {
+double scaled_corner_gradients(const std::array<const double*, 4>& p, std::array<Vec3, 4>& g) {
   const Vec3 e1 = sub(p[1], p[0]), e2 = sub(p[2], p[0]), e3 = sub(p[3], p[0]);
-  const double det = dot(e1, cross(e2, e3));
+  g[1] = cross(e2, e3);
+  g[2] = cross(e3, e1);
+  g[3] = cross(e1, e2);
+  for (int k = 0; k < 3; ++k) g[0][k] = -(g[1][k] + g[2][k] + g[3][k]);
+  return dot(e1, g[1]);
+}
+
+double tet_stiffness(const std::array<const double*, 4>& p, double velocity) {
+  std::array<Vec3, 4> g;
+  const double det = scaled_corner_gradients(p, g);
   if (!(std::abs(det) > 0)) return std::numeric_limits<double>::infinity();
-  const std::array<Vec3, 3> g{cross(e2, e3), cross(e3, e1), cross(e1, e2)};
-  const Vec3 g0{-(g[0][0] + g[1][0] + g[2][0]), -(g[0][1] + g[1][1] + g[2][1]),
-                -(g[0][2] + g[1][2] + g[2][2])};
-  const double sum = dot(g0, g0) + dot(g[0], g[0]) + dot(g[1], g[1]) + dot(g[2], g[2]);
+  const double sum = dot(g[0], g[0]) + dot(g[1], g[1]) + dot(g[2], g[2]) + dot(g[3], g[3]);
   return 4 * velocity * velocity * sum / (det * det);
 }
 

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "core/vec3.h"
 #include "interfaces/interface_complex.h"
 #include "interfaces/size_field.h"
 
@@ -35,6 +36,10 @@ std::vector<SubdomainInput> assemble_subdomains(const interfaces::SurfaceComplex
 /// own lumped M_e^-1 K_e, which bounds its largest eigenvalue within a factor 3 and so the step
 /// the tet allows. +inf when flat.
 double tet_stiffness(const std::array<const double*, 4>& p, double velocity);
+
+/// 6 V grad phi_i of the tet p[0..3] for each corner i (into `g`), V its signed volume; returns
+/// 6 V. For the P1 stiffness: K_ij = g_i . g_j / (36 |V|).
+double scaled_corner_gradients(const std::array<const double*, 4>& p, std::array<Vec3, 4>& g);
 
 /// The cosine of the smallest dihedral angle of the tet p[0..3] (the largest of its six
 /// cosines, so a cap's angle near 180 degrees does not hide its small ones); 1 when flat.
