@@ -221,6 +221,32 @@ TEST(Layers, RegionsHaveTheExactLayerVolumesAndNoTetStraddlesAnInterface) {
   EXPECT_EQ(r.misplaced_nodes, 0);
 }
 
+/// One tet of region 0 holding every node of a 3 x 3 x 3 unit grid whose labels are 1 but for
+/// the corner node (0, 0, 0): the 7 other nodes of the 2 x 2 x 2 block at that corner touch it
+/// (along an axis or a diagonal) and do not count, the other 19 do.
+TEST(Straddling, CountsNodesOfAnotherRegionMoreThanOneSpacingFromItsBoundary) {
+  Grid grid;
+  grid.nx = grid.ny = grid.nz = 3;
+  grid.velocity.assign(grid.node_count(), 2000.0f);
+  TetMesh tet;
+  tet.coords = {-0.5, -0.5, -0.5, 10, -0.5, -0.5, -0.5, 10, -0.5, -0.5, -0.5, 10};
+  tet.tets = {0, 1, 2, 3};
+  tet.region = {0};
+  ASSERT_GT(tet.signed_volume(0), 0);
+  const Straddling same = count_straddling(tet, grid, std::vector<std::int32_t>(27, 0));
+  EXPECT_EQ(same.tets, 0);
+  EXPECT_EQ(same.nodes, 0);
+  std::vector<std::int32_t> label(27, 1);
+  label[grid.index(0, 0, 0)] = 0;
+  const Straddling s = count_straddling(tet, grid, label);
+  EXPECT_EQ(s.tets, 1);
+  EXPECT_EQ(s.nodes, 19);
+  for (const auto& e : s.examples) {
+    EXPECT_GT(std::max({e[0], e[1], e[2]}), 1.5);
+    EXPECT_EQ(e[3], 1);
+  }
+}
+
 TEST(Wedge, NoTetStraddlesTheTJunction) {
   const MeshResult& r = result("wedge");
   ASSERT_EQ(r.regions.size(), 3u);

@@ -29,15 +29,7 @@ std::vector<double> expected_tets_per_node(const Grid& grid, const interfaces::S
   return cost;
 }
 
-/// Counts tets holding a grid node of another region strictly inside (barycentric coordinates
-/// all above a small margin), and such nodes, counting only nodes that are more than one grid
-/// spacing from the discontinuity: none of their 6-neighbours belongs to the tet's region. (A
-/// node next to a node of the tet's region is ambiguous: the discontinuity lies somewhere
-/// between the two, and the surface is placed there to sub-node accuracy.)
-struct Straddling {
-  std::int64_t tets = 0, nodes = 0;
-  std::vector<std::array<double, 4>> examples;  ///< (x, y, z, region of the node), local
-};
+}  // namespace
 
 Straddling count_straddling(const TetMesh& mesh, const Grid& grid,
                             const std::vector<std::int32_t>& label) {
@@ -89,12 +81,15 @@ Straddling count_straddling(const TetMesh& mesh, const Grid& grid,
           if (std::min({b[0], b[1], b[2], b[3]}) <= kMargin) continue;
           if (label[grid.index(ix, iy, iz)] == mesh.region[t]) continue;
           bool next_to_region = false;
-          constexpr int kSteps[6][3] = {{1, 0, 0},  {-1, 0, 0}, {0, 1, 0},
-                                        {0, -1, 0}, {0, 0, 1},  {0, 0, -1}};
-          for (const auto& st : kSteps) {
-            const std::int64_t jx = ix + st[0], jy = iy + st[1], jz = iz + st[2];
-            if (jx < 0 || jy < 0 || jz < 0 || jx >= n[0] || jy >= n[1] || jz >= n[2]) continue;
-            next_to_region = next_to_region || label[grid.index(jx, jy, jz)] == mesh.region[t];
+          for (std::int64_t jy = std::max<std::int64_t>(iy - 1, 0);
+               jy <= std::min(iy + 1, n[1] - 1); ++jy) {
+            for (std::int64_t jx = std::max<std::int64_t>(ix - 1, 0);
+                 jx <= std::min(ix + 1, n[0] - 1); ++jx) {
+              for (std::int64_t jz = std::max<std::int64_t>(iz - 1, 0);
+                   jz <= std::min(iz + 1, n[2] - 1); ++jz) {
+                next_to_region = next_to_region || label[grid.index(jx, jy, jz)] == mesh.region[t];
+              }
+            }
           }
           if (!next_to_region) {
             ++out.nodes;
@@ -111,8 +106,6 @@ Straddling count_straddling(const TetMesh& mesh, const Grid& grid,
   }
   return out;
 }
-
-}  // namespace
 
 PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, StageLog& log,
                                  const interfaces::PatchRunner& patch_runner) {

@@ -119,6 +119,21 @@ void summarise(const Grid& grid, const PreparedModel& model,
                const std::vector<quality::QualityReport>& parts, std::uint64_t vertex_count,
                MeshResult& result);
 
+/// Tets holding a grid node of another region strictly inside (barycentric coordinates all
+/// above a small margin), and such nodes, counting only nodes that are more than one grid
+/// spacing from the discontinuity: none of their 26 neighbours (the 3 x 3 x 3 block around
+/// them) belongs to the tet's region. (A node next to a node of the tet's region, along an axis
+/// or a diagonal, is ambiguous: the discontinuity lies somewhere between the two, and the
+/// surface is placed there to sub-node accuracy. The staircase corners a 6-neighbour test
+/// counted lay 0.03-0.32 spacing from the region's faces in the 10 of 300 random meshes it
+/// flagged.) `mesh` in local coordinates, `label` one region per grid node.
+struct Straddling {
+  std::int64_t tets = 0, nodes = 0;
+  std::vector<std::array<double, 4>> examples;  ///< (x, y, z, region of the node), local
+};
+Straddling count_straddling(const TetMesh& mesh, const Grid& grid,
+                            const std::vector<std::int32_t>& label);
+
 /// The invariant checks of --check on the assembled mesh: conformity (throws MeshingError when it
 /// fails) and the interfaces-followed count.
 void check_mesh(const Grid& grid, const PreparedModel& model, MeshResult& result);
