@@ -68,6 +68,8 @@ const double kMinCollapseAngleCos = std::cos(12.0 * M_PI / 180.0);
 const double kMinCapAngleCos = std::cos(6.0 * M_PI / 180.0);
 /// Valence flips may not make a triangle's smallest angle drop below 20 deg.
 const double kMinValenceFlipAngleCos = std::cos(20.0 * M_PI / 180.0);
+/// remove_caps: a triangle with a smaller angle (3 deg) is a cap.
+const double kCapAngleCos = std::cos(3.0 * M_PI / 180.0);
 
 /// Splitting that does not end (a folded or degenerate place of a patch): the patch falls back
 /// to its fine triangles.
@@ -175,6 +177,7 @@ class PatchRemesher {
       relax();
     }
     flip_edges(FlipGoal::kAngles);
+    remove_caps();
     export_result(result);
     return result;
   }
@@ -644,6 +647,88 @@ class PatchRemesher {
     }
   }
 
+  /// Removes caps, triangles with an angle below 3 deg (kCapAngleCos) at a movable apex, that
+  /// the other passes leave: curve coarsening makes them where a straight curve passes a vertex
+  /// split onto its old chord, and relaxation where a vertex sits on a ridge of the fine
+  /// surface between two others; neither apex can relax away (its projection lies on the patch
+  /// boundary, or on the ridge). With the apex on the longest edge, flipping that edge leaves
+  /// the surface as it was, so it needs no deviation check; else the apex moves to the mean of
+  /// its neighbours on the fine patch, or goes into a neighbour (try_collapse's guards).
+  void remove_caps() {
+    for (int pass = 0, changed = 1; changed && pass < 3; ++pass) {
+      changed = 0;
+      for (FaceIndex f : mesh_.faces()) {
+        if (mesh_.is_removed(f)) continue;
+        HalfedgeIndex longest = mesh_.halfedge(f);
+        Point p[3];
+        int k = 0;
+        for (HalfedgeIndex h : CGAL::halfedges_around_face(mesh_.halfedge(f), mesh_)) {
+          p[k++] = mesh_.point(mesh_.target(h));
+          if (length(mesh_.edge(h)) > length(mesh_.edge(longest))) longest = h;
+        }
+        if (!(min_angle_cos(p[0], p[1], p[2]) > kCapAngleCos)) continue;
+        const VertexIndex apex = mesh_.target(mesh_.next(longest));
+        if (fixed_[apex] || frozen_[apex] || mesh_.is_border(apex)) continue;
+        changed += flip_under(longest) || move_to_neighbours_mean(apex, f) || collapse_away(apex);
+      }
+    }
+  }
+
+  /// Flips the longest edge of a cap (`h` in the cap's face) unless it is constrained or the
+  /// new edge exists or is a bad chord.
+  bool flip_under(HalfedgeIndex h) {
+    if (is_constrained(mesh_.edge(h))) return false;
+    const VertexIndex c = mesh_.target(mesh_.next(h));
+    const VertexIndex d = mesh_.target(mesh_.next(mesh_.opposite(h)));
+    if (c == d || CGAL::halfedge(c, d, mesh_).second || is_bad_chord(c, d)) return false;
+    if (!flip_keeps_orientation(h)) return false;
+    CGAL::Euler::flip_edge(h, mesh_);
+    return true;
+  }
+
+  /// Moves the apex `v` of the cap `cap` to the mean of its neighbours on the fine patch. The
+  /// cap's own normal is noise before the move; after it, it must agree with the other faces'.
+  bool move_to_neighbours_mean(VertexIndex v, FaceIndex cap) {
+    Vector sum(0, 0, 0);
+    int count = 0;
+    for (VertexIndex w : mesh_.vertices_around_target(mesh_.halfedge(v))) {
+      sum = sum + (mesh_.point(w) - CGAL::ORIGIN);
+      ++count;
+    }
+    const auto projected = project_inside(CGAL::ORIGIN + sum / count, v);
+    if (!projected || !move_keeps_orientation(v, projected->point, true, cap)) return false;
+    Vector others(0, 0, 0);
+    for (FaceIndex g : mesh_.faces_around_target(mesh_.halfedge(v))) {
+      if (g != Mesh::null_face() && g != cap) others = others + face_normal(g, v, projected->point);
+    }
+    if (!(face_normal(cap, v, projected->point) * others > 0)) return false;
+    mesh_.point(v) = projected->point;
+    anchor_[v] = *projected;
+    return true;
+  }
+
+  /// Collapses `v` into the neighbour that leaves the best smallest angle around it.
+  bool collapse_away(VertexIndex v) {
+    std::vector<std::pair<double, HalfedgeIndex>> options;
+    for (HalfedgeIndex out : CGAL::halfedges_around_source(v, mesh_)) {
+      double worst = -1;  // cosine of the smallest angle around v once it sits at the target
+      const Point& at = mesh_.point(mesh_.target(out));
+      for (HalfedgeIndex hh : CGAL::halfedges_around_target(v, mesh_)) {
+        const FaceIndex g = mesh_.face(hh);
+        if (g == mesh_.face(out) || g == mesh_.face(mesh_.opposite(out))) continue;
+        worst = std::max(worst, min_angle_cos(at, mesh_.point(mesh_.target(mesh_.next(hh))),
+                                              mesh_.point(mesh_.source(hh))));
+      }
+      options.emplace_back(worst, out);
+    }
+    std::sort(options.begin(), options.end());
+    for (const auto& [worst, out] : options) {
+      if (worst > kCapAngleCos) break;
+      if (try_collapse(out, true)) return true;
+    }
+    return false;
+  }
+
   // --- isotropic remeshing with springs ---------------------------------------------------
   bool is_flat(FaceIndex f, double len) const {
     if (f == Mesh::null_face()) return false;
@@ -784,19 +869,27 @@ class PatchRemesher {
       } else if (!(cos_after < cos_before - 1e-9)) {  // a real gain only: flips do not cycle
         continue;
       }
-      // The new triangles (a, c, d) and (c, b, d) must keep the old pair's orientation, unfolded.
-      const Vector n_old =
-          CGAL::cross_product(pa - pb, pc - pb) + CGAL::cross_product(pb - pa, pd - pa);
-      const Vector n1 = CGAL::cross_product(pc - pa, pd - pa);
-      const Vector n2 = CGAL::cross_product(pb - pc, pd - pc);
-      const double l1 = std::sqrt(n1.squared_length()), l2 = std::sqrt(n2.squared_length());
-      const double lo = std::sqrt(n_old.squared_length());
-      if (!(l1 > 0 && l2 > 0 && lo > 0)) continue;
-      if (n1 * n_old < cos_max_turn_ * l1 * lo || n2 * n_old < cos_max_turn_ * l2 * lo) continue;
-      if (n1 * n2 < cos_max_turn_ * l1 * l2) continue;
-      if (deviates(c, d)) continue;
+      if (!flip_keeps_orientation(h) || deviates(c, d)) continue;
       CGAL::Euler::flip_edge(h, mesh_);
     }
+  }
+
+  /// Whether flipping the edge of `h` (triangles (b, a, c) and (a, b, d), a its target) into
+  /// (a, c, d) and (c, b, d) keeps the old pair's orientation, unfolded.
+  bool flip_keeps_orientation(HalfedgeIndex h) const {
+    const HalfedgeIndex o = mesh_.opposite(h);
+    const Point &pa = mesh_.point(mesh_.target(h)), &pb = mesh_.point(mesh_.target(o)),
+                &pc = mesh_.point(mesh_.target(mesh_.next(h))),
+                &pd = mesh_.point(mesh_.target(mesh_.next(o)));
+    const Vector n_old =
+        CGAL::cross_product(pa - pb, pc - pb) + CGAL::cross_product(pb - pa, pd - pa);
+    const Vector n1 = CGAL::cross_product(pc - pa, pd - pa);
+    const Vector n2 = CGAL::cross_product(pb - pc, pd - pc);
+    const double l1 = std::sqrt(n1.squared_length()), l2 = std::sqrt(n2.squared_length());
+    const double lo = std::sqrt(n_old.squared_length());
+    if (!(l1 > 0 && l2 > 0 && lo > 0)) return false;
+    if (n1 * n_old < cos_max_turn_ * l1 * lo || n2 * n_old < cos_max_turn_ * l2 * lo) return false;
+    return n1 * n2 >= cos_max_turn_ * l1 * l2;
   }
 
   Vector vertex_normal(VertexIndex v) const {

@@ -8,7 +8,8 @@ p99 <= 1.5 and minimum dihedral angle >= 5 degrees.
   test_random_geology.py SEISTET WORKDIR [--models 30] [--start-seed 1] [--keep]
 
 Elements span 2-8 grid cells (cycling over the models). Then the sweep models that once failed
-(REGRESSIONS), and a fixed model: salt whose contrast
+(REGRESSIONS), those that once had flat surface triangles (CAP_REGRESSIONS, angle floor 1 deg
+whatever --min-dihedral says), and a fixed model: salt whose contrast
 with the graded sediment around it is below --jump (random_geology.sharp_contrast_model) must
 keep its own region, whatever --regions-report-only says. Prints one line per model and a
 summary; exit 1 when any model fails (listing them). A failing model leaves its RSF, mesh and
@@ -29,6 +30,10 @@ import random_geology  # noqa: E402
 CELLS = (2, 3, 4, 5, 6, 8)
 # Models of the bench/ sweep that once failed, at the size they failed at: (seed, cells).
 REGRESSIONS = ((1119, 4), (1128, 2))
+# Sweep models whose sized surfaces held a cap (a triangle of 0.02-0.03 deg, its apex on a ridge
+# of the fine surface) and so a flat tet on each side: their meshes must reach CAP_FLOOR_DEG.
+CAP_REGRESSIONS = ((1293, 4), (1076, 4))
+CAP_FLOOR_DEG = 1.0
 
 
 def main():
@@ -59,6 +64,12 @@ def main():
     for seed, cells in REGRESSIONS:
         rec = harness.run_model(args.seistet, seed, cells, args.workdir, timeout=args.timeout,
                                 keep=args.keep, min_dihedral=args.min_dihedral,
+                                regions_must_follow=not args.regions_report_only)
+        records.append(rec)
+        print(harness.format_line(rec), flush=True)
+    for seed, cells in CAP_REGRESSIONS:
+        rec = harness.run_model(args.seistet, seed, cells, args.workdir, timeout=args.timeout,
+                                keep=args.keep, min_dihedral=max(args.min_dihedral, CAP_FLOOR_DEG),
                                 regions_must_follow=not args.regions_report_only)
         records.append(rec)
         print(harness.format_line(rec), flush=True)
