@@ -58,7 +58,9 @@ def summarize(records, seconds):
         print(f"worst min dihedral {w['min_dihedral']:.3f} deg (seed {w['seed']}, cells "
               f"{w['cells']:g}); worst size ratio p99 {s['size_ratio_p99']:.3f} (seed {s['seed']}, "
               f"cells {s['cells']:g})")
-    stepped = sorted((r for r in records if r.get("dt_ratio") is not None),
+    # Runs whose record lacks either ratio are left out.
+    stepped = sorted((r for r in records
+                      if r.get("dt_ratio") is not None and r.get("work_ratio") is not None),
                      key=lambda r: r["dt_ratio"])
     if stepped:
         middle = lambda values: values[len(values) // 2]

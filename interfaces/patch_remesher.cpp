@@ -647,12 +647,12 @@ class PatchRemesher {
     }
   }
 
-  /// Removes caps, triangles with an angle below 3 deg (kCapAngleCos) at a movable apex, that
-  /// the other passes leave: curve coarsening makes them where a straight curve passes a vertex
-  /// split onto its old chord, and relaxation where a vertex sits on a ridge of the fine
-  /// surface between two others; neither apex can relax away (its projection lies on the patch
-  /// boundary, or on the ridge). With the apex on the longest edge, flipping that edge leaves
-  /// the surface as it was, so it needs no deviation check; else the apex moves to the mean of
+  /// Removes caps, triangles with an angle below 3 deg (kCapAngleCos), that the other passes
+  /// leave: three kept vertices of one straight curve in one triangle, a vertex split onto a
+  /// straight curve's chord, a vertex relaxed onto a ridge of the fine surface between two
+  /// others (neither of the last two can relax away: its projection lies on the patch boundary,
+  /// or on the ridge). With the apex on the longest edge, flipping that edge leaves the surface
+  /// as it was, so it needs no deviation check; else a movable apex moves toward the mean of
   /// its neighbours on the fine patch, or goes into a neighbour (try_collapse's guards).
   void remove_caps() {
     for (int pass = 0, changed = 1; changed && pass < 3; ++pass) {
@@ -667,9 +667,13 @@ class PatchRemesher {
           if (length(mesh_.edge(h)) > length(mesh_.edge(longest))) longest = h;
         }
         if (!(min_angle_cos(p[0], p[1], p[2]) > kCapAngleCos)) continue;
+        if (flip_under(longest)) {
+          ++changed;
+          continue;
+        }
         const VertexIndex apex = mesh_.target(mesh_.next(longest));
         if (fixed_[apex] || frozen_[apex] || mesh_.is_border(apex)) continue;
-        changed += flip_under(longest) || move_to_neighbours_mean(apex, f) || collapse_away(apex);
+        changed += move_to_neighbours_mean(apex, f) || collapse_away(apex);
       }
     }
   }
@@ -686,8 +690,9 @@ class PatchRemesher {
     return true;
   }
 
-  /// Moves the apex `v` of the cap `cap` to the mean of its neighbours on the fine patch. The
-  /// cap's own normal is noise before the move; after it, it must agree with the other faces'.
+  /// Moves the apex `v` of the cap `cap` toward the mean of its neighbours on the fine patch
+  /// (all the way, half or a quarter), where the smallest angle around it rises most. The cap's
+  /// own normal is noise before the move; after it, it must agree with the other faces'.
   bool move_to_neighbours_mean(VertexIndex v, FaceIndex cap) {
     Vector sum(0, 0, 0);
     int count = 0;
@@ -695,15 +700,31 @@ class PatchRemesher {
       sum = sum + (mesh_.point(w) - CGAL::ORIGIN);
       ++count;
     }
-    const auto projected = project_inside(CGAL::ORIGIN + sum / count, v);
-    if (!projected || !move_keeps_orientation(v, projected->point, true, cap)) return false;
-    Vector others(0, 0, 0);
-    for (FaceIndex g : mesh_.faces_around_target(mesh_.halfedge(v))) {
-      if (g != Mesh::null_face() && g != cap) others = others + face_normal(g, v, projected->point);
+    const Point here = mesh_.point(v), mean = CGAL::ORIGIN + sum / count;
+    const auto star_cos = [&](const Point& at) {  // of the smallest angle of v's faces
+      double worst = -1;
+      for (FaceIndex g : mesh_.faces_around_target(mesh_.halfedge(v))) {
+        if (g != Mesh::null_face()) worst = std::max(worst, face_min_angle_cos(g, v, at));
+      }
+      return worst;
+    };
+    double best = star_cos(here);
+    std::optional<Anchor> chosen;
+    for (const double fraction : {1.0, 0.5, 0.25}) {
+      const auto projected = project_inside(here + fraction * (mean - here), v);
+      if (!projected || !move_keeps_orientation(v, projected->point, false, cap)) continue;
+      Vector others(0, 0, 0);
+      for (FaceIndex g : mesh_.faces_around_target(mesh_.halfedge(v))) {
+        if (g != Mesh::null_face() && g != cap)
+          others = others + face_normal(g, v, projected->point);
+      }
+      if (!(face_normal(cap, v, projected->point) * others > 0)) continue;
+      const double c = star_cos(projected->point);
+      if (c < best) best = c, chosen = projected;
     }
-    if (!(face_normal(cap, v, projected->point) * others > 0)) return false;
-    mesh_.point(v) = projected->point;
-    anchor_[v] = *projected;
+    if (!chosen || !(best < kCapAngleCos)) return false;
+    mesh_.point(v) = chosen->point;
+    anchor_[v] = *chosen;
     return true;
   }
 

@@ -158,10 +158,14 @@ inline SizeLookup lookup(const interfaces::SizeField& size) {
   return [&size](const double* p) { return size.size_at(p[0], p[1], p[2]); };
 }
 
+/// The first tet of `mesh` that is not positively oriented (exact predicate), or -1.
+std::int64_t first_misoriented_tet(const SubdomainInput& input, const SubdomainMesh& mesh);
+
 /// Tetrahedralizes the closed boundary with TetGen (-p -Y: boundary kept exactly, -q quality,
-/// optimisation), refining by the size sampled at each tet's centroid. Callable from several
-/// threads, but TetGen calls are serialised within a process. Throws MeshingError naming the
-/// region when TetGen fails or changes the boundary.
+/// optimisation), refining by the size sampled at each tet's centroid; every tet positively
+/// oriented (a folded TetGen mesh is made again with looser quality bounds). Callable from
+/// several threads, but TetGen calls are serialised within a process. Throws MeshingError
+/// naming the region when TetGen fails, changes the boundary or folds the mesh every time.
 SubdomainMesh mesh_subdomain(const SubdomainInput& input, const SizeLookup& size,
                              const VolumeOptions& options);
 

@@ -1,4 +1,5 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <tetgen.h>
 
 #include <algorithm>
@@ -14,6 +15,8 @@
 
 namespace seistet::subdomain {
 namespace {
+
+using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
 
 /// TetGen's sizing callback takes no user pointer, so the sizing of the call in progress on this
 /// thread is reached through this thread-local pointer (set and cleared by SizingScope).
@@ -93,12 +96,9 @@ ClosestPair closest_pair(const std::vector<double>& points) {
   return best;
 }
 
-}  // namespace
-
-SubdomainMesh mesh_subdomain(const SubdomainInput& input, const SizeLookup& size,
-                             const VolumeOptions& options) {
-  const auto start = std::chrono::steady_clock::now();
-  const std::string name = "subdomain of region " + std::to_string(input.region);
+/// One TetGen run (see mesh_subdomain), its boundary checked but not its tets.
+SubdomainMesh run_tetgen(const SubdomainInput& input, const SizeLookup& size,
+                         const VolumeOptions& options, const std::string& name) {
   const std::size_t nb = input.points.size() / 3;
 
   tetgenio in, out;
@@ -171,8 +171,57 @@ SubdomainMesh mesh_subdomain(const SubdomainInput& input, const SizeLookup& size
   for (std::size_t i = 0; i < mesh.tets.size(); ++i) {
     mesh.tets[i] = static_cast<std::uint32_t>(out.tetrahedronlist[i]);
   }
-  mesh.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return mesh;
+}
+
+}  // namespace
+
+std::int64_t first_misoriented_tet(const SubdomainInput& input, const SubdomainMesh& mesh) {
+  const std::size_t nb = input.points.size() / 3;
+  const auto point = [&](std::uint32_t v) {
+    const double* p = v < nb ? &input.points[3 * v] : &mesh.interior_points[3 * (v - nb)];
+    return Kernel::Point_3(p[0], p[1], p[2]);
+  };
+  for (std::size_t t = 0; t + 3 < mesh.tets.size(); t += 4) {
+    const std::uint32_t* v = &mesh.tets[t];
+    if (CGAL::orientation(point(v[0]), point(v[1]), point(v[2]), point(v[3])) != CGAL::POSITIVE)
+      return static_cast<std::int64_t>(t / 4);
+  }
+  return -1;
+}
+
+SubdomainMesh mesh_subdomain(const SubdomainInput& input, const SizeLookup& size,
+                             const VolumeOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  const std::string name = "subdomain of region " + std::to_string(input.region);
+  // TetGen 1.5.0 returns positive tets, but its refinement can fold a mesh: on 300 random
+  // models at 2 grid spacings per element, seed 1050 had 2 inverted tets in 2.39 M, beside a
+  // point it had inserted 6e15 m away (the circumcentre of a nearly flat tet). Looser quality
+  // bounds insert other points; the bounds of each attempt are fixed, so the mesh is still
+  // deterministic.
+  constexpr int kAttempts = 3;
+  VolumeOptions bounds = options;
+  for (int attempt = 1;; ++attempt) {
+    SubdomainMesh mesh = run_tetgen(input, size, bounds, name);
+    const std::int64_t bad = first_misoriented_tet(input, mesh);
+    if (bad < 0) {
+      mesh.seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      return mesh;
+    }
+    if (attempt == kAttempts) {
+      const std::uint32_t corner = mesh.tets[4 * static_cast<std::size_t>(bad)];
+      const double* p = corner < input.points.size() / 3
+                            ? &input.points[3 * corner]
+                            : &mesh.interior_points[3 * (corner - input.points.size() / 3)];
+      char where[96];
+      std::snprintf(where, sizeof where, " (a tet at %.6g, %.6g, %.6g)", p[0], p[1], p[2]);
+      throw MeshingError("TetGen folded the mesh of the " + name + where + " in " +
+                         std::to_string(kAttempts) + " attempts with looser quality bounds");
+    }
+    bounds.max_radius_edge += 0.1;
+    bounds.min_dihedral_deg = std::max(0.0, bounds.min_dihedral_deg - 2);
+  }
 }
 
 }  // namespace seistet::subdomain

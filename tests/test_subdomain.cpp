@@ -195,6 +195,17 @@ TEST(MeshSubdomain, CubeOfTwelveTrianglesIsFilledExactly) {
   for (std::uint32_t v : mesh.tets) EXPECT_LT(v, 8u + mesh.interior_points.size() / 3);
 }
 
+TEST(MeshSubdomain, ItsTetsArePositiveAndAnInvertedOneIsFound) {
+  const SubdomainInput in = cube_surface(100, 1);
+  SubdomainMesh mesh = mesh_subdomain(in, lookup(constant_size(20)), VolumeOptions{});
+  EXPECT_EQ(first_misoriented_tet(in, mesh), -1);
+  ASSERT_GT(mesh.tets.size(), 4 * 3u);
+  std::swap(mesh.tets[4 * 3 + 2], mesh.tets[4 * 3 + 3]);  // tet 3 turned inside out
+  EXPECT_EQ(first_misoriented_tet(in, mesh), 3);
+  mesh.tets[4 * 3 + 3] = mesh.tets[4 * 3 + 2];  // and made flat
+  EXPECT_EQ(first_misoriented_tet(in, mesh), 3);
+}
+
 TEST(MeshSubdomain, RefinesToTheSizeFieldKeepingTheBoundary) {
   std::size_t previous_tets = 0;
   for (const double fmax : {10.0, 20.0, 40.0, 60.0}) {
