@@ -341,23 +341,29 @@ struct PatchNormals {
   }
 };
 
-/// The triangles of a complex by the cubic cells of side `size` that their bounding boxes meet,
-/// so every triangle within `size` of a point meets one of the 27 cells around the point's.
+/// The triangles of a complex by the cubic cells, of side at least `min_size`, that their
+/// bounding boxes meet, so every triangle within `min_size` of a point meets one of the 27 cells
+/// around the point's. Cells are counted, not sorted (a fine complex has millions of
+/// triangles), and made larger where the box would otherwise hold more than two cells per
+/// triangle, so the table stays the size of the complex.
 struct TriangleBins {
   std::array<double, 3> lo{};
   std::array<std::int64_t, 3> cells{};
   double size = 1;
   std::vector<std::array<double, 6>> bounds;  ///< per triangle: lowest x, y, z, then highest
-  std::vector<std::pair<std::int64_t, std::uint32_t>> binned;  ///< (cell, triangle), sorted
+  std::vector<std::uint32_t> first;           ///< per cell, into `binned`; one more at the end
+  std::vector<std::uint32_t> binned;          ///< the triangles of each cell, ascending
 
-  TriangleBins(const SurfaceComplex& complex, double cell_size)
-      : size(cell_size), bounds(complex.triangle_count()) {
+  TriangleBins(const SurfaceComplex& complex, double min_size) : bounds(complex.triangle_count()) {
     std::array<double, 3> hi{};
     for (int k = 0; k < 3; ++k) lo[k] = hi[k] = complex.points[k];
     for (std::size_t i = 0; i < complex.points.size(); ++i) {
       lo[i % 3] = std::min(lo[i % 3], complex.points[i]);
       hi[i % 3] = std::max(hi[i % 3], complex.points[i]);
     }
+    const double volume =
+        (hi[0] - lo[0] + min_size) * (hi[1] - lo[1] + min_size) * (hi[2] - lo[2] + min_size);
+    size = std::max(min_size, std::cbrt(volume / (2.0 * static_cast<double>(bounds.size()))));
     for (int k = 0; k < 3; ++k) cells[k] = static_cast<std::int64_t>((hi[k] - lo[k]) / size) + 1;
     for (std::uint32_t t = 0; t < bounds.size(); ++t) {
       auto& box = bounds[t];
@@ -369,15 +375,29 @@ struct TriangleBins {
           box[k + 3] = std::max(box[k + 3], x);
         }
       }
+    }
+    // Two passes over the cells each box meets: count, then place.
+    first.assign(static_cast<std::size_t>(cells[0] * cells[1] * cells[2]) + 1, 0);
+    for_each_cell([&](std::int64_t cell, std::uint32_t) { ++first[cell + 1]; });
+    for (std::size_t c = 1; c < first.size(); ++c) first[c] += first[c - 1];
+    binned.resize(first.back());
+    std::vector<std::uint32_t> next(first.begin(), first.end() - 1);
+    for_each_cell([&](std::int64_t cell, std::uint32_t t) { binned[next[cell]++] = t; });
+  }
+
+  /// f(cell, triangle) for every cell that triangle's bounding box meets, triangles ascending.
+  template <typename F>
+  void for_each_cell(F&& f) const {
+    for (std::uint32_t t = 0; t < bounds.size(); ++t) {
+      const auto& box = bounds[t];
       for (std::int64_t z = cell_of(box[2], 2); z <= cell_of(box[5], 2); ++z) {
         for (std::int64_t y = cell_of(box[1], 1); y <= cell_of(box[4], 1); ++y) {
           for (std::int64_t x = cell_of(box[0], 0); x <= cell_of(box[3], 0); ++x) {
-            binned.emplace_back(key({x, y, z}), t);
+            f(key({x, y, z}), t);
           }
         }
       }
     }
-    std::sort(binned.begin(), binned.end());
   }
 
   std::int64_t cell_of(double x, int k) const {
@@ -400,11 +420,7 @@ struct TriangleBins {
         for (std::int64_t x = std::max<std::int64_t>(0, at[0] - 1);
              x <= std::min(cells[0] - 1, at[0] + 1); ++x) {
           const std::int64_t cell = key({x, y, z});
-          for (auto it = std::lower_bound(binned.begin(), binned.end(),
-                                          std::make_pair(cell, std::uint32_t{0}));
-               it != binned.end() && it->first == cell; ++it) {
-            out.push_back(it->second);
-          }
+          out.insert(out.end(), binned.begin() + first[cell], binned.begin() + first[cell + 1]);
         }
       }
     }
