@@ -37,6 +37,14 @@ set_target_properties(TetGen::TetGen PROPERTIES
   INTERFACE_INCLUDE_DIRECTORIES "${TETGEN_INCLUDE_DIR}"
   INTERFACE_COMPILE_DEFINITIONS TETLIBRARY)
 
+# segyio (Debian libsegyio-dev): its CMake config names no location for Release builds.
+find_path(SEGYIO_INCLUDE_DIR segyio/segy.h REQUIRED)
+find_library(SEGYIO_LIBRARY segyio REQUIRED)
+add_library(segyio::segyio UNKNOWN IMPORTED)
+set_target_properties(segyio::segyio PROPERTIES
+  IMPORTED_LOCATION "${SEGYIO_LIBRARY}"
+  INTERFACE_INCLUDE_DIRECTORIES "${SEGYIO_INCLUDE_DIR}")
+
 function(seistet_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
 endfunction()

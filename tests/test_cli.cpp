@@ -13,6 +13,9 @@
 #include <utility>
 #include <vector>
 
+#include "io/segy.h"
+#include "models/builtin_models.h"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -119,6 +122,38 @@ TEST(Cli, WrittenModelMeshesLikeTheBuiltinAndRunsAreReproducible) {
   EXPECT_EQ(tets("y.report.json"), tets("x.report.json"));
 }
 
+// A SEG-Y cube of a built-in model meshes to the same mesh as its RSF; a rotated survey is
+// meshed in its own frame, placed in the world by the report.
+TEST(Cli, SegyCubeMeshesLikeTheRsfOfTheSameModel) {
+  const fs::path dir = fresh_dir();
+  ASSERT_EQ(run_cli("model topo -o " + (dir / "m.sgy").string()).exit_code, 0);
+  ASSERT_EQ(run_cli("model topo -o " + (dir / "m.rsf").string()).exit_code, 0);
+  const CliRun segy =
+      run_cli("mesh " + (dir / "m.sgy").string() + " --dz 50 -o " + (dir / "s").string());
+  ASSERT_EQ(segy.exit_code, 0) << segy.err;
+  const CliRun rsf = run_cli("mesh " + (dir / "m.rsf").string() + " -o " + (dir / "r").string());
+  ASSERT_EQ(rsf.exit_code, 0) << rsf.err;
+  const std::string mesh = read_file(dir / "r.h5");
+  ASSERT_FALSE(mesh.empty());
+  EXPECT_TRUE(read_file(dir / "s.h5") == mesh) << "the SEG-Y cube gives another mesh";
+
+  seistet::Grid rotated = seistet::models::make_builtin_model("topo");
+  rotated.frame = seistet::Grid::Frame{{500000, 7000000}, {0.6, 0.8}, {-0.8, 0.6}};
+  seistet::io::write_segy(rotated, (dir / "rotated.sgy").string());
+  const CliRun turned =
+      run_cli("mesh " + (dir / "rotated.sgy").string() + " --dz 50 -o " + (dir / "t").string());
+  ASSERT_EQ(turned.exit_code, 0) << turned.err;
+  const nlohmann::json report = nlohmann::json::parse(read_file(dir / "t.report.json"));
+  ASSERT_TRUE(report.contains("frame")) << report.dump();
+  EXPECT_NEAR(report["frame"]["origin"][0].get<double>(), 500000, 0.01);
+  EXPECT_NEAR(report["frame"]["x_axis"][1].get<double>(), 0.8, 1e-4);
+  EXPECT_NEAR(report["frame"]["y_axis"][0].get<double>(), -0.8, 1e-4);
+  const auto tets = [&](const char* name) {
+    return nlohmann::json::parse(read_file(dir / name)).at("quality").at("tets").get<double>();
+  };
+  EXPECT_NEAR(tets("t.report.json"), tets("r.report.json"), 0.02 * tets("r.report.json"));
+}
+
 TEST(Cli, HelpExitsZero) {
   const CliRun run = run_cli("--help");
   EXPECT_EQ(run.exit_code, 0);
@@ -145,6 +180,11 @@ TEST(Cli, BadInputExitsWithCodeTwoNamingTheProblemAndWritesNothing) {
       {"builtin:layers -o {out}/x --bogus", "--bogus"},
       {"builtin:layers -o {out}/x --min-region xyz", "--min-region"},
       {"builtin:layers", "--output"},
+      {"{in}/cube.sgy -o {out}/x", "give the depth spacing with --dz"},
+      {"{in}/cube.sgy -o {out}/x --dz 50 --dx 50", "--dx and --dy go together"},
+      {"{in}/cube.sgy -o {out}/x --dz -5", "--dz"},
+      {"{in}/bad.rsf -o {out}/x --dz 50", "apply to SEG-Y models"},
+      {"builtin:layers -o {out}/x --inline-byte 9", "apply to SEG-Y models"},
   };
   const fs::path inputs = fresh_dir("_inputs");
   {
@@ -153,6 +193,8 @@ TEST(Cli, BadInputExitsWithCodeTwoNamingTheProblemAndWritesNothing) {
     std::ofstream data(inputs / "bad.rsf@", std::ios::binary);
     data << std::string(16, '\0');
   }
+  seistet::io::write_segy(seistet::models::make_builtin_model("layers"),
+                          (inputs / "cube.sgy").string());
   for (std::size_t k = 0; k < cases.size(); ++k) {
     SCOPED_TRACE(cases[k].args);
     const fs::path dir = fresh_dir("_" + std::to_string(k));

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
 // seistet: tetrahedral meshes for seismic velocity models.
 //   [mpirun -n N] seistet mesh MODEL -o PREFIX [--fmax HZ] [--epw N] ...
-//                                                            MODEL = file.rsf | builtin:NAME
-//   seistet model NAME -o FILE.rsf                           write a built-in model
+//                                             MODEL = file.rsf | cube.sgy --dz M | builtin:NAME
+//   seistet model NAME -o FILE.rsf|FILE.sgy                  write a built-in model
 // Exit codes: 0 success, 2 bad input or options, 3 meshing failed.
 
 #include <fmt/format.h>
@@ -11,13 +11,16 @@
 
 #include <CLI/CLI.hpp>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
 
 #include "core/errors.h"
+#include "io/grid_checks.h"
 #include "io/rsf.h"
+#include "io/segy.h"
 #include "models/builtin_models.h"
 #include "mpi/mesh_job.h"
 #include "mpi/runtime.h"
@@ -56,12 +59,42 @@ void restart_with_huge_pages(char** argv) {
 constexpr int kExitBadInput = 2;
 constexpr int kExitMeshingFailed = 3;
 
-seistet::Grid load_model(const std::string& spec, const std::string& labels) {
+bool has_segy_extension(const std::string& path) {
+  const std::size_t dot = path.find_last_of('.');
+  if (dot == std::string::npos) return false;
+  std::string extension = path.substr(dot + 1);
+  for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return extension == "sgy" || extension == "segy";
+}
+
+/// The grid options that only some formats need, as given on the command line.
+struct GridOptions {
+  seistet::io::SegyReadOptions segy;
+  bool given = false;  ///< any of them
+};
+
+seistet::Grid load_model(const std::string& spec, const std::string& labels,
+                         const GridOptions& grid_options) {
   const std::string prefix = "builtin:";
   std::vector<std::string> warnings;
-  seistet::Grid grid = spec.rfind(prefix, 0) == 0
-                           ? seistet::models::make_builtin_model(spec.substr(prefix.size()))
-                           : seistet::io::read_rsf(spec, &warnings);
+  seistet::Grid grid;
+  if (spec.rfind(prefix, 0) == 0) {
+    if (grid_options.given) {
+      throw seistet::InputError(spec +
+                                ": --dx, --dy, --dz, --inline-byte and --crossline-byte "
+                                "apply to SEG-Y models; a built-in model has its grid");
+    }
+    grid = seistet::models::make_builtin_model(spec.substr(prefix.size()));
+  } else if (has_segy_extension(spec) || seistet::io::looks_like_segy(spec)) {
+    grid = seistet::io::read_segy(spec, grid_options.segy, &warnings);
+  } else {
+    if (grid_options.given) {
+      throw seistet::InputError(spec +
+                                ": --dx, --dy, --dz, --inline-byte and --crossline-byte "
+                                "apply to SEG-Y models; an RSF header gives d1, d2, d3");
+    }
+    grid = seistet::io::read_rsf(spec, &warnings);
+  }
   if (!labels.empty()) seistet::io::read_labels(labels, grid, &warnings);
   for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   return grid;
@@ -74,6 +107,7 @@ struct MeshCommand {
   std::string labels;  ///< a label volume on the model's grid (--labels)
   std::string blocks = "auto";
   std::string formats = "h5";
+  GridOptions grid;
 };
 
 /// `text` as a finite number >= 0, else InputError "OPTION must be 'auto' or WHAT (got TEXT)".
@@ -140,7 +174,28 @@ int main(int argc, char** argv) {
   auto& job = mesh.job;
   auto* mesh_cmd =
       app.add_subcommand("mesh", "Mesh a velocity model (under mpirun: on every rank)");
-  mesh_cmd->add_option("model", job.model, "Model: a .rsf header path or builtin:NAME")->required();
+  mesh_cmd
+      ->add_option("model", job.model,
+                   "Model: an RSF header (.rsf), a SEG-Y cube (.sgy, .segy, or by its headers; "
+                   "needs --dz), or builtin:NAME")
+      ->required();
+  auto& segy = mesh.grid.segy;
+  std::vector<CLI::Option*> grid_flags{
+      mesh_cmd->add_option("--dz", segy.dz,
+                           "SEG-Y: depth spacing of the samples, m (SEG-Y stores a time "
+                           "interval)"),
+      mesh_cmd->add_option("--dx", segy.dx,
+                           "SEG-Y: spacing between inlines, m (default: from the CDP X/Y)"),
+      mesh_cmd->add_option("--dy", segy.dy,
+                           "SEG-Y: spacing between crosslines, m (default: from the CDP X/Y)"),
+      mesh_cmd
+          ->add_option("--inline-byte", segy.inline_byte,
+                       "SEG-Y: trace header byte of the inline number")
+          ->capture_default_str(),
+      mesh_cmd
+          ->add_option("--crossline-byte", segy.crossline_byte,
+                       "SEG-Y: trace header byte of the crossline number")
+          ->capture_default_str()};
   mesh_cmd
       ->add_option("-o,--output", job.prefix,
                    "Output prefix (writes PREFIX.h5 + PREFIX.xdmf and/or PREFIX.vtu, and "
@@ -212,9 +267,11 @@ int main(int argc, char** argv) {
 
   std::string model_name, model_out;
   bool list_models = false;
-  auto* model_cmd = app.add_subcommand("model", "Write a built-in model as RSF");
+  auto* model_cmd = app.add_subcommand("model", "Write a built-in model as RSF or SEG-Y");
   model_cmd->add_option("name", model_name, "Built-in model name");
-  model_cmd->add_option("-o,--output", model_out, "Output RSF header path");
+  model_cmd->add_option("-o,--output", model_out,
+                        "Output: an RSF header path, or a .sgy/.segy path for a SEG-Y cube "
+                        "(IEEE floats, CDP X/Y in cm; read it back with --dz)");
   model_cmd->add_flag("--list", list_models, "List the built-in models");
 
   try {
@@ -232,12 +289,19 @@ int main(int argc, char** argv) {
                                   mesh.blocks + ")");
       }
       finish_options(mesh);
+      for (const CLI::Option* flag : grid_flags) mesh.grid.given |= flag->count() > 0;
+      for (const double* spacing : {&segy.dx, &segy.dy, &segy.dz}) {
+        if (!(*spacing >= 0) || !std::isfinite(*spacing)) {
+          throw seistet::InputError("--dx, --dy and --dz take a spacing > 0 in m (got " +
+                                    seistet::io::format_number(*spacing) + ")");
+        }
+      }
     } catch (const seistet::InputError& e) {
       if (root) std::fprintf(stderr, "error: %s\n", e.what());
       return kExitBadInput;
     }
-    return seistet::mpi::run_mesh_job(MPI_COMM_WORLD, job,
-                                      [&] { return load_model(job.model, mesh.labels); });
+    return seistet::mpi::run_mesh_job(
+        MPI_COMM_WORLD, job, [&] { return load_model(job.model, mesh.labels, mesh.grid); });
   }
   if (!root) return 0;  // writing a model is rank 0's job
   try {
@@ -250,7 +314,12 @@ int main(int argc, char** argv) {
     if (model_name.empty() || model_out.empty()) {
       throw seistet::InputError("seistet model needs a NAME and -o FILE.rsf (or --list)");
     }
-    seistet::io::write_rsf(seistet::models::make_builtin_model(model_name), model_out);
+    const seistet::Grid grid = seistet::models::make_builtin_model(model_name);
+    if (has_segy_extension(model_out)) {
+      seistet::io::write_segy(grid, model_out);
+    } else {
+      seistet::io::write_rsf(grid, model_out);
+    }
     return 0;
   } catch (const seistet::InputError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());

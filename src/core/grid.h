@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 namespace seistet {
@@ -22,6 +23,14 @@ struct Grid {
   /// Optional material label per node (a --labels volume): when given, the regions are its
   /// materials (connected parts of one label) instead of the velocity jumps; < 0 is air.
   std::vector<std::int32_t> material;
+  /// Where a grid whose axes are not the world's lies (a rotated SEG-Y survey, meshed in its
+  /// own inline, crossline, depth frame): the point x, y metres from the first node along the
+  /// grid's x and y axes is world (X, Y) = origin + x * x_axis + y * y_axis (unit vectors).
+  /// Unset when the axes are the world's; ox, oy then place the grid.
+  struct Frame {
+    std::array<double, 2> origin{0, 0}, x_axis{1, 0}, y_axis{0, 1};
+  };
+  std::optional<Frame> frame;
 
   std::size_t node_count() const { return static_cast<std::size_t>(nx * ny * nz); }
   std::size_t index(std::int64_t ix, std::int64_t iy, std::int64_t iz) const {

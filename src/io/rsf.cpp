@@ -19,6 +19,7 @@
 #include <sstream>
 
 #include "core/errors.h"
+#include "io/grid_checks.h"
 
 namespace seistet::io {
 namespace {
@@ -30,29 +31,11 @@ constexpr char kDataMarker[] = "\014\014\004";
 constexpr std::size_t kDataMarkerLength = 3;
 // A header is a few kB; a file without the marker and this large is data, not a header.
 constexpr std::size_t kMaxHeaderBytes = std::size_t{16} << 20;
-constexpr std::uint64_t kMaxNodes = 4'000'000'000;
 constexpr std::uint64_t kBytesPerValue = 4;
-// Geometry bounds (metres), documented in rsf.h: beyond them a header is corrupt or in other
-// units, and the mesher would overflow or run for hours on what looks like a tiny grid.
-constexpr double kMinSpacing = 1e-3;
-constexpr double kMaxSpacing = 1e5;
-constexpr double kMaxOrigin = 1e8;
-constexpr double kMaxExtent = 1e7;
-// Velocities of real models in m/s lie well inside these bounds: the fastest rocks in the
-// mantle are below 14000 m/s, and a model whose fastest node is below 20 (slower than any
-// soil) is in km/s. Positive values below 1 are air markers or corrupt data; they would ask
-// for elements far smaller than the grid, on which surface remeshing does not converge.
-constexpr float kKilometresPerSecondBound = 20.0f;
-constexpr float kMinVelocity = 1.0f;
-constexpr float kMaxVelocity = 20000.0f;
 // Magnitudes that a sample of a velocity model (in m/s or km/s) can have; read in the wrong
 // byte order, the same bytes are almost always far outside (1500 m/s swapped is 1.2e-38).
 constexpr float kMinPlausibleMagnitude = 1e-3f;
 constexpr float kMaxPlausibleMagnitude = 1e7f;
-
-[[noreturn]] void fail(const std::string& file, const std::string& message) {
-  throw InputError(file + ": " + message);
-}
 
 struct HeaderFile {
   std::string text;
@@ -151,13 +134,6 @@ std::map<std::string, std::string> parse_fields(const std::string& text) {
     if (is_key(key)) fields[std::move(key)] = word.substr(equals + 1);
   }
   return fields;
-}
-
-/// `x` as a message shows it: 6 significant digits, 1e+09 rather than 1000000000.
-std::string format_number(double x) {
-  std::ostringstream out;
-  out << x;
-  return out.str();
 }
 
 const char* axis_name(int axis) { return axis == 1 ? "z" : axis == 2 ? "x" : "y"; }
@@ -435,37 +411,6 @@ std::string node_name(const Grid& grid, std::size_t i) {
          std::to_string(iy) + ")";
 }
 
-/// Velocities must be m/s within the bounds above; NaN and values <= 0 are air.
-void check_velocities(const std::string& path, const Grid& grid) {
-  float max_velocity = 0;
-  for (std::size_t i = 0; i < grid.velocity.size(); ++i) {
-    const float v = grid.velocity[i];
-    if (std::isinf(v)) {
-      fail(path, "infinite velocity " + format_number(v) + " at " + node_name(grid, i));
-    }
-    if (v > kMaxVelocity) {
-      fail(path, "implausible velocity " + format_number(v) + " m/s at " + node_name(grid, i) +
-                     ": no rock is faster than " + format_number(kMaxVelocity) +
-                     " m/s (wrong units or corrupt data?)");
-    }
-    if (!Grid::is_air(v)) max_velocity = std::max(max_velocity, v);
-  }
-  if (max_velocity == 0) fail(path, "every node is air (velocity <= 0 or NaN)");
-  if (max_velocity < kKilometresPerSecondBound) {
-    fail(path, "maximum velocity " + format_number(max_velocity) +
-                   ": the velocities look like km/s; seistet expects m/s (multiply the data by "
-                   "1000)");
-  }
-  for (std::size_t i = 0; i < grid.velocity.size(); ++i) {
-    const float v = grid.velocity[i];
-    if (v > 0 && v < kMinVelocity) {
-      fail(path, "implausible velocity " + format_number(v) + " m/s at " + node_name(grid, i) +
-                     ": below " + format_number(kMinVelocity) +
-                     " m/s (air is marked by velocity <= 0 or NaN)");
-    }
-  }
-}
-
 std::string temporary_name(const std::string& path) {
   return path + ".tmp-" + std::to_string(::getpid());
 }
@@ -522,7 +467,7 @@ Grid read_rsf(const std::string& header_path, std::vector<std::string>* warnings
     for (float& v : grid.velocity) v = byte_swapped(v);
   }
   check_byte_order(header, format, grid.velocity);
-  if (content == RsfContent::kVelocity) check_velocities(header_path, grid);
+  if (content == RsfContent::kVelocity) check_velocities(header_path, grid, node_name);
   return grid;
 }
 

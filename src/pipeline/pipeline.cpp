@@ -260,6 +260,7 @@ void summarise(const Grid& grid, const PreparedModel& model,
                const std::vector<quality::QualityReport>& parts, std::uint64_t vertex_count,
                MeshResult& result) {
   result.subdomains = subdomains;
+  result.frame = grid.frame;
   result.block_cuts = model.blocks.cuts;
   result.thin_transfers = model.seg.thin_transfers;
   const double origin_of_axis[3] = {grid.ox, grid.oy, grid.oz};
@@ -364,6 +365,12 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
       {"threads", o.threads},
       {"blocks",
        o.blocks.counts == std::array<int, 3>{0, 0, 0} ? json("auto") : json(o.blocks.counts)}};
+  if (r.frame) {
+    j["frame"] = {{"meaning", "world (X, Y) = origin + x * x_axis + y * y_axis for mesh (x, y)"},
+                  {"origin", r.frame->origin},
+                  {"x_axis", r.frame->x_axis},
+                  {"y_axis", r.frame->y_axis}};
+  }
   j["quality"] = json::parse(quality::to_json(r.quality));
   j["time_step"] = json::parse(quality::to_json(r.time_step));
   json moved = json::array();

@@ -4,15 +4,16 @@
 
 #include <array>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "core/grid.h"
 #include "core/tet_mesh.h"
 #include "interfaces/blocks.h"
+#include "interfaces/interface_complex.h"
 #include "interfaces/segmentation.h"
 #include "interfaces/size_field.h"
-#include "interfaces/interface_complex.h"
 #include "interfaces/surface_remesh.h"
 #include "merge/merge.h"
 #include "pipeline/stage_log.h"
@@ -87,6 +88,9 @@ struct MeshResult {
   std::int64_t straddling_tets = -1, misplaced_nodes = -1;
   std::vector<std::array<double, 4>> misplaced_examples;  ///< x, y, z (model) and node region
   std::vector<StageRecord> stages;
+  /// The model grid's place in the world when its axes are not the world's (Grid::frame): the
+  /// mesh is in the grid's own frame.
+  std::optional<Grid::Frame> frame;
 };
 
 /// What the surface stages hand to volume meshing: the subdomains (a region or a block of one)

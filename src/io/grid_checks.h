@@ -1,0 +1,56 @@
+// SPDX-License-Identifier: AGPL-3.0-or-later
+#pragma once
+// The checks every model reader holds a grid to, so that RSF, SEG-Y, NumPy and HDF5 inputs
+// are accepted and rejected alike. Each throws InputError("FILE: ...") naming what is wrong.
+
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "core/grid.h"
+
+namespace seistet::io {
+
+/// Geometry bounds (metres): beyond them a file is corrupt or in other units, and the mesher
+/// would overflow or run for hours on what looks like a tiny grid.
+constexpr double kMinSpacing = 1e-3;
+constexpr double kMaxSpacing = 1e5;
+constexpr double kMaxOrigin = 1e8;
+constexpr double kMaxExtent = 1e7;
+constexpr std::uint64_t kMaxNodes = 4'000'000'000;
+/// Velocities of real models in m/s lie well inside these bounds: the fastest rocks in the
+/// mantle are below 14000 m/s, and a model whose fastest node is below 20 (slower than any
+/// soil) is in km/s. Positive values below 1 are air markers or corrupt data; they would ask
+/// for elements far smaller than the grid, on which surface remeshing does not converge.
+constexpr float kKilometresPerSecondBound = 20.0f;
+constexpr float kMinVelocity = 1.0f;
+constexpr float kMaxVelocity = 20000.0f;
+
+[[noreturn]] void fail(const std::string& file, const std::string& message);
+
+/// "%g" of `x`, as the messages print numbers.
+std::string format_number(double x);
+
+/// One axis of a grid read from `file`, named `axis` in messages ("x (inline)", "d2", ...):
+/// at least 2 nodes (a grid one node thick has nothing three-dimensional to mesh), a finite
+/// spacing in [kMinSpacing, kMaxSpacing], spanning at most kMaxExtent, and a finite origin
+/// within kMaxOrigin of 0.
+void check_axis(const std::string& file, const std::string& axis, std::int64_t nodes,
+                double spacing, double origin);
+
+/// At most kMaxNodes nodes in all.
+void check_node_count(const std::string& file, std::int64_t nx, std::int64_t ny, std::int64_t nz);
+
+/// How messages name node i of a grid (each format counts its axes its own way).
+using NodeName = std::function<std::string(const Grid& grid, std::size_t i)>;
+
+/// "node (ix, iy, iz) = (...)": the mesh's axis names.
+std::string xyz_node_name(const Grid& grid, std::size_t i);
+
+/// Velocities must be m/s within the bounds above; NaN and values <= 0 are air: no infinite
+/// value, none above kMaxVelocity, not every node air, a fastest node of at least
+/// kKilometresPerSecondBound (else km/s), no positive value below kMinVelocity.
+void check_velocities(const std::string& file, const Grid& grid,
+                      const NodeName& node_name = xyz_node_name);
+
+}  // namespace seistet::io
