@@ -34,6 +34,7 @@ seistet_test(test_time_step seistet_quality Eigen3::Eigen Threads::Threads)
 seistet_test(test_vtu seistet_io)
 seistet_test(test_rsf seistet_io seistet_models)
 seistet_test(test_segy seistet_io)
+seistet_test(test_arrays seistet_io HDF5::HDF5 MPI::MPI_C)
 seistet_test(test_models seistet_models)
 seistet_test(test_segmentation seistet_interfaces)
 seistet_test(test_size_field seistet_interfaces)
@@ -65,3 +66,9 @@ add_test(NAME real_models
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_real_models.py $<TARGET_FILE:seistet>
           ${PROJECT_SOURCE_DIR}/../shared/data ${CMAKE_CURRENT_BINARY_DIR}/tmp/real_models)
 set_tests_properties(real_models PROPERTIES TIMEOUT ${script_timeout} SKIP_RETURN_CODE 77)
+
+# gempy1 as NumPy .npy and HDF5 (written with numpy and h5py) meshes to the RSF's .h5 bytes.
+add_test(NAME array_formats
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_formats.py $<TARGET_FILE:seistet>
+          ${PROJECT_SOURCE_DIR}/../shared/data ${CMAKE_CURRENT_BINARY_DIR}/tmp/formats)
+set_tests_properties(array_formats PROPERTIES TIMEOUT ${script_timeout} SKIP_RETURN_CODE 77)

@@ -183,7 +183,8 @@ TEST(Cli, BadInputExitsWithCodeTwoNamingTheProblemAndWritesNothing) {
       {"{in}/cube.sgy -o {out}/x", "give the depth spacing with --dz"},
       {"{in}/cube.sgy -o {out}/x --dz 50 --dx 50", "--dx and --dy go together"},
       {"{in}/cube.sgy -o {out}/x --dz -5", "--dz"},
-      {"{in}/bad.rsf -o {out}/x --dz 50", "apply to SEG-Y models"},
+      {"{in}/bad.rsf -o {out}/x --dz 50", "apply to SEG-Y, NumPy and HDF5 models"},
+      {"{in}/cube.sgy -o {out}/x --dz 50 --axes zyx", "apply to NumPy and HDF5 models"},
       {"builtin:layers -o {out}/x --inline-byte 9", "apply to SEG-Y models"},
   };
   const fs::path inputs = fresh_dir("_inputs");

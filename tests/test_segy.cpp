@@ -262,8 +262,9 @@ TEST(Segy, FuzzedCubesAreReadOrRejectedWithInputError) {
   const std::string path = dir + "/fuzzed.sgy";
   for (int round = 0; round < 400; ++round) {
     std::string mutated = bytes;
+    // A few overwritten bytes, then in one round of four the file cut or grown.
     for (int k = 1 + static_cast<int>(random() % 3); k > 0; --k) {
-      switch (random() % 4) {
+      switch (random() % 3) {
         case 0:  // the binary header's fields
           mutated[3200 + random() % 400] = static_cast<char>(random());
           break;
@@ -273,13 +274,12 @@ TEST(Segy, FuzzedCubesAreReadOrRejectedWithInputError) {
               static_cast<char>(random());
           break;
         }
-        case 2:  // anywhere
+        default:  // anywhere
           mutated[random() % mutated.size()] = static_cast<char>(random());
-          break;
-        default:  // cut or grown
-          mutated.resize(random() % 2 ? random() % mutated.size()
-                                      : mutated.size() + random() % 600);
       }
+    }
+    if (random() % 4 == 0) {
+      mutated.resize(random() % 2 ? random() % mutated.size() : mutated.size() + random() % 600);
     }
     std::ofstream(path, std::ios::binary | std::ios::trunc) << mutated;
     try {

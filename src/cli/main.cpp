@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <array>
 #include <cctype>
 #include <cmath>
@@ -18,6 +19,7 @@
 #include <string>
 
 #include "core/errors.h"
+#include "io/array_model.h"
 #include "io/grid_checks.h"
 #include "io/rsf.h"
 #include "io/segy.h"
@@ -59,40 +61,71 @@ void restart_with_huge_pages(char** argv) {
 constexpr int kExitBadInput = 2;
 constexpr int kExitMeshingFailed = 3;
 
-bool has_segy_extension(const std::string& path) {
-  const std::size_t dot = path.find_last_of('.');
-  if (dot == std::string::npos) return false;
-  std::string extension = path.substr(dot + 1);
+/// The lower-case extension of the file in `spec` (before any ":/DATASET"), without the dot.
+std::string extension_of(const std::string& spec) {
+  const std::string file = spec.substr(0, spec.find(':'));
+  const std::size_t slash = file.find_last_of('/');
+  const std::string name = file.substr(slash == std::string::npos ? 0 : slash + 1);
+  const std::size_t dot = name.find_last_of('.');
+  std::string extension = dot == std::string::npos ? "" : name.substr(dot + 1);
   for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return extension;
+}
+
+bool has_segy_extension(const std::string& path) {
+  const std::string extension = extension_of(path);
   return extension == "sgy" || extension == "segy";
 }
 
 /// The grid options that only some formats need, as given on the command line.
 struct GridOptions {
   seistet::io::SegyReadOptions segy;
-  bool given = false;  ///< any of them
+  seistet::io::ArrayReadOptions array;
+  std::vector<CLI::Option*> spacing, segy_only, array_only;  ///< to tell which were given
 };
+
+bool any_given(const std::vector<CLI::Option*>& options) {
+  return std::any_of(options.begin(), options.end(),
+                     [](const CLI::Option* o) { return o->count() > 0; });
+}
+
+/// Rejects the grid options that `spec`'s format does not take.
+void reject_options(const std::string& spec, const std::string& format, bool spacing,
+                    bool segy_only, bool array_only) {
+  const auto reject = [&](bool given, const std::string& options, const std::string& formats) {
+    if (given) {
+      throw seistet::InputError(spec + ": " + options + " apply to " + formats + "; " + format);
+    }
+  };
+  reject(spacing, "--dx, --dy and --dz", "SEG-Y, NumPy and HDF5 models");
+  reject(segy_only, "--inline-byte and --crossline-byte", "SEG-Y models");
+  reject(array_only, "--ox, --oy, --oz and --axes", "NumPy and HDF5 models");
+}
 
 seistet::Grid load_model(const std::string& spec, const std::string& labels,
                          const GridOptions& grid_options) {
   const std::string prefix = "builtin:";
   std::vector<std::string> warnings;
+  const bool spacing = any_given(grid_options.spacing);
+  const bool segy_only = any_given(grid_options.segy_only);
+  const bool array_only = any_given(grid_options.array_only);
   seistet::Grid grid;
   if (spec.rfind(prefix, 0) == 0) {
-    if (grid_options.given) {
-      throw seistet::InputError(spec +
-                                ": --dx, --dy, --dz, --inline-byte and --crossline-byte "
-                                "apply to SEG-Y models; a built-in model has its grid");
-    }
+    reject_options(spec, "a built-in model has its grid", spacing, segy_only, array_only);
     grid = seistet::models::make_builtin_model(spec.substr(prefix.size()));
+  } else if (const std::string extension = extension_of(spec);
+             !seistet::io::hdf5_file_of(spec).empty() || extension == "h5" || extension == "hdf5") {
+    reject_options(spec, "this is an HDF5 model", false, segy_only, false);
+    grid = seistet::io::read_hdf5_model(spec, grid_options.array, &warnings);
+  } else if (seistet::io::looks_like_npy(spec) || extension == "npy") {
+    reject_options(spec, "this is a NumPy model", false, segy_only, false);
+    grid = seistet::io::read_npy(spec, grid_options.array, &warnings);
   } else if (has_segy_extension(spec) || seistet::io::looks_like_segy(spec)) {
+    reject_options(spec, "this is a SEG-Y model", false, false, array_only);
     grid = seistet::io::read_segy(spec, grid_options.segy, &warnings);
   } else {
-    if (grid_options.given) {
-      throw seistet::InputError(spec +
-                                ": --dx, --dy, --dz, --inline-byte and --crossline-byte "
-                                "apply to SEG-Y models; an RSF header gives d1, d2, d3");
-    }
+    reject_options(spec, "an RSF header gives d1, d2, d3 and o1, o2, o3", spacing, segy_only,
+                   array_only);
     grid = seistet::io::read_rsf(spec, &warnings);
   }
   if (!labels.empty()) seistet::io::read_labels(labels, grid, &warnings);
@@ -177,25 +210,35 @@ int main(int argc, char** argv) {
   mesh_cmd
       ->add_option("model", job.model,
                    "Model: an RSF header (.rsf), a SEG-Y cube (.sgy, .segy, or by its headers; "
-                   "needs --dz), or builtin:NAME")
+                   "needs --dz), a NumPy array (.npy; needs --dx --dy --dz), an HDF5 dataset "
+                   "(FILE.h5:/DATASET), or builtin:NAME")
       ->required();
   auto& segy = mesh.grid.segy;
-  std::vector<CLI::Option*> grid_flags{
-      mesh_cmd->add_option("--dz", segy.dz,
-                           "SEG-Y: depth spacing of the samples, m (SEG-Y stores a time "
-                           "interval)"),
+  auto& array = mesh.grid.array;
+  mesh.grid.spacing = {
       mesh_cmd->add_option("--dx", segy.dx,
-                           "SEG-Y: spacing between inlines, m (default: from the CDP X/Y)"),
+                           "SEG-Y: spacing between inlines, m (default: from the CDP X/Y); "
+                           "NumPy, HDF5: spacing along x (default: the 'spacing' attribute)"),
       mesh_cmd->add_option("--dy", segy.dy,
-                           "SEG-Y: spacing between crosslines, m (default: from the CDP X/Y)"),
-      mesh_cmd
-          ->add_option("--inline-byte", segy.inline_byte,
-                       "SEG-Y: trace header byte of the inline number")
-          ->capture_default_str(),
-      mesh_cmd
-          ->add_option("--crossline-byte", segy.crossline_byte,
-                       "SEG-Y: trace header byte of the crossline number")
-          ->capture_default_str()};
+                           "SEG-Y: spacing between crosslines; NumPy, HDF5: along y"),
+      mesh_cmd->add_option("--dz", segy.dz,
+                           "Depth spacing, m: SEG-Y (which stores a time interval), NumPy, "
+                           "HDF5 (default: the 'spacing' attribute)")};
+  mesh.grid.segy_only = {mesh_cmd
+                             ->add_option("--inline-byte", segy.inline_byte,
+                                          "SEG-Y: trace header byte of the inline number")
+                             ->capture_default_str(),
+                         mesh_cmd
+                             ->add_option("--crossline-byte", segy.crossline_byte,
+                                          "SEG-Y: trace header byte of the crossline number")
+                             ->capture_default_str()};
+  mesh.grid.array_only = {
+      mesh_cmd->add_option("--ox", array.ox, "NumPy, HDF5: x of the first node, m"),
+      mesh_cmd->add_option("--oy", array.oy, "NumPy, HDF5: y of the first node, m"),
+      mesh_cmd->add_option("--oz", array.oz, "NumPy, HDF5: depth of the first node, m (z down)"),
+      mesh_cmd->add_option("--axes", array.axes,
+                           "NumPy, HDF5: the array's axes, first index first (xyz: v[ix][iy][iz], "
+                           "the default; zyx: v[iz][iy][ix])")};
   mesh_cmd
       ->add_option("-o,--output", job.prefix,
                    "Output prefix (writes PREFIX.h5 + PREFIX.xdmf and/or PREFIX.vtu, and "
@@ -289,13 +332,17 @@ int main(int argc, char** argv) {
                                   mesh.blocks + ")");
       }
       finish_options(mesh);
-      for (const CLI::Option* flag : grid_flags) mesh.grid.given |= flag->count() > 0;
       for (const double* spacing : {&segy.dx, &segy.dy, &segy.dz}) {
         if (!(*spacing >= 0) || !std::isfinite(*spacing)) {
           throw seistet::InputError("--dx, --dy and --dz take a spacing > 0 in m (got " +
                                     seistet::io::format_number(*spacing) + ")");
         }
       }
+      array.dx = segy.dx;
+      array.dy = segy.dy;
+      array.dz = segy.dz;
+      array.origin_given =
+          any_given({mesh.grid.array_only.begin(), mesh.grid.array_only.begin() + 3});
     } catch (const seistet::InputError& e) {
       if (root) std::fprintf(stderr, "error: %s\n", e.what());
       return kExitBadInput;
