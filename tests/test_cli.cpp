@@ -154,10 +154,14 @@ TEST(Cli, SegyCubeMeshesLikeTheRsfOfTheSameModel) {
   EXPECT_NEAR(tets("t.report.json"), tets("r.report.json"), 0.02 * tets("r.report.json"));
 }
 
-TEST(Cli, HelpExitsZero) {
+TEST(Cli, HelpAndVersionExitZero) {
   const CliRun run = run_cli("--help");
   EXPECT_EQ(run.exit_code, 0);
   EXPECT_NE(run.out.find("mesh"), std::string::npos) << run.out;
+  const CliRun version = run_cli("--version");
+  EXPECT_EQ(version.exit_code, 0);
+  EXPECT_EQ(version.out.rfind("seistet 0.", 0), 0u) << version.out;
+  EXPECT_NE(version.out.find('('), std::string::npos) << version.out;  // the revision
 }
 
 struct BadInput {

@@ -26,6 +26,7 @@
 #include "models/builtin_models.h"
 #include "mpi/mesh_job.h"
 #include "mpi/runtime.h"
+#include "seistet_revision.h"
 
 namespace {
 
@@ -202,6 +203,8 @@ int main(int argc, char** argv) {
 
   CLI::App app{"seistet: conforming, velocity-sized tetrahedral meshes for seismic models"};
   app.require_subcommand(1);
+  app.set_version_flag("--version", std::string("seistet ") + SEISTET_VERSION + " (" +
+                                        SEISTET_REVISION + ")");
 
   MeshCommand mesh;
   auto& job = mesh.job;
