@@ -104,7 +104,7 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   const bool root = me == kRoot;
   StageLog log(!root);
   const std::string h5 = job.prefix + ".h5", xdmf = job.prefix + ".xdmf", vtu = job.prefix + ".vtu",
-                    report = job.prefix + ".report.json";
+                    msh = job.prefix + ".msh", report = job.prefix + ".report.json";
   const std::string suffix = ".tmp-" + std::to_string(::getpid());
 
   // ---- rank 0: model and surfaces (the others remesh patches), then the outcome for all.
@@ -312,15 +312,16 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
     vertex_pieces.push_back({place.first_vertex[r.id], model_coordinates(r.interior_points)});
   }
 
-  // The whole mesh (for VTU and --check only) is gathered on rank 0.
-  const bool gather_mesh = job.write_vtu || job.options.check;
+  // The whole mesh (for VTU, MSH and --check only) is gathered on rank 0.
+  const bool gather_mesh = job.write_vtu || job.write_msh || job.options.check;
   std::vector<std::vector<std::uint8_t>> all_results;
   if (gather_mesh) {
     ByteWriter mine;
     mine.put<std::uint64_t>(results.size());
     for (const auto& r : results) mine.put_vector(subdomain::encode(r));
-    all_results = gather(comm, kRoot, mine.take(),
-                         "the whole mesh for --format vtu / --check (meant for small meshes)");
+    all_results =
+        gather(comm, kRoot, mine.take(),
+               "the whole mesh for --format vtu / msh / --check (meant for small meshes)");
   }
   if (root) {
     code = attempt(
@@ -374,6 +375,7 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
                                              place.tets, place.vertices));
           }
           if (job.write_vtu) io::write_vtu(result.mesh, vtu + tmp);
+          if (job.write_msh) io::write_msh(result.mesh, msh + tmp, *job.write_msh);
         },
         message);
   }
@@ -385,7 +387,7 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   if (root && code == 0) {
     for (int r = 0; r < ranks; ++r)
       result.ranks[r].peak_rss_mb = ByteReader(all_rss[r]).get<double>();
-    log.end(job.write_h5 ? h5 : vtu);
+    log.end(job.write_h5 ? h5 : job.write_vtu ? vtu : msh);
     result.stages = log.records();
     code = attempt(
         [&] {
@@ -393,6 +395,7 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
           std::vector<std::string> finals;
           if (job.write_h5) finals.insert(finals.end(), {h5, xdmf});
           if (job.write_vtu) finals.push_back(vtu);
+          if (job.write_msh) finals.push_back(msh);
           finals.push_back(report);     // last: a report means the mesh files are complete
           std::remove(report.c_str());  // an old report must not vouch for new mesh files
           for (const auto& f : finals) {
@@ -406,15 +409,16 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
     if (code == 0) {
       std::printf("%s%s", quality::summary(result.quality).c_str(),
                   quality::summary(result.time_step).c_str());
-      std::printf("wrote %s%s%s in %.1f s (%.0f tets/s) on %d rank%s\n",
+      std::printf("wrote %s%s%s%s in %.1f s (%.0f tets/s) on %d rank%s\n",
                   job.write_h5 ? (h5 + ", " + xdmf + ", ").c_str() : "",
-                  job.write_vtu ? (vtu + ", ").c_str() : "", report.c_str(), log.elapsed(),
+                  job.write_vtu ? (vtu + ", ").c_str() : "",
+                  job.write_msh ? (msh + ", ").c_str() : "", report.c_str(), log.elapsed(),
                   result.quality.tets / log.elapsed(), ranks, ranks == 1 ? "" : "s");
     }
   }
   code = agree(comm, code, message);
   if (code != 0 && root) {
-    for (const auto& f : {h5, xdmf, vtu, report}) std::remove((f + tmp).c_str());
+    for (const auto& f : {h5, xdmf, vtu, msh, report}) std::remove((f + tmp).c_str());
   }
   return code;
 }

@@ -9,17 +9,18 @@
 #include <utility>
 #include <vector>
 
+#include "core/tet_mesh.h"
 #include "interfaces/model_window.h"
 #include "quality/quality.h"
 #include "subdomain/subdomain.h"
 
 namespace seistet::subdomain {
 
-/// Boundary tags of tet faces (SeisSol): 0 inside, 1 free surface, 5 absorbing.
-inline constexpr std::uint8_t kInteriorFace = 0, kFreeSurface = 1, kAbsorbing = 5;
-/// Local vertices of face f of a tet in the order of PUML files (TUM-I5/PUML2 Numbering.h; the
-/// normal points out of a positively oriented tet). SeisSol's own order swaps faces 2 and 3.
-inline constexpr int kPumlFaceVertices[4][3] = {{1, 0, 2}, {0, 1, 3}, {1, 2, 3}, {2, 0, 3}};
+// The face tags and PUML face order (core/tet_mesh.h), as this namespace has always named them.
+using seistet::kAbsorbing;
+using seistet::kFreeSurface;
+using seistet::kInteriorFace;
+using seistet::kPumlFaceVertices;
 
 /// The tag of a subdomain boundary face whose other side is `neighbour` (a label or a box face):
 /// the top of the box (z min; z is depth) and air are the free surface, the other box faces

@@ -67,6 +67,13 @@ add_test(NAME real_models
           ${PROJECT_SOURCE_DIR}/../shared/data ${CMAKE_CURRENT_BINARY_DIR}/tmp/real_models)
 set_tests_properties(real_models PROPERTIES TIMEOUT ${script_timeout} SKIP_RETURN_CODE 77)
 
+# One mesh in every output format (PUML HDF5, VTU, MSH 4.1 and 2.2) read back by h5py, meshio
+# and gmsh: the same nodes, tets, regions, tagged boundary faces and velocities.
+add_test(NAME output_formats
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_outputs.py $<TARGET_FILE:seistet>
+          ${CMAKE_CURRENT_BINARY_DIR}/tmp/outputs)
+set_tests_properties(output_formats PROPERTIES TIMEOUT ${script_timeout})
+
 # gempy1 as NumPy .npy and HDF5 (written with numpy and h5py) meshes to the RSF's .h5 bytes.
 add_test(NAME array_formats
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_formats.py $<TARGET_FILE:seistet>

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "core/errors.h"
+#include "io/msh.h"
 #include "io/vtu.h"
 
 namespace seistet::io {
@@ -160,6 +161,74 @@ TEST_F(WriteVtu, TwoTetsReadBack) {
 
   // The XML closes right after the last block.
   EXPECT_EQ(file.text.substr(file.block_end("target_size")), "\n  </AppendedData>\n</VTKFile>\n");
+}
+
+// Tet 0's face 0 (corners 1 0 2, the z = 0 side) is on the free surface, tet 1's face 2
+// (corners 4 2 3) absorbs.
+TetMesh two_tets_with_boundary() {
+  TetMesh mesh = two_tets();
+  mesh.boundary = {kFreeSurface, kAbsorbing << 16};
+  return mesh;
+}
+
+TEST_F(WriteVtu, TaggedFacesFollowTheTetsAsTriangles) {
+  const std::string path = (directory_ / "b.vtu").string();
+  write_vtu(two_tets_with_boundary(), path);
+  const VtuFile file(path);
+  EXPECT_NE(file.header.find(R"(NumberOfCells="4")"), std::string::npos);
+  EXPECT_EQ(file.values<std::int64_t>("connectivity"),
+            (std::vector<std::int64_t>{0, 1, 2, 3, 1, 4, 2, 3, 1, 0, 2, 4, 2, 3}));
+  EXPECT_EQ(file.values<std::int64_t>("offsets"), (std::vector<std::int64_t>{4, 8, 11, 14}));
+  EXPECT_EQ(file.values<std::uint8_t>("types"), (std::vector<std::uint8_t>{10, 10, 5, 5}));
+  EXPECT_EQ(file.values<std::int32_t>("boundary"), (std::vector<std::int32_t>{0, 0, 1, 5}));
+  EXPECT_EQ(file.values<std::int32_t>("region"), (std::vector<std::int32_t>{3, -7, 3, -7}));
+  EXPECT_EQ(file.values<float>("velocity"),
+            (std::vector<float>{1500.5f, 4321.25f, 1500.5f, 4321.25f}));
+}
+
+/// The lines of section `name` ($name ... $Endname) of an MSH file.
+std::vector<std::string> msh_section(const std::string& path, const std::string& name) {
+  std::ifstream in(path);
+  std::vector<std::string> lines;
+  bool inside = false;
+  for (std::string line; std::getline(in, line);) {
+    if (line == "$End" + name) break;
+    if (inside) lines.push_back(line);
+    inside = inside || line == "$" + name;
+  }
+  return lines;
+}
+
+TEST_F(WriteVtu, MshHoldsRegionsAndTaggedFacesAsPhysicalGroups) {
+  TetMesh mesh = two_tets_with_boundary();
+  mesh.region = {0, 2};
+  const std::string v41 = (directory_ / "m41.msh").string(),
+                    v22 = (directory_ / "m22.msh").string();
+  write_msh(mesh, v41, MshVersion::k41);
+  write_msh(mesh, v22, MshVersion::k22);
+  EXPECT_EQ(msh_section(v41, "MeshFormat"), std::vector<std::string>{"4.1 0 8"});
+  EXPECT_EQ(msh_section(v22, "MeshFormat"), std::vector<std::string>{"2.2 0 8"});
+  const std::vector<std::string> names = {"4", "2 1 \"free_surface\"", "2 5 \"absorbing\"",
+                                          "3 1 \"region_0\"", "3 3 \"region_2\""};
+  EXPECT_EQ(msh_section(v41, "PhysicalNames"), names);
+  EXPECT_EQ(msh_section(v22, "PhysicalNames"), names);
+  // 2.2: tag type 2 physical entity nodes (1-based); node coordinates with the origin.
+  EXPECT_EQ(msh_section(v22, "Elements"),
+            (std::vector<std::string>{"4", "1 4 2 1 1 1 2 3 4", "2 4 2 3 3 2 5 3 4",
+                                      "3 2 2 1 1 2 1 3", "4 2 2 5 2 5 3 4"}));
+  EXPECT_EQ(msh_section(v22, "Nodes")[2], "2 500010.5 4000000.25 -1500");
+  // 4.1: blocks per entity, element data for every element.
+  const std::vector<std::string> elements = msh_section(v41, "Elements");
+  EXPECT_EQ(elements.front(), "4 4 1 4");
+  EXPECT_NE(std::find(elements.begin(), elements.end(), "3 3 4 1"), elements.end());
+  const std::vector<std::string> data = msh_section(v41, "ElementData");
+  ASSERT_EQ(data.size(), 12u);
+  EXPECT_EQ(data[1], "\"velocity\"");
+  EXPECT_EQ(data[7], "4");
+  EXPECT_EQ(data[11], "4 4321.25");
+  EXPECT_EQ(files_in(directory_).size(), 2u);  // no temporary file left
+  EXPECT_THROW(write_msh(mesh, (directory_ / "no" / "such.msh").string(), MshVersion::k41),
+               InputError);
 }
 
 TEST_F(WriteVtu, OptionalCellDataIsLeftOut) {

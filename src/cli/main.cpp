@@ -187,8 +187,19 @@ void finish_options(MeshCommand& cmd) {
       cmd.job.write_h5 = true;
     } else if (format == "vtu") {
       cmd.job.write_vtu = true;
+    } else if (format == "msh" || format == "msh22") {
+      const auto version =
+          format == "msh" ? seistet::io::MshVersion::k41 : seistet::io::MshVersion::k22;
+      if (cmd.job.write_msh && *cmd.job.write_msh != version) {
+        throw seistet::InputError(
+            "--format: msh and msh22 both write PREFIX.msh; choose one (got " + cmd.formats + ")");
+      }
+      cmd.job.write_msh = version;
     } else {
-      throw seistet::InputError("--format takes h5, vtu or h5,vtu (got " + cmd.formats + ")");
+      throw seistet::InputError(
+          "--format takes a comma-separated list of h5, vtu, msh (Gmsh 4.1) and msh22 (Gmsh "
+          "2.2) (got " +
+          cmd.formats + ")");
     }
     start = comma + 1;
   }
@@ -299,8 +310,9 @@ int main(int argc, char** argv) {
           ->capture_default_str();
   mesh_cmd
       ->add_option("--format", mesh.formats,
-                   "Outputs: h5 (SeisSol PUML + XDMF), vtu (gathered on rank 0: small meshes), "
-                   "or h5,vtu")
+                   "Outputs, comma-separated: h5 (SeisSol PUML + XDMF), vtu, msh (Gmsh 4.1), "
+                   "msh22 (Gmsh 2.2); vtu and msh are gathered on rank 0 (small and medium "
+                   "meshes)")
       ->capture_default_str();
   mesh_cmd
       ->add_option(

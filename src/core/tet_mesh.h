@@ -8,6 +8,12 @@
 
 namespace seistet {
 
+/// Boundary tags of tet faces (SeisSol, PUML): 0 inside, 1 free surface, 5 absorbing.
+inline constexpr std::uint8_t kInteriorFace = 0, kFreeSurface = 1, kAbsorbing = 5;
+/// Local vertices of face f of a tet in the order of PUML files (TUM-I5/PUML2 Numbering.h; the
+/// normal points out of a positively oriented tet). SeisSol's own order swaps faces 2 and 3.
+inline constexpr int kPumlFaceVertices[4][3] = {{1, 0, 2}, {0, 1, 3}, {1, 2, 3}, {2, 0, 3}};
+
 /// Conforming tetrahedral mesh. Coordinates are local (relative to `origin`, metres, x y z with
 /// z = depth as in the model); add `origin` to get model coordinates.
 struct TetMesh {
@@ -17,6 +23,9 @@ struct TetMesh {
   std::vector<std::int32_t> region;   ///< one per tet
   std::vector<float> velocity;        ///< one per tet: model velocity at the centroid, m/s
   std::vector<float> target_size;     ///< one per tet: target edge length at the centroid, m
+  /// One per tet (or empty): face f's tag (kFreeSurface, kAbsorbing, 0 inside) in bits
+  /// 8f..8f+7, faces in kPumlFaceVertices order (PUML's "boundary" array).
+  std::vector<std::int32_t> boundary;
 
   std::size_t vertex_count() const { return coords.size() / 3; }
   std::size_t tet_count() const { return tets.size() / 4; }
@@ -35,5 +44,28 @@ struct TetMesh {
             u[0][2] * (u[1][0] * u[2][1] - u[1][1] * u[2][0])) / 6.0;
   }
 };
+
+/// A tagged face of a mesh: a hull face on the free surface or an absorbing box face.
+struct TaggedFace {
+  std::uint64_t tet = 0;
+  int face = 0;  ///< in kPumlFaceVertices order
+  std::uint8_t tag = kInteriorFace;
+  std::array<std::uint64_t, 3> vertices{};  ///< ordered so the normal points out of the tet
+};
+
+/// The faces whose TetMesh::boundary tag is not kInteriorFace, by tet and face.
+inline std::vector<TaggedFace> tagged_faces(const TetMesh& mesh) {
+  std::vector<TaggedFace> faces;
+  for (std::uint64_t t = 0; t < mesh.boundary.size(); ++t) {
+    for (int f = 0; f < 4; ++f) {
+      const auto tag = static_cast<std::uint8_t>((mesh.boundary[t] >> (8 * f)) & 0xff);
+      if (tag == kInteriorFace) continue;
+      TaggedFace face{t, f, tag, {}};
+      for (int k = 0; k < 3; ++k) face.vertices[k] = mesh.tets[4 * t + kPumlFaceVertices[f][k]];
+      faces.push_back(face);
+    }
+  }
+  return faces;
+}
 
 }  // namespace seistet

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/errors.h"
+#include "io/temp_file.h"
 
 namespace seistet::io {
 
@@ -19,67 +20,7 @@ namespace {
 // The appended data are the in-memory bytes, declared LittleEndian in the header.
 static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "the VTU writer assumes little endian");
 
-constexpr std::uint8_t kVtkTetra = 10;
-constexpr std::size_t kBufferBytes = std::size_t{8} << 20;
-
-// Output under a temporary name next to the target, renamed by commit(). Until then the
-// destructor removes it, so a failure (or any exception while writing) leaves nothing behind.
-class TempFile {
- public:
-  explicit TempFile(const std::string& path)
-      : path_(path), temp_path_(path + ".tmp-" + std::to_string(::getpid())) {
-    file_ = std::fopen(temp_path_.c_str(), "wb");
-    if (file_ == nullptr) fail();
-  }
-  TempFile(const TempFile&) = delete;
-  TempFile& operator=(const TempFile&) = delete;
-  ~TempFile() {
-    if (committed_) return;
-    if (file_ != nullptr) std::fclose(file_);
-    std::remove(temp_path_.c_str());
-  }
-
-  void write(const void* data, std::size_t bytes) {
-    if (used_ + bytes > buffer_.size()) flush();
-    if (bytes >= buffer_.size()) {
-      write_through(data, bytes);
-    } else {
-      std::memcpy(buffer_.data() + used_, data, bytes);
-      used_ += bytes;
-    }
-  }
-  template <typename T>
-  void write_value(T value) {
-    write(&value, sizeof value);
-  }
-
-  void commit() {
-    flush();
-    std::FILE* file = file_;
-    file_ = nullptr;
-    if (std::fclose(file) != 0) fail();
-    if (std::rename(temp_path_.c_str(), path_.c_str()) != 0) fail();
-    committed_ = true;
-  }
-
- private:
-  void flush() {
-    write_through(buffer_.data(), used_);
-    used_ = 0;
-  }
-  void write_through(const void* data, std::size_t bytes) {
-    if (bytes > 0 && std::fwrite(data, 1, bytes, file_) != bytes) fail();
-  }
-  [[noreturn]] void fail() const {
-    throw InputError("cannot write VTU file '" + path_ + "': " + std::strerror(errno));
-  }
-
-  std::string path_, temp_path_;
-  std::FILE* file_ = nullptr;
-  std::vector<char> buffer_ = std::vector<char>(kBufferBytes);
-  std::size_t used_ = 0;
-  bool committed_ = false;
-};
+constexpr std::uint8_t kVtkTetra = 10, kVtkTriangle = 5;
 
 // One appended DataArray: its XML element and the size of its raw block.
 struct ArrayLayout {
@@ -121,19 +62,26 @@ void write_vtu(const TetMesh& mesh, const std::string& path) {
   check_per_tet_size(mesh.region.size(), tet_count, "region");
   check_per_tet_size(mesh.velocity.size(), tet_count, "velocity");
   check_per_tet_size(mesh.target_size.size(), tet_count, "target_size");
+  check_per_tet_size(mesh.boundary.size(), tet_count, "boundary");
+  // The tagged faces follow the tets as triangles, each with its tet's cell data.
+  const std::vector<TaggedFace> faces = tagged_faces(mesh);
+  const std::size_t cell_count = tet_count + faces.size();
 
   const ArrayLayout points{"Float64", "Points", 3, 3 * vertex_count, sizeof(double)};
-  const ArrayLayout connectivity{"Int64", "connectivity", 1, 4 * tet_count, sizeof(std::int64_t)};
-  const ArrayLayout offsets{"Int64", "offsets", 1, tet_count, sizeof(std::int64_t)};
-  const ArrayLayout types{"UInt8", "types", 1, tet_count, sizeof(std::uint8_t)};
-  const ArrayLayout region{"Int32", "region", 1, tet_count, sizeof(std::int32_t)};
-  const ArrayLayout velocity{"Float32", "velocity", 1, tet_count, sizeof(float)};
-  const ArrayLayout target_size{"Float32", "target_size", 1, tet_count, sizeof(float)};
+  const ArrayLayout connectivity{"Int64", "connectivity", 1, 4 * tet_count + 3 * faces.size(),
+                                 sizeof(std::int64_t)};
+  const ArrayLayout offsets{"Int64", "offsets", 1, cell_count, sizeof(std::int64_t)};
+  const ArrayLayout types{"UInt8", "types", 1, cell_count, sizeof(std::uint8_t)};
+  const ArrayLayout region{"Int32", "region", 1, cell_count, sizeof(std::int32_t)};
+  const ArrayLayout velocity{"Float32", "velocity", 1, cell_count, sizeof(float)};
+  const ArrayLayout target_size{"Float32", "target_size", 1, cell_count, sizeof(float)};
+  const ArrayLayout boundary{"Int32", "boundary", 1, cell_count, sizeof(std::int32_t)};
 
   std::vector<const ArrayLayout*> cell_data;
   if (!mesh.region.empty()) cell_data.push_back(&region);
   if (!mesh.velocity.empty()) cell_data.push_back(&velocity);
   if (!mesh.target_size.empty()) cell_data.push_back(&target_size);
+  if (!mesh.boundary.empty()) cell_data.push_back(&boundary);
 
   std::string header =
       "<?xml version=\"1.0\"?>\n"
@@ -141,7 +89,7 @@ void write_vtu(const TetMesh& mesh, const std::string& path) {
       "header_type=\"UInt64\">\n"
       "  <UnstructuredGrid>\n"
       "    <Piece NumberOfPoints=\"" +
-      std::to_string(vertex_count) + "\" NumberOfCells=\"" + std::to_string(tet_count) + "\">\n";
+      std::to_string(vertex_count) + "\" NumberOfCells=\"" + std::to_string(cell_count) + "\">\n";
   // Blocks follow each other in the order their elements appear; one statement per array keeps
   // that order (operands of a + chain may be evaluated in any order).
   std::size_t offset = 0;
@@ -167,7 +115,7 @@ void write_vtu(const TetMesh& mesh, const std::string& path) {
       "  <AppendedData encoding=\"raw\">\n"
       "   _";
 
-  TempFile file(path);
+  TempFile file(path, "VTU");
   file.write(header.data(), header.size());
 
   write_block_size(file, points);
@@ -183,24 +131,33 @@ void write_vtu(const TetMesh& mesh, const std::string& path) {
                                   std::to_string(vertex_count) + " vertices");
     file.write_value(static_cast<std::int64_t>(vertex));
   }
+  for (const TaggedFace& f : faces)
+    for (const std::uint64_t vertex : f.vertices)
+      file.write_value(static_cast<std::int64_t>(vertex));
 
   write_block_size(file, offsets);
   for (std::size_t t = 1; t <= tet_count; ++t) file.write_value(static_cast<std::int64_t>(4 * t));
+  for (std::size_t k = 1; k <= faces.size(); ++k)
+    file.write_value(static_cast<std::int64_t>(4 * tet_count + 3 * k));
 
   write_block_size(file, types);
   for (std::size_t t = 0; t < tet_count; ++t) file.write_value(kVtkTetra);
+  for (std::size_t k = 0; k < faces.size(); ++k) file.write_value(kVtkTriangle);
 
-  if (!mesh.region.empty()) {
-    write_block_size(file, region);
-    file.write(mesh.region.data(), mesh.region.size() * sizeof(std::int32_t));
-  }
-  if (!mesh.velocity.empty()) {
-    write_block_size(file, velocity);
-    file.write(mesh.velocity.data(), mesh.velocity.size() * sizeof(float));
-  }
-  if (!mesh.target_size.empty()) {
-    write_block_size(file, target_size);
-    file.write(mesh.target_size.data(), mesh.target_size.size() * sizeof(float));
+  // A per-tet array, then its values at the faces' tets.
+  const auto per_cell = [&](const ArrayLayout& layout, const auto& values) {
+    if (values.empty()) return;
+    write_block_size(file, layout);
+    file.write(values.data(), values.size() * sizeof(values[0]));
+    for (const TaggedFace& f : faces) file.write_value(values[f.tet]);
+  };
+  per_cell(region, mesh.region);
+  per_cell(velocity, mesh.velocity);
+  per_cell(target_size, mesh.target_size);
+  if (!mesh.boundary.empty()) {
+    write_block_size(file, boundary);
+    for (std::size_t t = 0; t < tet_count; ++t) file.write_value(std::int32_t{0});
+    for (const TaggedFace& f : faces) file.write_value(static_cast<std::int32_t>(f.tag));
   }
 
   const std::string footer = "\n  </AppendedData>\n</VTKFile>\n";

@@ -1,0 +1,139 @@
+#!/usr/bin/python3
+# SPDX-License-Identifier: AGPL-3.0-or-later
+"""Every output format holds the same mesh: the topo model (air above a topography, two
+regions) written as PUML HDF5, VTU, Gmsh MSH 4.1 and MSH 2.2, each read by independent readers
+(h5py; meshio for VTU and MSH; Debian's gmsh for MSH) and compared with the HDF5 file: the same
+nodes, tets, regions (physical volumes), boundary triangles per tag (physical surfaces
+free_surface = 1, absorbing = 5) and velocities.
+
+  test_outputs.py SEISTET WORKDIR
+"""
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+import h5py
+import meshio
+import numpy as np
+
+MPI_ENV = {"OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1"}
+PUML_FACES = ((1, 0, 2), (0, 1, 3), (1, 2, 3), (2, 0, 3))
+failures = []
+
+
+def check(condition, what):
+    print(("ok   " if condition else "FAIL ") + what)
+    if not condition:
+        failures.append(what)
+
+
+def run(seistet, prefix, formats, extra=()):
+    cmd = [seistet, "mesh", "builtin:topo", "-o", prefix, "--fmax", "4", "--format", formats,
+           *extra]
+    p = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, **MPI_ENV})
+    if p.returncode != 0:
+        sys.exit(f"FAIL {' '.join(cmd)}: exit {p.returncode}\n{p.stderr}")
+
+
+def puml(path):
+    """Nodes, tets, group and the tagged faces {tag: sorted face rows} of a PUML file."""
+    with h5py.File(path) as f:
+        geometry = f["/geometry"][()]
+        connect = f["/connect"][()].astype(np.int64)
+        group = f["/group"][()].astype(np.int64)
+        boundary = f["/boundary"][()].astype(np.int64)
+        velocity = f["/velocity"][()] if "/velocity" in f else None
+    faces = {}
+    for k, corners in enumerate(PUML_FACES):
+        tags = (boundary >> (8 * k)) & 0xFF
+        for tag in np.unique(tags[tags != 0]):
+            rows = np.sort(connect[tags == tag][:, corners], axis=1)
+            faces.setdefault(int(tag), []).append(rows)
+    faces = {t: sort_rows(np.concatenate(r)) for t, r in faces.items()}
+    return geometry, connect, group, faces, velocity
+
+
+def sort_rows(rows):
+    rows = np.sort(rows, axis=1)
+    return rows[np.lexsort(rows.T[::-1])]
+
+
+def blocks(mesh, cell_type, tags=None):
+    """Concatenated cells of one type and, when asked, their cell data `tags`."""
+    cells = [c.data for c in mesh.cells if c.type == cell_type]
+    data = ([d for c, d in zip(mesh.cells, mesh.cell_data[tags]) if c.type == cell_type]
+            if tags else None)
+    return (np.concatenate(cells) if cells else np.zeros((0, 4), int),
+            np.concatenate(data) if data else None)
+
+
+def compare(name, mesh, reference, region_tag, boundary_tag, velocity_tag=None):
+    geometry, connect, group, faces, velocity = reference
+    check(np.allclose(mesh.points, geometry, rtol=0, atol=1e-9), f"{name}: the same nodes")
+    tets, regions = blocks(mesh, "tetra", region_tag)
+    check(np.array_equal(sort_rows(tets), sort_rows(connect)), f"{name}: the same tets")
+    # Each tet's region, matched by its sorted corners.
+    key = lambda rows: [tuple(r) for r in np.sort(rows, axis=1)]
+    by_tet = dict(zip(key(connect), group))
+    shift = 1 if region_tag == "gmsh:physical" else 0
+    check(all(by_tet[k] + shift == r for k, r in zip(key(tets), regions)),
+          f"{name}: every tet in its region")
+    triangles, tags = blocks(mesh, "triangle", boundary_tag)
+    for tag, rows in faces.items():
+        mine = triangles[tags == tag] if tags is not None else np.zeros((0, 3), int)
+        check(np.array_equal(sort_rows(mine), rows),
+              f"{name}: the {len(rows)} faces tagged {tag} as triangles")
+    check(len(triangles) == sum(len(r) for r in faces.values()), f"{name}: no other triangles")
+    if velocity_tag and velocity is not None:
+        _, values = blocks(mesh, "tetra", velocity_tag)
+        by_tet_v = dict(zip(key(connect), velocity))
+        check(np.allclose([by_tet_v[k] for k in key(tets)], values, rtol=1e-6),
+              f"{name}: the tets' velocities")
+
+
+def gmsh_counts(path):
+    """Nodes and elements as Debian's gmsh reads them (gmsh -check), or None without gmsh."""
+    if not shutil.which("gmsh"):
+        return None
+    p = subprocess.run(["gmsh", "-check", path], capture_output=True, text=True, timeout=300)
+    text = p.stdout + p.stderr
+    nodes = re.search(r"Info\s*:\s*(\d+) nodes", text)
+    elements = re.search(r"Info\s*:\s*(\d+) elements", text)
+    ok = p.returncode == 0 and "Error" not in text
+    return ok, int(nodes.group(1)) if nodes else -1, int(elements.group(1)) if elements else -1
+
+
+def main():
+    seistet, work = sys.argv[1:3]
+    os.makedirs(work, exist_ok=True)
+    a, b = os.path.join(work, "a"), os.path.join(work, "b")
+    run(seistet, a, "h5,vtu,msh")
+    run(seistet, b, "msh22")
+    reference = puml(a + ".h5")
+    tets = len(reference[1])
+    faces = sum(len(r) for r in reference[3].values())
+    check(set(reference[3]) == {1, 5}, f"the PUML file has free-surface and absorbing faces ({faces})")
+    compare("vtu", meshio.read(a + ".vtu"), reference, "region", "boundary", "velocity")
+    msh41 = meshio.read(a + ".msh")
+    compare("msh 4.1", msh41, reference, "gmsh:physical", "gmsh:physical", "velocity")
+    check({k: int(v[0]) for k, v in msh41.field_data.items()} ==
+          {"free_surface": 1, "absorbing": 5, "region_0": 1, "region_1": 2},
+          f"msh 4.1: physical names {msh41.field_data}")
+    compare("msh 2.2", meshio.read(b + ".msh"), reference, "gmsh:physical", "gmsh:physical")
+    for name, path in (("msh 4.1", a + ".msh"), ("msh 2.2", b + ".msh")):
+        counts = gmsh_counts(path)
+        if counts is None:
+            print(f"skip {name}: no gmsh on this machine")
+            continue
+        ok, nodes, elements = counts
+        check(ok and nodes == len(reference[0]) and elements == tets + faces,
+              f"{name}: gmsh reads {nodes} nodes and {elements} elements "
+              f"(expected {len(reference[0])} and {tets + faces})")
+    print(f"{len(failures)} failures")
+    sys.exit(1 if failures else 0)
+
+
+if __name__ == "__main__":
+    main()
