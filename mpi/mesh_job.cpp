@@ -293,6 +293,7 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   // Rows of /geometry are in model coordinates.
   const auto model_coordinates = [&](std::vector<double> local) {
     for (std::size_t i = 0; i < local.size(); ++i) local[i] += origin[i % 3];
+    if (job.z_up) flip_z(local);
     return local;
   };
   std::vector<TetPiece> tet_pieces;
@@ -307,6 +308,7 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
     }
     piece.group.assign(r.tet_count(), r.region);
     piece.boundary = r.boundary;
+    if (job.z_up) reorient_after_flip(piece.connect, piece.boundary);
     piece.velocity = r.velocity;
     tet_pieces.push_back(std::move(piece));
     vertex_pieces.push_back({place.first_vertex[r.id], model_coordinates(r.interior_points)});
@@ -340,6 +342,7 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
             result.mesh = merge::merge_subdomains(model.sized.points, every);
             result.mesh.origin = origin;
             if (job.options.check) check_mesh(grid, model, result);
+            if (job.z_up) to_z_up(result.mesh);
           }
           log.end(fmt::format("{} vertices{}", place.vertices,
                               job.options.check ? ", conformity checked" : ""));
@@ -391,6 +394,7 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
     result.stages = log.records();
     code = attempt(
         [&] {
+          result.z_up = job.z_up;
           write_text(report + tmp, report_json(result, job.options, job.model) + "\n");
           std::vector<std::string> finals;
           if (job.write_h5) finals.insert(finals.end(), {h5, xdmf});

@@ -23,6 +23,9 @@ struct MeshJob {
   bool write_vtu = false;  ///< PREFIX.vtu: gathers the whole mesh on rank 0 (small meshes)
   /// PREFIX.msh (Gmsh, 4.1 or 2.2): gathers the whole mesh on rank 0, as write_vtu.
   std::optional<io::MshVersion> write_msh;
+  /// Every mesh file in z-up coordinates (depth negative), tets positive, tags on the same
+  /// faces; report.json's positions stay model coordinates (z down).
+  bool z_up = false;
 };
 
 /// Collective. Rank 0 loads the model (`load`, called on rank 0 only) and prepares the

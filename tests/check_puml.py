@@ -2,7 +2,8 @@
 # SPDX-License-Identifier: AGPL-3.0-or-later
 """Checks a PUML mesh (PREFIX.h5 + PREFIX.xdmf) as SeisSol reads it, or compares two meshes.
 
-  check_puml.py PREFIX [--box] [--groups N]   checks PREFIX.h5 and PREFIX.xdmf
+  check_puml.py PREFIX [--box] [--groups N] [--z-up]   checks PREFIX.h5 and PREFIX.xdmf (with
+                                              --z-up the top, the free surface, is z-max)
   check_puml.py --same A.h5 B.h5              are the datasets of A and B byte-identical?
 
 Exit code 0 when every check passes, 1 when one fails (each failure is printed).
@@ -85,7 +86,7 @@ def multiplicities(keys):
     return mult
 
 
-def check_faces(ck, conn, geom, bnd):
+def check_faces(ck, conn, geom, bnd, z_up=False):
     n = len(conn)
     field = bnd.view(np.uint32)
     tags = np.concatenate([(field >> np.uint32(8 * k)).astype(np.uint8) for k in range(4)])
@@ -97,7 +98,8 @@ def check_faces(ck, conn, geom, bnd):
              f"{int((hull & (tags == 0)).sum())} hull faces have boundary tag 0")
     ck.check(not (inner & (tags != 0)).any(),
              f"{int((inner & (tags != 0)).sum())} interior face sides have a non-zero tag")
-    # Classify the hull faces by the box plane they lie on (z is depth: z-min is the top).
+    # Classify the hull faces by the box plane they lie on (z is depth: z-min is the top; with
+    # z up, z-max).
     h = np.flatnonzero(hull)
     xyz = geom[conn[(h % n)[:, None], FACES[h // n]]]  # (m, 3 vertices, 3 coordinates)
     lo, hi = geom.min(axis=0), geom.max(axis=0)
@@ -106,11 +108,11 @@ def check_faces(ck, conn, geom, bnd):
     def on(axis, value):
         return np.all(np.abs(xyz[:, :, axis] - value) <= tol, axis=1)
 
-    top = on(2, lo[2])
-    side = (on(0, lo[0]) | on(0, hi[0]) | on(1, lo[1]) | on(1, hi[1]) | on(2, hi[2])) & ~top
+    top, bottom = (on(2, hi[2]), on(2, lo[2])) if z_up else (on(2, lo[2]), on(2, hi[2]))
+    side = (on(0, lo[0]) | on(0, hi[0]) | on(1, lo[1]) | on(1, hi[1]) | bottom) & ~top
     other = ~(top | side)
     ht = tags[h]
-    for name, where, want in (("top (z = z-min)", top, FREE_SURFACE),
+    for name, where, want in (("top (z = z-max)" if z_up else "top (z = z-min)", top, FREE_SURFACE),
                               ("box side/bottom", side, ABSORBING),
                               ("off-plane (topography)", other, FREE_SURFACE)):
         values, number = np.unique(ht[where], return_counts=True)
@@ -162,7 +164,7 @@ def check_xdmf(ck, xdmf, h5name, f, nt, nv):
                  f"no Attribute Name={name} Center=Cell on /{name}")
 
 
-def check_mesh(prefix, box, groups):
+def check_mesh(prefix, box, groups, z_up=False):
     ck = Checker()
     for ending in (".h5", ".xdmf"):
         prefix = prefix[:-len(ending)] if prefix.endswith(ending) else prefix
@@ -195,7 +197,7 @@ def check_mesh(prefix, box, groups):
     ck.check((vol > 0).all(), f"{int((vol <= 0).sum())} tets are not positively oriented "
              f"(smallest signed volume {vol.min():.3g})")
     ck.check(np.isfinite(vel).all(), "/velocity has non-finite values")
-    check_faces(ck, conn, geom, bnd)
+    check_faces(ck, conn, geom, bnd, z_up)
     if box:
         extent = geom.max(axis=0) - geom.min(axis=0)
         total, expected = vol.sum(), float(np.prod(extent))
@@ -235,12 +237,13 @@ def main():
     parser.add_argument("--box", action="store_true",
                         help="the tet volumes must sum to the bounding box volume")
     parser.add_argument("--groups", type=int, metavar="N", help="/group must be range(N)")
+    parser.add_argument("--z-up", action="store_true", help="z is up: the top is z-max")
     args = parser.parse_args()
     if (args.prefix is None) == (args.same is None):
         parser.error("give either PREFIX or --same A.h5 B.h5")
     try:
         failures = check_same(*args.same) if args.same else \
-            check_mesh(args.prefix, args.box, args.groups)
+            check_mesh(args.prefix, args.box, args.groups, args.z_up)
     except OSError as error:
         print("FAIL:", error)
         return 1

@@ -190,6 +190,8 @@ TEST(Cli, BadInputExitsWithCodeTwoNamingTheProblemAndWritesNothing) {
       {"{in}/bad.rsf -o {out}/x --dz 50", "apply to SEG-Y, NumPy and HDF5 models"},
       {"{in}/cube.sgy -o {out}/x --dz 50 --axes zyx", "apply to NumPy and HDF5 models"},
       {"builtin:layers -o {out}/x --inline-byte 9", "apply to SEG-Y models"},
+      {"builtin:layers -o {out}/x --format msh,msh22", "both write PREFIX.msh"},
+      {"builtin:layers -o {out}/x --format h5,stl", "--format takes"},
   };
   const fs::path inputs = fresh_dir("_inputs");
   {

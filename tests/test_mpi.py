@@ -77,6 +77,20 @@ def main():
                               capture_output=True, text=True)
         check(puml.returncode == 0, "topo PUML check:\n" + puml.stdout)
 
+    # z up: each rank flips its own pieces; the file is the serial one and passes the checks
+    # with the top at z-max.
+    up = {}
+    for n in (1, 3):
+        up[n] = os.path.join(work, f"up{n}")
+        p, _ = run(mpi(n) + [seistet] + mesh + ["--z-up", "-o", up[n]])
+        check(p.returncode == 0, f"--z-up on {n} ranks: " + p.stderr)
+    same = subprocess.run(["/usr/bin/python3", CHECK_PUML, "--same", up[1] + ".h5", up[3] + ".h5"],
+                          capture_output=True, text=True)
+    check(same.returncode == 0, "--z-up: the .h5 differs on 1 and 3 ranks:\n" + same.stdout)
+    puml = subprocess.run(["/usr/bin/python3", CHECK_PUML, up[3], "--z-up", "--box", "--groups",
+                           "3"], capture_output=True, text=True)
+    check(puml.returncode == 0, "--z-up PUML check:\n" + puml.stdout)
+
     # --check and VTU gather the mesh on rank 0: conforming, interfaces followed.
     checked = os.path.join(work, "checked")
     p, _ = run(mpi(2) + [seistet] + mesh + ["--check", "--format", "h5,vtu", "-o", checked])

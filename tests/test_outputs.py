@@ -4,7 +4,8 @@
 regions) written as PUML HDF5, VTU, Gmsh MSH 4.1 and MSH 2.2, each read by independent readers
 (h5py; meshio for VTU and MSH; Debian's gmsh for MSH) and compared with the HDF5 file: the same
 nodes, tets, regions (physical volumes), boundary triangles per tag (physical surfaces
-free_surface = 1, absorbing = 5) and velocities.
+free_surface = 1, absorbing = 5) and velocities. With --z-up: the same mesh with z negated, its
+tets positive, its tags on the same faces (tests/check_puml.py --z-up), in every format.
 
   test_outputs.py SEISTET WORKDIR
 """
@@ -131,6 +132,22 @@ def main():
         check(ok and nodes == len(reference[0]) and elements == tets + faces,
               f"{name}: gmsh reads {nodes} nodes and {elements} elements "
               f"(expected {len(reference[0])} and {tets + faces})")
+    # z up: the same mesh mirrored, positive, tagged alike, in every format.
+    c = os.path.join(work, "c")
+    run(seistet, c, "h5,vtu,msh", ["--z-up"])
+    up = puml(c + ".h5")
+    check(np.array_equal(up[0], reference[0] * [1, 1, -1]), "z up: the nodes with z negated")
+    check(np.array_equal(sort_rows(up[1]), sort_rows(reference[1])), "z up: the same tets")
+    check(all(np.array_equal(up[3][t], reference[3][t]) for t in reference[3]) and
+          set(up[3]) == set(reference[3]), "z up: the same faces carry each tag")
+    puml_check = subprocess.run([sys.executable, os.path.join(os.path.dirname(__file__),
+                                                              "check_puml.py"), c, "--z-up"],
+                                capture_output=True, text=True)
+    check(puml_check.returncode == 0,
+          "z up: the PUML checks (positive tets, top at z-max free, the rest absorbing)\n"
+          + puml_check.stdout[-600:])
+    compare("vtu z up", meshio.read(c + ".vtu"), up, "region", "boundary", "velocity")
+    compare("msh z up", meshio.read(c + ".msh"), up, "gmsh:physical", "gmsh:physical", "velocity")
     print(f"{len(failures)} failures")
     sys.exit(1 if failures else 0)
 

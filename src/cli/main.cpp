@@ -319,6 +319,9 @@ int main(int argc, char** argv) {
           "--threads", job.options.threads,
           "Threads of rank 0 for the grid passes and the surfaces (alone: also subdomains at once)")
       ->capture_default_str();
+  mesh_cmd->add_flag("--z-up", job.z_up,
+                     "Mesh files with z up and depth negative (SeisSol, easi), tets positive and "
+                     "boundary tags on the same faces; report positions stay z down");
   mesh_cmd->add_flag("--check", job.options.check,
                      "Run every stage's invariant checker (watertight shells, interfaces "
                      "followed; gathers the mesh on rank 0)");

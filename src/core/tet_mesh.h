@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 namespace seistet {
@@ -66,6 +67,32 @@ inline std::vector<TaggedFace> tagged_faces(const TetMesh& mesh) {
     }
   }
   return faces;
+}
+
+/// z up, depth negative (SeisSol, easi): each point's z (3 per point) negated.
+inline void flip_z(std::vector<double>& xyz) {
+  for (std::size_t i = 2; i < xyz.size(); i += 3) xyz[i] = -xyz[i];
+}
+
+/// Tets (4 corners each) and their PUML face tags (or none) after their points' z was flipped:
+/// corners 0 and 1 swap, so each tet is positive again, and with them the tags of faces 2 and
+/// 3 (in kPumlFaceVertices order face 2 becomes old face 3's corners and face 3 old face 2's;
+/// faces 0 and 1 keep theirs).
+template <typename Index>
+void reorient_after_flip(std::vector<Index>& tets, std::vector<std::int32_t>& boundary) {
+  for (std::size_t t = 0; t + 3 < tets.size(); t += 4) std::swap(tets[t], tets[t + 1]);
+  for (std::int32_t& tags : boundary) {
+    const auto u = static_cast<std::uint32_t>(tags);
+    tags = static_cast<std::int32_t>((u & 0x0000ffffu) | ((u & 0x00ff0000u) << 8) |
+                                     ((u & 0xff000000u) >> 8));
+  }
+}
+
+/// The mesh in z-up coordinates (see flip_z), positively oriented, its tags on the same faces.
+inline void to_z_up(TetMesh& mesh) {
+  flip_z(mesh.coords);
+  mesh.origin[2] = -mesh.origin[2];
+  reorient_after_flip(mesh.tets, mesh.boundary);
 }
 
 }  // namespace seistet

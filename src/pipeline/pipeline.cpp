@@ -365,6 +365,9 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
       {"threads", o.threads},
       {"blocks",
        o.blocks.counts == std::array<int, 3>{0, 0, 0} ? json("auto") : json(o.blocks.counts)}};
+  j["mesh_coordinates"] = r.z_up ? "z up (depth negative); report positions are model "
+                                   "coordinates, z down"
+                                 : "model coordinates, z down";
   if (r.frame) {
     j["frame"] = {{"meaning", "world (X, Y) = origin + x * x_axis + y * y_axis for mesh (x, y)"},
                   {"origin", r.frame->origin},

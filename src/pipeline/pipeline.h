@@ -91,6 +91,8 @@ struct MeshResult {
   /// The model grid's place in the world when its axes are not the world's (Grid::frame): the
   /// mesh is in the grid's own frame.
   std::optional<Grid::Frame> frame;
+  /// The mesh files' coordinates: z down as in the model, or z up (depth negative).
+  bool z_up = false;
 };
 
 /// What the surface stages hand to volume meshing: the subdomains (a region or a block of one)
