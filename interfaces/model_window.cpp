@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <tuple>
 
 namespace seistet::interfaces {
 namespace {
@@ -61,6 +62,15 @@ double ModelWindow::size_at(const double* p) const {
 }
 
 double ModelWindow::velocity_at(const double* p) const {
+  return member_value_at(velocity, mean_velocity, p);
+}
+
+double ModelWindow::vs_at(const double* p) const { return member_value_at(vs, mean_vs, p); }
+
+double ModelWindow::rho_at(const double* p) const { return member_value_at(rho, mean_rho, p); }
+
+double ModelWindow::member_value_at(const std::vector<float>& values, double fallback,
+                                    const double* p) const {
   std::array<std::int64_t, 3> base;  // window indices
   std::array<double, 3> frac;
   for (int k = 0; k < 3; ++k) {
@@ -85,12 +95,12 @@ double ModelWindow::velocity_at(const double* p) const {
     if (!inside(q)) continue;
     const std::size_t i = index(q[0], q[1], q[2]);
     if (!member[i]) continue;
-    sum += w * velocity[i];
+    sum += w * values[i];
     weight += w;
   }
   if (weight > 1e-12) return sum / weight;
   // Nearest member node within two cells.
-  double best = std::numeric_limits<double>::infinity(), value = mean_velocity;
+  double best = std::numeric_limits<double>::infinity(), value = fallback;
   for (std::int64_t dy = -2; dy <= 3; ++dy) {
     for (std::int64_t dx = -2; dx <= 3; ++dx) {
       for (std::int64_t dz = -2; dz <= 3; ++dz) {
@@ -102,7 +112,7 @@ double ModelWindow::velocity_at(const double* p) const {
         for (int k = 0; k < 3; ++k) dist2 += std::pow((q[k] + first[k]) * spacing[k] - p[k], 2);
         if (dist2 < best) {
           best = dist2;
-          value = velocity[i];
+          value = values[i];
         }
       }
     }
@@ -135,6 +145,29 @@ ModelWindow extract_window(const Grid& grid, const std::vector<std::int32_t>& la
       }
     }
   }
+  // The elastic properties where the grid has them, with their mean over the members as the
+  // last fallback (as mean_velocity is for the velocity).
+  for (auto [values, window_values, mean] :
+       {std::tuple{&grid.vs, &w.vs, &w.mean_vs}, std::tuple{&grid.rho, &w.rho, &w.mean_rho}}) {
+    if (values->size() != grid.node_count()) continue;
+    window_values->resize(n);
+    double sum = 0;
+    std::size_t members = 0;
+    for (std::int64_t wy = 0; wy < w.count[1]; ++wy) {
+      for (std::int64_t wx = 0; wx < w.count[0]; ++wx) {
+        const std::size_t row = grid.index(wx + w.first[0], wy + w.first[1], w.first[2]);
+        const std::size_t out = w.index(wx, wy, 0);
+        for (std::int64_t wz = 0; wz < w.count[2]; ++wz) {
+          (*window_values)[out + wz] = (*values)[row + wz];
+          if (w.member[out + wz]) {
+            sum += (*values)[row + wz];
+            ++members;
+          }
+        }
+      }
+    }
+    *mean = members ? sum / static_cast<double>(members) : 0;
+  }
   return w;
 }
 
@@ -147,6 +180,10 @@ void encode(const ModelWindow& window, ByteWriter& out) {
   out.put_vector(window.velocity);
   out.put_vector(window.member);
   out.put(window.mean_velocity);
+  out.put_vector(window.vs);
+  out.put_vector(window.rho);
+  out.put(window.mean_vs);
+  out.put(window.mean_rho);
 }
 
 ModelWindow decode_model_window(ByteReader& in) {
@@ -165,9 +202,14 @@ ModelWindow decode_model_window(ByteReader& in) {
   w.velocity = in.get_vector<float>();
   w.member = in.get_vector<std::uint8_t>();
   w.mean_velocity = in.get<double>();
+  w.vs = in.get_vector<float>();
+  w.rho = in.get_vector<float>();
+  w.mean_vs = in.get<double>();
+  w.mean_rho = in.get<double>();
   const std::size_t n = w.node_count();
-  if (w.size.size() != n || (!w.velocity.empty() && w.velocity.size() != n) ||
-      (!w.member.empty() && w.member.size() != n)) {
+  const auto fits = [n](std::size_t size) { return size == 0 || size == n; };
+  if (w.size.size() != n || !fits(w.velocity.size()) || !fits(w.member.size()) ||
+      !fits(w.vs.size()) || !fits(w.rho.size())) {
     throw std::runtime_error("model window: its arrays do not match its node count");
   }
   return w;

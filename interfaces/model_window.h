@@ -26,6 +26,10 @@ struct ModelWindow {
   /// 1 where the node belongs to the subdomain's label and carries a velocity (not air)
   std::vector<std::uint8_t> member;
   double mean_velocity = 0;          ///< over the label's nodes: the last fallback of velocity_at
+  /// S-wave velocity and density per window node where the model has them (else empty), and
+  /// their means over the members (the last fallbacks of vs_at, rho_at).
+  std::vector<float> vs, rho;
+  double mean_vs = 0, mean_rho = 0;
 
   std::size_t node_count() const {
     return static_cast<std::size_t>(count[0] * count[1] * count[2]);
@@ -41,6 +45,12 @@ struct ModelWindow {
   /// around the point (weights renormalised), so a tet next to an interface never mixes in the
   /// other side; else the nearest member node within two cells; else mean_velocity.
   double velocity_at(const double* p) const;
+  /// vs and density at `p`, as velocity_at (only where the window has them).
+  double vs_at(const double* p) const;
+  double rho_at(const double* p) const;
+
+ private:
+  double member_value_at(const std::vector<float>& values, double fallback, const double* p) const;
 };
 
 /// The window of nodes around the box [lo, hi] (local coordinates) widened by `margin` nodes and

@@ -145,6 +145,17 @@ std::int32_t label_components(const Grid& grid, const SegmentationOptions& optio
     }
     return false;
   };
+  // A vs or density contrast is an interface as a velocity contrast is: above options.jump, or
+  // between a fluid (vs = 0) and a solid.
+  const auto elastic_continuous = [&](std::size_t a, std::size_t b) {
+    for (const std::vector<float>* property : {&grid.vs, &grid.rho}) {
+      if (property->size() != n) continue;
+      const float pa = (*property)[a], pb = (*property)[b];
+      if (pa == pb) continue;
+      if (!(pa > 0 && pb > 0) || std::abs(signed_jump(pa, pb)) > options.jump) return false;
+    }
+    return true;
+  };
   // Whether the link from the node before `i` along `axis` to `i` (at `at`) joins: not across a
   // jump above options.jump, nor across a sharp step.
   const auto joins = [&](std::size_t i, std::array<Index, 3> at, int axis) {
@@ -152,6 +163,7 @@ std::int32_t label_components(const Grid& grid, const SegmentationOptions& optio
     const std::size_t before = i - step;
     if (Grid::is_air(v[before])) return false;
     if (by_material) return grid.material[i] == grid.material[before];
+    if (!elastic_continuous(i, before)) return false;
     const double jump = signed_jump(v[before], v[i]);
     if (std::abs(jump) > options.jump) return false;
     if (!sharp_steps || std::abs(jump) < options.sharp_jump) return true;

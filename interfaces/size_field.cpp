@@ -171,11 +171,13 @@ SizeField::SizeField(const Grid& grid, const SizeOptions& options)
   const double per_velocity = 1.0 / (options.fmax * options.epw);
   node_h_.resize(grid.node_count());
   bool any_velocity = false;
+  const bool by_vs = options.size_by_vs && grid.vs.size() == grid.node_count();
   for (std::size_t i = 0; i < node_h_.size(); ++i) {
-    const float v = grid.velocity[i];
-    if (Grid::is_air(v)) {
+    const float vp = grid.velocity[i];
+    if (Grid::is_air(vp)) {
       node_h_[i] = air_size;
     } else {
+      const float v = by_vs && grid.vs[i] > 0 ? grid.vs[i] : vp;
       node_h_[i] = static_cast<float>(std::clamp(v * per_velocity, options.hmin, options.hmax));
       any_velocity = true;
     }

@@ -22,12 +22,15 @@ struct SizeOptions {
   /// layer or a body's rim thinner than h still gets elements across it. Applied by the pipeline
   /// (thickness_size_bound) once the regions are known.
   double thickness_factor = 1.0;
+  /// Where the grid has vs (Grid::vs): v is vs where vs > 0, the slowest wave that propagates,
+  /// and vp in fluids (vs = 0); false sizes by vp everywhere.
+  bool size_by_vs = true;
 };
 
-/// h at node = clamp(v / (fmax * epw), hmin, hmax), then lowered until h(x) <= h(y) + g |x - y|
-/// between nodes (26-neighbour chamfer sweeps, Persson 2006). Air nodes take the graded value of
-/// their neighbours. The slower side of an interface governs to within g * spacing, since the
-/// faster node next to it is graded down to h_slow + g * spacing.
+/// h at node = clamp(v / (fmax * epw), hmin, hmax) (v: vp, or vs, see size_by_vs), then lowered
+/// until h(x) <= h(y) + g |x - y| between nodes (26-neighbour chamfer sweeps, Persson 2006). Air
+/// nodes take the graded value of their neighbours. The slower side of an interface governs to
+/// within g * spacing, since the faster node next to it is graded down to h_slow + g * spacing.
 class SizeField {
  public:
   SizeField(const Grid& grid, const SizeOptions& options);

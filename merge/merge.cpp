@@ -66,11 +66,15 @@ TetMesh merge_subdomains(const std::vector<double>& boundary_points,
     }
     out.region.insert(out.region.end(), r.tet_count(), r.region);
     out.velocity.insert(out.velocity.end(), r.velocity.begin(), r.velocity.end());
+    out.vs.insert(out.vs.end(), r.vs.begin(), r.vs.end());
+    out.rho.insert(out.rho.end(), r.rho.begin(), r.rho.end());
     out.target_size.insert(out.target_size.end(), r.target_size.begin(), r.target_size.end());
     out.boundary.insert(out.boundary.end(), r.boundary.begin(), r.boundary.end());
   }
   // Per-tet arrays are all or nothing.
   if (out.velocity.size() != tet_total) out.velocity.clear();
+  if (out.vs.size() != tet_total) out.vs.clear();
+  if (out.rho.size() != tet_total) out.rho.clear();
   if (out.target_size.size() != tet_total) out.target_size.clear();
   if (out.boundary.size() != tet_total) out.boundary.clear();
   return out;

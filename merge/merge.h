@@ -26,8 +26,8 @@ inline std::uint64_t global_vertex(const subdomain::SubdomainResult& result, std
 
 /// Welds by id, never by tolerance: coordinates of boundary vertices come from
 /// `boundary_points` (3 per global boundary vertex), results are taken in the given (canonical)
-/// order. Tets keep their (positive) orientation; region, velocity, target size and boundary
-/// tags are copied.
+/// order. Tets keep their (positive) orientation; region, velocity, vs, rho, target size and
+/// boundary tags are copied.
 /// Throws MeshingError when a result refers to a boundary vertex that does not exist.
 TetMesh merge_subdomains(const std::vector<double>& boundary_points,
                          const std::vector<subdomain::SubdomainResult>& results);

@@ -137,6 +137,8 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   outcome.put_string(message);
   outcome.put_string(suffix);
   outcome.put(std::array<double, 3>{grid.ox, grid.oy, grid.oz});
+  outcome.put<std::uint8_t>(!grid.vs.empty());  // the per-tet properties the files hold
+  outcome.put<std::uint8_t>(!grid.rho.empty());
   const std::vector<std::uint8_t> outcome_bytes = broadcast(comm, kRoot, outcome.take());
   ByteReader shared(outcome_bytes);
   code = shared.get<int>();
@@ -147,6 +149,9 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   shared.get_string();
   const std::string tmp = shared.get_string();  // rank 0's temporary suffix, used by all
   const auto origin = shared.get<std::array<double, 3>>();
+  ElasticData elastic;
+  elastic.vs = shared.get<std::uint8_t>() != 0;
+  elastic.rho = shared.get<std::uint8_t>() != 0;
 
   // ---- volume: every rank, largest subdomains first.
   log.begin("volume");
@@ -310,6 +315,8 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
     piece.boundary = r.boundary;
     if (job.z_up) reorient_after_flip(piece.connect, piece.boundary);
     piece.velocity = r.velocity;
+    piece.vs = r.vs;
+    piece.rho = r.rho;
     tet_pieces.push_back(std::move(piece));
     vertex_pieces.push_back({place.first_vertex[r.id], model_coordinates(r.interior_points)});
   }
@@ -365,7 +372,10 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   // ---- write: the HDF5 file collectively, the rest on rank 0, all under temporary names.
   if (job.write_h5) {
     code = attempt(
-        [&] { write_puml(comm, h5 + tmp, place.tets, place.vertices, tet_pieces, vertex_pieces); },
+        [&] {
+          write_puml(comm, h5 + tmp, place.tets, place.vertices, tet_pieces, vertex_pieces,
+                     elastic);
+        },
         message);
   }
   tet_pieces.clear();
@@ -375,7 +385,7 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
         [&] {
           if (job.write_h5) {
             write_text(xdmf + tmp, puml_xdmf(std::filesystem::path(h5).filename().string(),
-                                             place.tets, place.vertices));
+                                             place.tets, place.vertices, elastic));
           }
           if (job.write_vtu) io::write_vtu(result.mesh, vtu + tmp);
           if (job.write_msh) io::write_msh(result.mesh, msh + tmp, *job.write_msh);

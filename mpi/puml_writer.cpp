@@ -66,7 +66,7 @@ void write_dataset(hid_t file, const std::string& path, const char* name, hid_t 
 
 void write_puml(MPI_Comm comm, const std::string& path, std::uint64_t total_tets,
                 std::uint64_t total_vertices, const std::vector<TetPiece>& tets,
-                const std::vector<VertexPiece>& vertices) {
+                const std::vector<VertexPiece>& vertices, ElasticData with) {
   const std::string what = "cannot create " + path;
   Handle access(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, what);
   check(H5Pset_fapl_mpio(access, comm, MPI_INFO_NULL), what);
@@ -75,7 +75,7 @@ void write_puml(MPI_Comm comm, const std::string& path, std::uint64_t total_tets
   std::vector<std::uint64_t> tet_firsts, vertex_firsts;
   std::vector<const std::vector<std::uint64_t>*> connect;
   std::vector<const std::vector<std::int32_t>*> group, boundary;
-  std::vector<const std::vector<float>*> velocity;
+  std::vector<const std::vector<float>*> velocity, vs, rho;
   std::vector<const std::vector<double>*> geometry;
   for (const TetPiece& p : tets) {
     tet_firsts.push_back(p.first_tet);
@@ -83,6 +83,8 @@ void write_puml(MPI_Comm comm, const std::string& path, std::uint64_t total_tets
     group.push_back(&p.group);
     boundary.push_back(&p.boundary);
     velocity.push_back(&p.velocity);
+    vs.push_back(&p.vs);
+    rho.push_back(&p.rho);
   }
   for (const VertexPiece& p : vertices) {
     vertex_firsts.push_back(p.first_vertex);
@@ -93,6 +95,8 @@ void write_puml(MPI_Comm comm, const std::string& path, std::uint64_t total_tets
   write_dataset(file, path, "group", H5T_STD_I32LE, total_tets, 1, tet_firsts, group);
   write_dataset(file, path, "boundary", H5T_STD_I32LE, total_tets, 1, tet_firsts, boundary);
   write_dataset(file, path, "velocity", H5T_IEEE_F32LE, total_tets, 1, tet_firsts, velocity);
+  if (with.vs) write_dataset(file, path, "vs", H5T_IEEE_F32LE, total_tets, 1, tet_firsts, vs);
+  if (with.rho) write_dataset(file, path, "rho", H5T_IEEE_F32LE, total_tets, 1, tet_firsts, rho);
 
   // As PUMGen writes it: a scalar, variable-length ASCII string.
   Handle string_type(H5Tcopy(H5T_C_S1), H5Tclose, what);
@@ -106,7 +110,17 @@ void write_puml(MPI_Comm comm, const std::string& path, std::uint64_t total_tets
 }
 
 std::string puml_xdmf(const std::string& h5_name, std::uint64_t total_tets,
-                      std::uint64_t total_vertices) {
+                      std::uint64_t total_vertices, ElasticData with) {
+  std::string elastic_attributes;
+  for (const auto& [name, present] : {std::pair{"vs", with.vs}, std::pair{"rho", with.rho}}) {
+    if (!present) continue;
+    elastic_attributes += fmt::format(
+        R"(   <Attribute Name="{1}" Center="Cell">
+    <DataItem NumberType="Float" Precision="4" Format="HDF" Dimensions="{0}">{2}:/{1}</DataItem>
+   </Attribute>
+)",
+        total_tets, name, h5_name);
+  }
   return fmt::format(
       R"(<?xml version="1.0" ?>
 <!DOCTYPE Xdmf SYSTEM "Xdmf.dtd" []>
@@ -128,11 +142,11 @@ std::string puml_xdmf(const std::string& h5_name, std::uint64_t total_tets,
    <Attribute Name="velocity" Center="Cell">
     <DataItem NumberType="Float" Precision="4" Format="HDF" Dimensions="{0}">{2}:/velocity</DataItem>
    </Attribute>
-  </Grid>
+{3}  </Grid>
  </Domain>
 </Xdmf>
 )",
-      total_tets, total_vertices, h5_name);
+      total_tets, total_vertices, h5_name, elastic_attributes);
 }
 
 }  // namespace seistet::mpi

@@ -189,6 +189,8 @@ SubdomainResult run_task(const SubdomainTask& task, const VolumeOptions& options
 
   const std::size_t nt = result.tet_count();
   result.velocity.resize(nt);
+  if (!window.vs.empty()) result.vs.resize(nt);
+  if (!window.rho.empty()) result.rho.resize(nt);
   result.target_size.resize(nt);
   result.boundary.assign(nt, 0);
   TetMesh local;  // for the quality report only
@@ -200,6 +202,8 @@ SubdomainResult run_task(const SubdomainTask& task, const VolumeOptions& options
     const std::uint32_t* v = &result.tets[4 * t];
     const std::array<double, 3> c = centroid(task.input, result, t);
     result.velocity[t] = static_cast<float>(window.velocity_at(c.data()));
+    if (!result.vs.empty()) result.vs[t] = static_cast<float>(window.vs_at(c.data()));
+    if (!result.rho.empty()) result.rho[t] = static_cast<float>(window.rho_at(c.data()));
     result.target_size[t] = static_cast<float>(window.size_at(c.data()));
     if (tagged.empty()) continue;
     for (int f = 0; f < 4; ++f) {
@@ -267,6 +271,8 @@ std::vector<std::uint8_t> encode(const SubdomainResult& result) {
   w.put_vector(result.interior_points);
   w.put_vector(result.tets);
   w.put_vector(result.velocity);
+  w.put_vector(result.vs);
+  w.put_vector(result.rho);
   w.put_vector(result.target_size);
   w.put_vector(result.boundary);
   put_quality(w, result.quality);
@@ -283,6 +289,8 @@ SubdomainResult decode_result(const std::vector<std::uint8_t>& bytes) {
   result.interior_points = r.get_vector<double>();
   result.tets = r.get_vector<std::uint32_t>();
   result.velocity = r.get_vector<float>();
+  result.vs = r.get_vector<float>();
+  result.rho = r.get_vector<float>();
   result.target_size = r.get_vector<float>();
   result.boundary = r.get_vector<std::int32_t>();
   result.quality = get_quality(r);

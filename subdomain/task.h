@@ -43,6 +43,7 @@ struct SubdomainResult {
   std::vector<double> interior_points;  ///< 3 per interior vertex
   std::vector<std::uint32_t> tets;      ///< 4 per tet, positively oriented (exact predicate)
   std::vector<float> velocity;          ///< per tet: model velocity at the centroid
+  std::vector<float> vs, rho;           ///< per tet, at the centroid, where the model has them
   std::vector<float> target_size;       ///< per tet: target edge length at the centroid
   std::vector<std::int32_t> boundary;   ///< per tet: face f's tag in bits 8f..8f+7 (PUML "i32")
   quality::QualityReport quality;       ///< of these tets

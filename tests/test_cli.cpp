@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "io/rsf.h"
 #include "io/segy.h"
 #include "models/builtin_models.h"
 
@@ -74,8 +75,7 @@ TEST(Cli, MeshesABuiltinModelAndWritesMeshAndReport) {
       run_cli("mesh builtin:layers --check --format h5,vtu -o " + (dir / "x").string());
   ASSERT_EQ(run.exit_code, 0) << run.err;
   // Only the results, no temporary files.
-  EXPECT_EQ(entries(dir),
-            (std::vector<std::string>{"x.h5", "x.report.json", "x.vtu", "x.xdmf"}));
+  EXPECT_EQ(entries(dir), (std::vector<std::string>{"x.h5", "x.report.json", "x.vtu", "x.xdmf"}));
   EXPECT_NE(read_file(dir / "x.vtu").find("<VTKFile type=\"UnstructuredGrid\""), std::string::npos);
   const nlohmann::json report = nlohmann::json::parse(read_file(dir / "x.report.json"));
   EXPECT_GT(report.at("quality").at("tets").get<long>(), 0);
@@ -109,7 +109,8 @@ TEST(Cli, WrittenModelMeshesLikeTheBuiltinAndRunsAreReproducible) {
   ASSERT_EQ(from_file.exit_code, 0) << from_file.err;
   const CliRun builtin = run_cli("mesh builtin:layers --format vtu -o " + (dir / "x").string());
   ASSERT_EQ(builtin.exit_code, 0) << builtin.err;
-  const CliRun serial = run_cli("mesh builtin:layers --format vtu --threads 1 -o " + (dir / "z").string());
+  const CliRun serial =
+      run_cli("mesh builtin:layers --format vtu --threads 1 -o " + (dir / "z").string());
   ASSERT_EQ(serial.exit_code, 0) << serial.err;
 
   const std::string x = read_file(dir / "x.vtu");
@@ -191,6 +192,10 @@ TEST(Cli, BadInputExitsWithCodeTwoNamingTheProblemAndWritesNothing) {
       {"{in}/cube.sgy -o {out}/x --dz 50 --axes zyx", "apply to NumPy and HDF5 models"},
       {"builtin:layers -o {out}/x --inline-byte 9", "apply to SEG-Y models"},
       {"builtin:layers -o {out}/x --format msh,msh22", "both write PREFIX.msh"},
+      {"builtin:layers -o {out}/x --size-by vs", "--size-by vs needs --vs"},
+      {"builtin:layers -o {out}/x --vs {in}/small.rsf", "is not the velocity model's"},
+      {"builtin:layers -o {out}/x --vs {in}/fast_vs.rsf", "is not below vp"},
+      {"builtin:layers -o {out}/x --rho {in}/gcc.rsf", "looks like g/cm^3"},
       {"builtin:layers -o {out}/x --format h5,stl", "--format takes"},
   };
   const fs::path inputs = fresh_dir("_inputs");
@@ -200,8 +205,15 @@ TEST(Cli, BadInputExitsWithCodeTwoNamingTheProblemAndWritesNothing) {
     std::ofstream data(inputs / "bad.rsf@", std::ios::binary);
     data << std::string(16, '\0');
   }
-  seistet::io::write_segy(seistet::models::make_builtin_model("layers"),
-                          (inputs / "cube.sgy").string());
+  const seistet::Grid layers = seistet::models::make_builtin_model("layers");
+  seistet::io::write_segy(layers, (inputs / "cube.sgy").string());
+  seistet::Grid property = layers;  // vs = vp everywhere, then a density in g/cm^3
+  seistet::io::write_rsf(property, (inputs / "fast_vs.rsf").string());
+  for (float& v : property.velocity) v = 2.2f;
+  seistet::io::write_rsf(property, (inputs / "gcc.rsf").string());
+  property.nx -= 1;
+  property.velocity.resize(property.node_count());
+  seistet::io::write_rsf(property, (inputs / "small.rsf").string());
   for (std::size_t k = 0; k < cases.size(); ++k) {
     SCOPED_TRACE(cases[k].args);
     const fs::path dir = fresh_dir("_" + std::to_string(k));

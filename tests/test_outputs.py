@@ -6,6 +6,8 @@ regions) written as PUML HDF5, VTU, Gmsh MSH 4.1 and MSH 2.2, each read by indep
 nodes, tets, regions (physical volumes), boundary triangles per tag (physical surfaces
 free_surface = 1, absorbing = 5) and velocities. With --z-up: the same mesh with z negated, its
 tets positive, its tags on the same faces (tests/check_puml.py --z-up), in every format.
+Elastic: the layers model with water on top (vs = 0) and vs, rho given as RSF grids: the water
+is a region with vs = 0, the sizes in the solid follow vs, and every format has vs and rho.
 
   test_outputs.py SEISTET WORKDIR
 """
@@ -28,6 +30,7 @@ def check(condition, what):
     print(("ok   " if condition else "FAIL ") + what)
     if not condition:
         failures.append(what)
+    return condition
 
 
 def run(seistet, prefix, formats, extra=()):
@@ -106,6 +109,56 @@ def gmsh_counts(path):
     return ok, int(nodes.group(1)) if nodes else -1, int(elements.group(1)) if elements else -1
 
 
+def write_rsf_like(header_path, values, name):
+    """An RSF pair `name` beside `header_path` with the same header and other samples."""
+    out = os.path.join(os.path.dirname(header_path), name)
+    text = open(header_path).read()
+    data = os.path.basename(header_path) + "@"
+    open(out, "w").write(text.replace(f'in="{data}"', f'in="{name}@"'))
+    values.astype("<f4").tofile(out + "@")
+    return out
+
+
+def elastic(seistet, work):
+    model = os.path.join(work, "layers.rsf")
+    p = subprocess.run([seistet, "model", "layers", "-o", model], capture_output=True, text=True)
+    check(p.returncode == 0, "seistet model layers: " + p.stderr)
+    vp = np.fromfile(model + "@", dtype="<f4")
+    vs = np.where(vp < 2000, 0, vp / 1.9).astype("<f4")  # water (1500 m/s) above the rock
+    rho = np.where(vp < 2000, 1000, 1700 + 0.2 * vp).astype("<f4")
+    fmax, epw = 4.0, 4.0
+    prefix = os.path.join(work, "elastic")
+    cmd = [seistet, "mesh", model, "--vs", write_rsf_like(model, vs, "vs.rsf"), "--rho",
+           write_rsf_like(model, rho, "rho.rsf"), "-o", prefix, "--fmax", str(fmax),
+           "--format", "h5,vtu,msh"]
+    p = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, **MPI_ENV})
+    if not check(p.returncode == 0, "elastic run" + ("" if p.returncode == 0 else ": " + p.stderr)):
+        return
+    with h5py.File(prefix + ".h5") as f:
+        group, v, s, r = (f[k][()] for k in ("/group", "/velocity", "/vs", "/rho"))
+    water = v < 2000
+    check(len(np.unique(group)) == 3 and len(np.unique(group[water])) == 1,
+          f"elastic: the water is a region of its own ({np.unique(group[water])})")
+    check((s[water] == 0).all() and (s[~water] > 0).all(), "elastic: vs = 0 in the water only")
+    check(np.allclose(s[~water], v[~water] / 1.9, rtol=1e-5) and
+          np.allclose(r[~water], 1700 + 0.2 * v[~water], rtol=1e-5), "elastic: vs and rho per tet")
+    vtu = meshio.read(prefix + ".vtu")
+    tets = [i for i, c in enumerate(vtu.cells) if c.type == "tetra"][0]
+    target = vtu.cell_data["target_size"][tets]
+    vs_tet = vtu.cell_data["vs"][tets]
+    # In the slowest rock, away from its faces (where grading and thickness bound lower h),
+    # the target is vs / (fmax epw), not vp / (fmax epw).
+    slow = vs_tet == vs_tet[vs_tet > 0].min()
+    median = float(np.median(target[slow]))
+    want = float(vs_tet[slow][0]) / (fmax * epw)
+    check(abs(median - want) <= 0.1 * want,
+          f"elastic: sizes follow vs in the solid (median target {median:.1f} m, vs/(f epw) "
+          f"{want:.1f} m, vp/(f epw) {want * 1.9:.1f} m)")
+    msh = meshio.read(prefix + ".msh")
+    check({"vs", "rho", "velocity"} <= set(msh.cell_data) and {"vs", "rho"} <= set(vtu.cell_data),
+          "elastic: MSH and VTU carry vs and rho")
+
+
 def main():
     seistet, work = sys.argv[1:3]
     os.makedirs(work, exist_ok=True)
@@ -148,6 +201,7 @@ def main():
           + puml_check.stdout[-600:])
     compare("vtu z up", meshio.read(c + ".vtu"), up, "region", "boundary", "velocity")
     compare("msh z up", meshio.read(c + ".msh"), up, "gmsh:physical", "gmsh:physical", "velocity")
+    elastic(seistet, work)
     print(f"{len(failures)} failures")
     sys.exit(1 if failures else 0)
 

@@ -17,6 +17,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <utility>
 
 #include "core/errors.h"
 #include "io/array_model.h"
@@ -103,33 +104,62 @@ void reject_options(const std::string& spec, const std::string& format, bool spa
   reject(array_only, "--ox, --oy, --oz and --axes", "NumPy and HDF5 models");
 }
 
-seistet::Grid load_model(const std::string& spec, const std::string& labels,
-                         const GridOptions& grid_options) {
-  const std::string prefix = "builtin:";
-  std::vector<std::string> warnings;
+/// The grid in file `spec`, in whichever format it is; velocities checked as such when
+/// `velocities`, else read as they are (vs, density).
+seistet::Grid read_grid_file(const std::string& spec, const GridOptions& grid_options,
+                             bool velocities, std::vector<std::string>& warnings) {
   const bool spacing = any_given(grid_options.spacing);
   const bool segy_only = any_given(grid_options.segy_only);
   const bool array_only = any_given(grid_options.array_only);
-  seistet::Grid grid;
-  if (spec.rfind(prefix, 0) == 0) {
-    reject_options(spec, "a built-in model has its grid", spacing, segy_only, array_only);
-    grid = seistet::models::make_builtin_model(spec.substr(prefix.size()));
-  } else if (const std::string extension = extension_of(spec);
-             !seistet::io::hdf5_file_of(spec).empty() || extension == "h5" || extension == "hdf5") {
+  const std::string extension = extension_of(spec);
+  if (!seistet::io::hdf5_file_of(spec).empty() || extension == "h5" || extension == "hdf5") {
     reject_options(spec, "this is an HDF5 model", false, segy_only, false);
-    grid = seistet::io::read_hdf5_model(spec, grid_options.array, &warnings);
-  } else if (seistet::io::looks_like_npy(spec) || extension == "npy") {
-    reject_options(spec, "this is a NumPy model", false, segy_only, false);
-    grid = seistet::io::read_npy(spec, grid_options.array, &warnings);
-  } else if (has_segy_extension(spec) || seistet::io::looks_like_segy(spec)) {
-    reject_options(spec, "this is a SEG-Y model", false, false, array_only);
-    grid = seistet::io::read_segy(spec, grid_options.segy, &warnings);
-  } else {
-    reject_options(spec, "an RSF header gives d1, d2, d3 and o1, o2, o3", spacing, segy_only,
-                   array_only);
-    grid = seistet::io::read_rsf(spec, &warnings);
+    seistet::io::ArrayReadOptions options = grid_options.array;
+    options.velocities = velocities;
+    return seistet::io::read_hdf5_model(spec, options, &warnings);
   }
-  if (!labels.empty()) seistet::io::read_labels(labels, grid, &warnings);
+  if (seistet::io::looks_like_npy(spec) || extension == "npy") {
+    reject_options(spec, "this is a NumPy model", false, segy_only, false);
+    seistet::io::ArrayReadOptions options = grid_options.array;
+    options.velocities = velocities;
+    return seistet::io::read_npy(spec, options, &warnings);
+  }
+  if (has_segy_extension(spec) || seistet::io::looks_like_segy(spec)) {
+    reject_options(spec, "this is a SEG-Y model", false, false, array_only);
+    seistet::io::SegyReadOptions options = grid_options.segy;
+    options.velocities = velocities;
+    return seistet::io::read_segy(spec, options, &warnings);
+  }
+  reject_options(spec, "an RSF header gives d1, d2, d3 and o1, o2, o3", spacing, segy_only,
+                 array_only);
+  return seistet::io::read_rsf(
+      spec, &warnings,
+      velocities ? seistet::io::RsfContent::kVelocity : seistet::io::RsfContent::kLabels);
+}
+
+/// The model files of a mesh run: velocity (or a built-in model), vs, density, labels.
+struct ModelFiles {
+  std::string model, vs, rho, labels;
+};
+
+seistet::Grid load_model(const ModelFiles& files, const GridOptions& grid_options) {
+  const std::string prefix = "builtin:";
+  std::vector<std::string> warnings;
+  seistet::Grid grid;
+  if (files.model.rfind(prefix, 0) == 0) {
+    reject_options(files.model, "a built-in model has its grid", any_given(grid_options.spacing),
+                   any_given(grid_options.segy_only), any_given(grid_options.array_only));
+    grid = seistet::models::make_builtin_model(files.model.substr(prefix.size()));
+  } else {
+    grid = read_grid_file(files.model, grid_options, true, warnings);
+  }
+  for (const auto& [path, kind] : {std::pair{files.vs, seistet::io::Property::kVs},
+                                   std::pair{files.rho, seistet::io::Property::kDensity}}) {
+    if (path.empty()) continue;
+    seistet::io::attach_property(path, read_grid_file(path, grid_options, false, warnings), kind,
+                                 grid);
+  }
+  if (!files.labels.empty()) seistet::io::read_labels(files.labels, grid, &warnings);
   for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   return grid;
 }
@@ -139,6 +169,8 @@ struct MeshCommand {
   std::string min_region = "auto";
   std::string min_thickness = "0";
   std::string labels;  ///< a label volume on the model's grid (--labels)
+  std::string vs, rho;  ///< S velocity and density on the model's grid (--vs, --rho)
+  std::string size_by = "auto";
   std::string blocks = "auto";
   std::string formats = "h5";
   GridOptions grid;
@@ -288,6 +320,19 @@ int main(int argc, char** argv) {
       "--labels", mesh.labels,
       "Material volume on the model's grid (RSF, integer ids stored as floats, negative = air): "
       "the regions are its materials; velocities still come from MODEL");
+  mesh_cmd->add_option("--vs", mesh.vs,
+                       "S-wave velocity (m/s, 0 in water) on the model's grid, any input format: "
+                       "sizes follow vs where it is positive, vs contrasts are interfaces, every "
+                       "output carries vs per tet");
+  mesh_cmd->add_option("--rho", mesh.rho,
+                       "Density (kg/m^3) on the model's grid, any input format: density contrasts "
+                       "are interfaces, every output carries rho per tet");
+  mesh_cmd
+      ->add_option("--size-by", mesh.size_by,
+                   "The wave the sizes follow: vs (where vs > 0, vp in fluids; the default "
+                   "with --vs) or vp")
+      ->check(CLI::IsMember({"auto", "vp", "vs"}))
+      ->capture_default_str();
   mesh_cmd
       ->add_option("--min-thickness", mesh.min_thickness,
                    "Region parts at most this thick (m) along a grid axis go to the neighbour "
@@ -356,6 +401,10 @@ int main(int argc, char** argv) {
                                     seistet::io::format_number(*spacing) + ")");
         }
       }
+      if (mesh.size_by == "vs" && mesh.vs.empty()) {
+        throw seistet::InputError("--size-by vs needs --vs");
+      }
+      job.options.size.size_by_vs = mesh.size_by != "vp";
       array.dx = segy.dx;
       array.dy = segy.dy;
       array.dz = segy.dz;
@@ -365,8 +414,9 @@ int main(int argc, char** argv) {
       if (root) std::fprintf(stderr, "error: %s\n", e.what());
       return kExitBadInput;
     }
-    return seistet::mpi::run_mesh_job(
-        MPI_COMM_WORLD, job, [&] { return load_model(job.model, mesh.labels, mesh.grid); });
+    return seistet::mpi::run_mesh_job(MPI_COMM_WORLD, job, [&] {
+      return load_model({job.model, mesh.vs, mesh.rho, mesh.labels}, mesh.grid);
+    });
   }
   if (!root) return 0;  // writing a model is rank 0's job
   try {

@@ -20,6 +20,9 @@ struct Grid {
   /// Velocity in m/s, size nx*ny*nz, element (ix, iy, iz) at index(ix, iy, iz).
   /// Values <= 0 or NaN mark air (outside the domain).
   std::vector<float> velocity;
+  /// Optional elastic properties on the same nodes (empty when not given): S-wave velocity in
+  /// m/s (0 in a fluid, water) and density in kg/m^3.
+  std::vector<float> vs, rho;
   /// Optional material label per node (a --labels volume): when given, the regions are its
   /// materials (connected parts of one label) instead of the velocity jumps; < 0 is air.
   std::vector<std::int32_t> material;

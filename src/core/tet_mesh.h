@@ -23,6 +23,7 @@ struct TetMesh {
   std::vector<std::uint64_t> tets;    ///< 4 vertex indices per tet, positively oriented
   std::vector<std::int32_t> region;   ///< one per tet
   std::vector<float> velocity;        ///< one per tet: model velocity at the centroid, m/s
+  std::vector<float> vs, rho;         ///< one per tet (or empty): S velocity m/s, density kg/m^3
   std::vector<float> target_size;     ///< one per tet: target edge length at the centroid, m
   /// One per tet (or empty): face f's tag (kFreeSurface, kAbsorbing, 0 inside) in bits
   /// 8f..8f+7, faces in kPumlFaceVertices order (PUML's "boundary" array).

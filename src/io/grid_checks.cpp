@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <utility>
 
 #include "core/errors.h"
 
@@ -91,6 +92,58 @@ void check_velocities(const std::string& file, const Grid& grid, const NodeName&
                      " m/s (air is marked by velocity <= 0 or NaN)");
     }
   }
+}
+
+void attach_property(const std::string& file, const Grid& property, Property kind, Grid& grid) {
+  const char* name = kind == Property::kVs ? "vs" : "density";
+  if (property.nx != grid.nx || property.ny != grid.ny || property.nz != grid.nz ||
+      property.dx != grid.dx || property.dy != grid.dy || property.dz != grid.dz ||
+      property.ox != grid.ox || property.oy != grid.oy || property.oz != grid.oz) {
+    fail(file, std::string("the ") + name + " grid (" + std::to_string(property.nx) + " x " +
+                   std::to_string(property.ny) + " x " + std::to_string(property.nz) + " nodes, " +
+                   format_number(property.dx) + " x " + format_number(property.dy) + " x " +
+                   format_number(property.dz) + " m) is not the velocity model's (" +
+                   std::to_string(grid.nx) + " x " + std::to_string(grid.ny) + " x " +
+                   std::to_string(grid.nz) + ", " + format_number(grid.dx) + " x " +
+                   format_number(grid.dy) + " x " + format_number(grid.dz) +
+                   " m, the same origin)");
+  }
+  std::vector<float> values = property.velocity;
+  float largest = 0;
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (Grid::is_air(grid.velocity[i])) {
+      values[i] = 0;
+      continue;
+    }
+    const float v = values[i];
+    const std::string at = " at " + xyz_node_name(grid, i);
+    if (!std::isfinite(v)) fail(file, std::string("non-finite ") + name + at);
+    if (kind == Property::kVs) {
+      if (v < 0) fail(file, "negative vs " + format_number(v) + at);
+      if (v >= grid.velocity[i]) {
+        fail(file, "vs " + format_number(v) + " m/s is not below vp " +
+                       format_number(grid.velocity[i]) + at + " (vs and vp swapped?)");
+      }
+    } else if (v > kMaxDensity) {
+      fail(file, "implausible density " + format_number(v) + " kg/m^3" + at);
+    }
+    largest = std::max(largest, v);
+  }
+  if (largest > 0 && largest < kKilometresPerSecondBound) {
+    fail(file, std::string("largest ") + name + " " + format_number(largest) +
+                   (kind == Property::kVs ? ": looks like km/s; seistet expects m/s"
+                                          : ": looks like g/cm^3; seistet expects kg/m^3") +
+                   " (multiply the data by 1000)");
+  }
+  if (kind == Property::kDensity) {
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      if (!Grid::is_air(grid.velocity[i]) && values[i] < kMinDensity) {
+        fail(file, "implausible density " + format_number(values[i]) + " kg/m^3 at " +
+                       xyz_node_name(grid, i) + ": below " + format_number(kMinDensity));
+      }
+    }
+  }
+  (kind == Property::kVs ? grid.vs : grid.rho) = std::move(values);
 }
 
 }  // namespace seistet::io

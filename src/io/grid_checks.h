@@ -53,4 +53,17 @@ std::string xyz_node_name(const Grid& grid, std::size_t i);
 void check_velocities(const std::string& file, const Grid& grid,
                       const NodeName& node_name = xyz_node_name);
 
+/// What a property grid holds, for attach_property.
+enum class Property { kVs, kDensity };
+
+/// Checks `property` (read from `file` with no velocity checks) against the velocity model
+/// `grid` and stores its values as grid.vs or grid.rho. It must have the grid's nodes, spacing
+/// and origin. vs: finite, 0 (a fluid) or positive up to kMaxVelocity, below vp, not km/s.
+/// Density: finite, in [kMinDensity, kMaxDensity] kg/m^3 at every node that is not air (a
+/// largest value below 20 is g/cm^3). Values at air nodes are ignored (set to 0).
+void attach_property(const std::string& file, const Grid& property, Property kind, Grid& grid);
+
+constexpr float kMinDensity = 500.0f;    ///< kg/m^3: lighter than any water or rock
+constexpr float kMaxDensity = 25000.0f;  ///< kg/m^3: denser than any rock
+
 }  // namespace seistet::io

@@ -68,6 +68,8 @@ class MshWriter {
     // 2.2 files with element data at all.
     if (version == MshVersion::k41) {
       if (!mesh_.velocity.empty()) element_data("velocity", mesh_.velocity);
+      if (!mesh_.vs.empty()) element_data("vs", mesh_.vs);
+      if (!mesh_.rho.empty()) element_data("rho", mesh_.rho);
       if (!mesh_.region.empty()) element_data("region", mesh_.region);
     }
     flush();
@@ -83,8 +85,10 @@ class MshWriter {
                                     " entries for " + std::to_string(tets) + " tets");
       }
     }
-    if (!mesh_.velocity.empty() && mesh_.velocity.size() != tets) {
-      throw std::invalid_argument("TetMesh::velocity does not have one entry per tet");
+    for (const auto* values : {&mesh_.velocity, &mesh_.vs, &mesh_.rho}) {
+      if (!values->empty() && values->size() != tets) {
+        throw std::invalid_argument("TetMesh per-tet property does not have one entry per tet");
+      }
     }
     for (const std::uint64_t v : mesh_.tets) {
       if (v >= mesh_.vertex_count()) {

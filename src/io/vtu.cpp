@@ -63,6 +63,8 @@ void write_vtu(const TetMesh& mesh, const std::string& path) {
   check_per_tet_size(mesh.velocity.size(), tet_count, "velocity");
   check_per_tet_size(mesh.target_size.size(), tet_count, "target_size");
   check_per_tet_size(mesh.boundary.size(), tet_count, "boundary");
+  check_per_tet_size(mesh.vs.size(), tet_count, "vs");
+  check_per_tet_size(mesh.rho.size(), tet_count, "rho");
   // The tagged faces follow the tets as triangles, each with its tet's cell data.
   const std::vector<TaggedFace> faces = tagged_faces(mesh);
   const std::size_t cell_count = tet_count + faces.size();
@@ -75,12 +77,16 @@ void write_vtu(const TetMesh& mesh, const std::string& path) {
   const ArrayLayout region{"Int32", "region", 1, cell_count, sizeof(std::int32_t)};
   const ArrayLayout velocity{"Float32", "velocity", 1, cell_count, sizeof(float)};
   const ArrayLayout target_size{"Float32", "target_size", 1, cell_count, sizeof(float)};
+  const ArrayLayout vs{"Float32", "vs", 1, cell_count, sizeof(float)};
+  const ArrayLayout rho{"Float32", "rho", 1, cell_count, sizeof(float)};
   const ArrayLayout boundary{"Int32", "boundary", 1, cell_count, sizeof(std::int32_t)};
 
   std::vector<const ArrayLayout*> cell_data;
   if (!mesh.region.empty()) cell_data.push_back(&region);
   if (!mesh.velocity.empty()) cell_data.push_back(&velocity);
   if (!mesh.target_size.empty()) cell_data.push_back(&target_size);
+  if (!mesh.vs.empty()) cell_data.push_back(&vs);
+  if (!mesh.rho.empty()) cell_data.push_back(&rho);
   if (!mesh.boundary.empty()) cell_data.push_back(&boundary);
 
   std::string header =
@@ -154,6 +160,8 @@ void write_vtu(const TetMesh& mesh, const std::string& path) {
   per_cell(region, mesh.region);
   per_cell(velocity, mesh.velocity);
   per_cell(target_size, mesh.target_size);
+  per_cell(vs, mesh.vs);
+  per_cell(rho, mesh.rho);
   if (!mesh.boundary.empty()) {
     write_block_size(file, boundary);
     for (std::size_t t = 0; t < tet_count; ++t) file.write_value(std::int32_t{0});

@@ -11,7 +11,7 @@ namespace seistet::io {
 /// Writes the mesh as VTK XML UnstructuredGrid 1.0, binary appended (raw, UInt64 header), model
 /// coordinates (origin added) as Float64, connectivity and offsets Int64; the tets (VTK_TETRA),
 /// then the tagged faces (TetMesh::boundary) as VTK_TRIANGLE cells, so that ParaView and meshio
-/// keep the boundary; cell data Int32 "region", Float32 "velocity" and Float32 "target_size"
+/// keep the boundary; cell data Int32 "region", Float32 "velocity", "vs", "rho", "target_size"
 /// (a triangle has its tet's) and Int32 "boundary" (0 for a tet, the face tag for a triangle),
 /// each only when the mesh has it. Written
 /// under `path + ".tmp-<pid>"` and renamed on success. Throws InputError naming the path on I/O

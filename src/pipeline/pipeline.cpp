@@ -357,6 +357,7 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
       {"hmin", o.size.hmin},
       {"hmax", std::isfinite(o.size.hmax) ? json(o.size.hmax) : json(nullptr)},
       {"grading", o.size.grading},
+      {"size_by", o.size.size_by_vs ? "vs where the model has it (vp in fluids)" : "vp"},
       {"jump", o.segmentation.jump},
       {"sharp_jump", o.segmentation.sharp_jump},
       {"sharpness", o.segmentation.sharpness},
