@@ -85,7 +85,8 @@ std::string ConformityReport::describe() const {
   s << tets << " tets, " << non_positive_tets << " not positively oriented, " << overshared_faces
     << " faces shared by more than two tets, " << hull_faces << " hull faces, " << open_hull_edges
     << " open hull edges, " << duplicate_vertices << " duplicate vertices, " << unused_vertices
-    << " unused vertices, volume " << volume;
+    << " unused vertices, " << untagged_hull_faces << " untagged hull faces, "
+    << tagged_interior_faces << " tagged interior face sides, volume " << volume;
   return s.str();
 }
 
@@ -94,8 +95,10 @@ ConformityReport check_conformity(const TetMesh& mesh) {
   const std::size_t nt = mesh.tet_count(), nv = mesh.vertex_count();
   r.tets = nt;
   std::vector<std::uint8_t> used(nv, 0);
-  std::vector<std::array<std::uint64_t, 3>> faces;
+  // Each tet side as its sorted corners and its PUML boundary tag (0 without tags).
+  std::vector<std::pair<std::array<std::uint64_t, 3>, std::uint8_t>> faces;
   faces.reserve(4 * nt);
+  const bool tagged = mesh.boundary.size() == nt;
   for (std::size_t t = 0; t < nt; ++t) {
     const std::uint64_t* v = &mesh.tets[4 * t];
     for (int k = 0; k < 4; ++k) used[v[k]] = 1;
@@ -104,11 +107,17 @@ ConformityReport check_conformity(const TetMesh& mesh) {
       ++r.non_positive_tets;
     }
     r.volume += mesh.signed_volume(t);
+    // The side opposite corner k is PUML face kPumlFaceOpposite[k] (kPumlFaceVertices).
     constexpr int kFaces[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
-    for (const auto& f : kFaces) {
-      std::array<std::uint64_t, 3> face{v[f[0]], v[f[1]], v[f[2]]};
+    constexpr int kPumlFaceOpposite[4] = {2, 3, 1, 0};
+    for (int k = 0; k < 4; ++k) {
+      std::array<std::uint64_t, 3> face{v[kFaces[k][0]], v[kFaces[k][1]], v[kFaces[k][2]]};
       std::sort(face.begin(), face.end());
-      faces.push_back(face);
+      const auto tag =
+          tagged
+              ? static_cast<std::uint8_t>((mesh.boundary[t] >> (8 * kPumlFaceOpposite[k])) & 0xff)
+              : std::uint8_t{0};
+      faces.emplace_back(face, tag);
     }
   }
   r.unused_vertices = static_cast<std::uint64_t>(std::count(used.begin(), used.end(), 0));
@@ -116,11 +125,16 @@ ConformityReport check_conformity(const TetMesh& mesh) {
   std::vector<std::array<std::uint64_t, 2>> hull_edges;
   for (std::size_t i = 0; i < faces.size();) {
     std::size_t j = i;
-    while (j < faces.size() && faces[j] == faces[i]) ++j;
+    while (j < faces.size() && faces[j].first == faces[i].first) ++j;
     if (j - i > 2) ++r.overshared_faces;
+    if (tagged && j - i == 1 && faces[i].second == kInteriorFace) ++r.untagged_hull_faces;
+    if (tagged && j - i == 2) {
+      r.tagged_interior_faces +=
+          (faces[i].second != kInteriorFace) + (faces[i + 1].second != kInteriorFace);
+    }
     if (j - i == 1) {
       ++r.hull_faces;
-      const auto& f = faces[i];
+      const auto& f = faces[i].first;
       hull_edges.push_back({f[0], f[1]});
       hull_edges.push_back({f[0], f[2]});
       hull_edges.push_back({f[1], f[2]});

@@ -40,16 +40,21 @@ struct ConformityReport {
   std::uint64_t open_hull_edges = 0;    ///< hull edges not used by exactly two hull faces
   std::uint64_t duplicate_vertices = 0; ///< vertices with identical coordinates
   std::uint64_t unused_vertices = 0;
+  /// With boundary tags (TetMesh::boundary): hull faces tagged 0, and interior face sides with a
+  /// tag (PUML: every hull face is free surface or absorbing, no inner face is).
+  std::uint64_t untagged_hull_faces = 0, tagged_interior_faces = 0;
   double volume = 0;                    ///< sum of tet volumes
   bool ok() const {
     return non_positive_tets == 0 && overshared_faces == 0 && open_hull_edges == 0 &&
-           duplicate_vertices == 0 && unused_vertices == 0;
+           duplicate_vertices == 0 && unused_vertices == 0 && untagged_hull_faces == 0 &&
+           tagged_interior_faces == 0;
   }
   std::string describe() const;
 };
 
 /// Checks the invariants of a volume mesh: every tet positively oriented, every face shared by at
-/// most two tets, a closed hull, no duplicate or unused vertices.
+/// most two tets, a closed hull, no duplicate or unused vertices, and where the mesh has boundary
+/// tags every hull face tagged and no interior one.
 ConformityReport check_conformity(const TetMesh& mesh);
 
 }  // namespace seistet::merge

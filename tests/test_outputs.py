@@ -8,6 +8,8 @@ free_surface = 1, absorbing = 5) and velocities. With --z-up: the same mesh with
 tets positive, its tags on the same faces (tests/check_puml.py --z-up), in every format.
 Elastic: the layers model with water on top (vs = 0) and vs, rho given as RSF grids: the water
 is a region with vs = 0, the sizes in the solid follow vs, and every format has vs and rho.
+seistet inspect reads each of them to the same figures (and a mesh gmsh made itself), writes
+its two SVG pictures, and exits 2 on a truncated file.
 
   test_outputs.py SEISTET WORKDIR
 """
@@ -159,6 +161,54 @@ def elastic(seistet, work):
           "elastic: MSH and VTU carry vs and rho")
 
 
+def inspect(seistet, work, meshes):
+    import json
+    import xml.etree.ElementTree as ET
+    figures = {}
+    for path in meshes:
+        prefix = os.path.join(work, "inspect-" + os.path.basename(path).replace(".", "-"))
+        p = subprocess.run([seistet, "inspect", path, "-o", prefix, "--fmax", "4"],
+                           capture_output=True, text=True)
+        if not check(p.returncode == 0, f"inspect {path}: exit {p.returncode} {p.stderr}"):
+            continue
+        report = json.load(open(prefix + ".inspect.json"))
+        # MSH 2.2 holds no velocities: no time step.
+        step = report.get("time_step", {}).get("dt_stable_s")
+        figures[path] = (report["quality"]["tets"], report["checks"]["hull_faces"],
+                         report["checks"]["ok"], round(step, 9) if step else None)
+        for picture, shape in ((".section.svg", "polygon"), (".dihedral.svg", "rect")):
+            root = ET.parse(prefix + picture).getroot()
+            shapes = sum(1 for _ in root.iter("{http://www.w3.org/2000/svg}" + shape))
+            check(root.tag.endswith("svg") and shapes > 10,
+                  f"inspect {path}: {picture} drawn ({shapes} {shape}s)")
+    steps = {f[3] for f in figures.values() if f[3] is not None}
+    check(len({f[:3] for f in figures.values()}) == 1 and len(steps) == 1 and
+          all(f[2] for f in figures.values()),
+          f"inspect: the same tets, hull faces, checks and time step from every format {figures}")
+    truncated = os.path.join(work, "truncated.h5")
+    open(truncated, "wb").write(open(meshes[0], "rb").read()[:3000])
+    p = subprocess.run([seistet, "inspect", truncated], capture_output=True, text=True)
+    check(p.returncode == 2 and "truncated.h5" in p.stderr,
+          f"inspect: a truncated .h5 exits 2 naming it ({p.returncode}: {p.stderr.strip()})")
+    if not shutil.which("gmsh"):
+        print("skip inspect of a gmsh mesh: no gmsh on this machine")
+        return
+    geo = os.path.join(work, "cube.geo")
+    open(geo, "w").write('SetFactory("OpenCASCADE");\nBox(1) = {0, 0, 0, 1000, 1000, 500};\n'
+                         'Physical Volume(7) = {1};\nPhysical Surface(5) = {1, 2, 3, 4, 5};\n'
+                         'Physical Surface(1) = {6};\nMesh.CharacteristicLengthMax = 200;\n')
+    cube = os.path.join(work, "cube.msh")
+    p = subprocess.run(["gmsh", "-3", geo, "-o", cube, "-format", "msh41"], capture_output=True,
+                       text=True, timeout=300)
+    if not check(p.returncode == 0, "gmsh meshes a box: " + p.stderr[-300:]):
+        return
+    p = subprocess.run([seistet, "inspect", cube], capture_output=True, text=True)
+    report = json.load(open(os.path.join(work, "cube.inspect.json"))) if p.returncode == 0 else {}
+    check(p.returncode == 0 and report["checks"]["ok"] and report["checks"]["hull_faces"] > 0 and
+          report["quality"]["tets_per_region"] is not None,
+          f"inspect reads gmsh's own mesh, every hull face tagged ({p.returncode}: {p.stderr})")
+
+
 def main():
     seistet, work = sys.argv[1:3]
     os.makedirs(work, exist_ok=True)
@@ -202,6 +252,7 @@ def main():
     compare("vtu z up", meshio.read(c + ".vtu"), up, "region", "boundary", "velocity")
     compare("msh z up", meshio.read(c + ".msh"), up, "gmsh:physical", "gmsh:physical", "velocity")
     elastic(seistet, work)
+    inspect(seistet, work, [a + ".h5", a + ".vtu", a + ".msh", b + ".msh"])
     print(f"{len(failures)} failures")
     sys.exit(1 if failures else 0)
 

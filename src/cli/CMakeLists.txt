@@ -8,7 +8,8 @@ add_custom_target(seistet_revision
   COMMENT "seistet revision")
 
 add_executable(seistet main.cpp)
-target_link_libraries(seistet PRIVATE seistet_pipeline seistet_mpi seistet_io seistet_models CLI11::CLI11 fmt::fmt)
+target_link_libraries(seistet PRIVATE seistet_pipeline seistet_mpi seistet_io seistet_models seistet_merge
+  seistet_quality CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
 target_include_directories(seistet PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_compile_definitions(seistet PRIVATE SEISTET_VERSION="${PROJECT_VERSION}")
 seistet_warnings(seistet)

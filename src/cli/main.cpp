@@ -16,17 +16,26 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
 
 #include "core/errors.h"
 #include "io/array_model.h"
 #include "io/grid_checks.h"
+#include "io/mesh_reader.h"
 #include "io/rsf.h"
 #include "io/segy.h"
+#include "merge/merge.h"
 #include "models/builtin_models.h"
 #include "mpi/mesh_job.h"
 #include "mpi/runtime.h"
+#include "quality/pictures.h"
+#include "quality/quality.h"
+#include "quality/time_step.h"
 #include "seistet_revision.h"
 
 namespace {
@@ -237,6 +246,99 @@ void finish_options(MeshCommand& cmd) {
   }
 }
 
+/// `seistet inspect`: what a mesh file holds and whether it is sound.
+struct InspectCommand {
+  std::string mesh;
+  std::string prefix;   ///< outputs: PREFIX.inspect.json, PREFIX.section.svg, PREFIX.dihedral.svg
+  std::string section;  ///< "x=M", "y=M" or "z=M"; default the middle of y
+  double fmax = 0, epw = 4;
+  bool z_up = false;
+};
+
+void write_file(const std::string& path, const std::string& text) {
+  const std::string temporary = path + ".tmp-" + std::to_string(::getpid());
+  {
+    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
+    out << text;
+    if (!out) throw seistet::InputError("cannot write " + path);
+  }
+  std::error_code error;
+  std::filesystem::rename(temporary, path, error);
+  if (error) throw seistet::InputError("cannot write " + path + ": " + error.message());
+}
+
+/// Reads the mesh, prints its quality, PUML checks and time step, writes the report and the two
+/// pictures. Returns the exit code: 0 sound, 3 when the checks fail.
+int inspect(const InspectCommand& cmd) {
+  const seistet::TetMesh mesh = seistet::io::read_mesh(cmd.mesh);
+  const std::string prefix =
+      !cmd.prefix.empty()
+          ? cmd.prefix
+          : (std::filesystem::path(cmd.mesh).parent_path() / std::filesystem::path(cmd.mesh).stem())
+                .string();
+  // fmax and epw for the ideal lattice: given, else from the run's report beside the mesh.
+  double fmax = cmd.fmax, epw = cmd.epw;
+  if (fmax <= 0) {
+    std::ifstream report(std::filesystem::path(cmd.mesh).replace_extension(".report.json"));
+    if (report) {
+      const auto json = nlohmann::json::parse(report, nullptr, false);
+      if (json.is_object() && json.contains("options")) {
+        fmax = json["options"].value("fmax", 0.0);
+        epw = json["options"].value("epw", epw);
+      }
+    }
+  }
+  nlohmann::json out;
+  out["mesh"] = cmd.mesh;
+  const seistet::quality::QualityReport quality = seistet::quality::assess(mesh);
+  out["quality"] = nlohmann::json::parse(seistet::quality::to_json(quality));
+  std::printf("%s", seistet::quality::summary(quality).c_str());
+  const seistet::merge::ConformityReport checks = seistet::merge::check_conformity(mesh);
+  out["checks"] = nlohmann::json::parse(seistet::to_json(checks));
+  std::printf("PUML checks: %s (%s)\n", checks.ok() ? "ok" : "FAILED", checks.describe().c_str());
+  if (!mesh.velocity.empty() && fmax > 0) {
+    const seistet::quality::TimeStepReport step =
+        seistet::quality::measure_time_step(mesh, 0, fmax, epw);
+    out["time_step"] = nlohmann::json::parse(seistet::quality::to_json(step));
+    std::printf("%s", seistet::quality::summary(step).c_str());
+  } else {
+    std::printf("time step: not measured (%s)\n",
+                mesh.velocity.empty() ? "the mesh has no velocities"
+                                      : "give --fmax, or keep the run's report.json beside it");
+  }
+  // The section: a vertical one through the middle of y unless asked otherwise.
+  int axis = 1;
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (std::size_t i = static_cast<std::size_t>(axis); i < mesh.coords.size(); i += 3) {
+    lo = std::min(lo, mesh.coords[i]);
+    hi = std::max(hi, mesh.coords[i]);
+  }
+  double position = 0.5 * (lo + hi);
+  if (!cmd.section.empty()) {
+    const std::size_t eq = cmd.section.find('=');
+    const std::string name = cmd.section.substr(0, eq);
+    char* end = nullptr;
+    const std::string value = eq == std::string::npos ? "" : cmd.section.substr(eq + 1);
+    position = std::strtod(value.c_str(), &end);
+    if ((name != "x" && name != "y" && name != "z") || value.empty() || *end != '\0' ||
+        !std::isfinite(position)) {
+      throw seistet::InputError("--section takes x=M, y=M or z=M (got " + cmd.section + ")");
+    }
+    axis = name[0] - 'x';
+  }
+  const std::string section = seistet::quality::section_svg(mesh, axis, position, cmd.z_up);
+  if (section.empty()) {
+    throw seistet::InputError("--section " + std::string(1, "xyz"[axis]) + "=" +
+                              seistet::io::format_number(position) + " cuts no tet of " + cmd.mesh);
+  }
+  write_file(prefix + ".section.svg", section);
+  write_file(prefix + ".dihedral.svg", seistet::quality::dihedral_histogram_svg(mesh));
+  write_file(prefix + ".inspect.json", out.dump(1) + "\n");
+  std::printf("wrote %s.inspect.json, %s.section.svg (%c = %g m), %s.dihedral.svg\n",
+              prefix.c_str(), prefix.c_str(), "xyz"[axis], position, prefix.c_str());
+  return checks.ok() ? 0 : kExitMeshingFailed;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -371,6 +473,22 @@ int main(int argc, char** argv) {
                      "Run every stage's invariant checker (watertight shells, interfaces "
                      "followed; gathers the mesh on rank 0)");
 
+  InspectCommand inspect_cmd;
+  auto* inspect_sub = app.add_subcommand(
+      "inspect",
+      "Report on a mesh file (.h5 PUML, .msh): quality, PUML checks, time step, "
+      "and SVG pictures (a cross-section over the velocity, a dihedral histogram)");
+  inspect_sub->add_option("mesh", inspect_cmd.mesh, "The mesh: PREFIX.h5 or FILE.msh")->required();
+  inspect_sub->add_option("-o,--output", inspect_cmd.prefix,
+                          "Output prefix (default: the mesh path without its extension)");
+  inspect_sub->add_option("--section", inspect_cmd.section,
+                          "The section plane, x=M, y=M or z=M (default: y through the middle)");
+  inspect_sub->add_option("--fmax", inspect_cmd.fmax,
+                          "For the ideal time step (default: the run's report.json beside it)");
+  inspect_sub->add_option("--epw", inspect_cmd.epw, "Elements per wavelength, with --fmax")
+      ->capture_default_str();
+  inspect_sub->add_flag("--z-up", inspect_cmd.z_up, "The mesh has z up (sections draw it so)");
+
   std::string model_name, model_out;
   bool list_models = false;
   auto* model_cmd = app.add_subcommand("model", "Write a built-in model as RSF or SEG-Y");
@@ -418,8 +536,9 @@ int main(int argc, char** argv) {
       return load_model({job.model, mesh.vs, mesh.rho, mesh.labels}, mesh.grid);
     });
   }
-  if (!root) return 0;  // writing a model is rank 0's job
+  if (!root) return 0;  // inspecting a mesh and writing a model are rank 0's jobs
   try {
+    if (*inspect_sub) return inspect(inspect_cmd);
     if (list_models) {
       for (const auto& m : seistet::models::builtin_models()) {
         std::printf("%-12s %s\n", m.name.c_str(), m.description.c_str());

@@ -347,6 +347,20 @@ MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& lo
   return result;
 }
 
+std::string to_json(const merge::ConformityReport& c) {
+  return nlohmann::json{{"ok", c.ok()},
+                        {"non_positive_tets", c.non_positive_tets},
+                        {"overshared_faces", c.overshared_faces},
+                        {"hull_faces", c.hull_faces},
+                        {"open_hull_edges", c.open_hull_edges},
+                        {"duplicate_vertices", c.duplicate_vertices},
+                        {"unused_vertices", c.unused_vertices},
+                        {"untagged_hull_faces", c.untagged_hull_faces},
+                        {"tagged_interior_faces", c.tagged_interior_faces},
+                        {"volume_m3", c.volume}}
+      .dump();
+}
+
 std::string report_json(const MeshResult& r, const MeshOptions& o, const std::string& model) {
   using nlohmann::json;
   json j;
@@ -414,13 +428,7 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
                    {"edge_over_target_p50", r.surface.edge_ratio_p50},
                    {"edge_over_target_p95", r.surface.edge_ratio_p95}};
   if (o.check) {
-    j["conformity"] = {{"ok", r.conformity.ok()},
-                       {"non_positive_tets", r.conformity.non_positive_tets},
-                       {"overshared_faces", r.conformity.overshared_faces},
-                       {"hull_faces", r.conformity.hull_faces},
-                       {"open_hull_edges", r.conformity.open_hull_edges},
-                       {"duplicate_vertices", r.conformity.duplicate_vertices},
-                       {"volume_m3", r.conformity.volume}};
+    j["conformity"] = json::parse(to_json(r.conformity));
   }
   if (r.straddling_tets >= 0) {
     j["interfaces_followed"] = {{"straddling_tets", r.straddling_tets},

@@ -149,6 +149,9 @@ void check_mesh(const Grid& grid, const PreparedModel& model, MeshResult& result
 MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& log);
 
 /// The report (JSON text): options, regions, surface and volume statistics, quality, stages.
+/// The conformity figures as a JSON object (report.json's "conformity", inspect's "checks").
+std::string to_json(const merge::ConformityReport& report);
+
 std::string report_json(const MeshResult& result, const MeshOptions& options,
                         const std::string& model);
 

@@ -369,6 +369,10 @@ std::string summary(const QualityReport& report) {
                  report.aspect_ratio.mean, report.aspect_ratio.max);
   text += format("radius ratio 3r/R: min %.3f, mean %.3f, max %.3f\n", report.radius_ratio.min,
                  report.radius_ratio.mean, report.radius_ratio.max);
+  const bool sized =
+      std::any_of(report.size_ratio_histogram.begin(), report.size_ratio_histogram.end(),
+                  [](std::uint64_t n) { return n > 0; });
+  if (!sized) return text + "size ratio and CFL efficiency: no target sizes in this mesh\n";
   text += format("size ratio edge/target: p01 %.3f, p50 %.3f, p99 %.3f (min %.3f, max %.3f)\n",
                  report.size_ratio_p01, report.size_ratio_p50, report.size_ratio_p99,
                  report.size_ratio_min, report.size_ratio_max);
