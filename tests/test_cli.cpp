@@ -196,6 +196,10 @@ TEST(Cli, BadInputExitsWithCodeTwoNamingTheProblemAndWritesNothing) {
       {"builtin:layers -o {out}/x --vs {in}/small.rsf", "is not the velocity model's"},
       {"builtin:layers -o {out}/x --vs {in}/fast_vs.rsf", "is not below vp"},
       {"builtin:layers -o {out}/x --rho {in}/gcc.rsf", "looks like g/cm^3"},
+      {"{in}/labels.rsf -o {out}/x --materials {in}/short.csv", "label, name, vp, vs, rho"},
+      {"{in}/labels.rsf -o {out}/x --materials {in}/partial.csv", "no row for label 1"},
+      {"{in}/labels.rsf -o {out}/x --materials {in}/partial.csv --vs {in}/fast_vs.rsf",
+       "contradict"},
       {"builtin:layers -o {out}/x --format h5,stl", "--format takes"},
   };
   const fs::path inputs = fresh_dir("_inputs");
@@ -211,6 +215,11 @@ TEST(Cli, BadInputExitsWithCodeTwoNamingTheProblemAndWritesNothing) {
   seistet::io::write_rsf(property, (inputs / "fast_vs.rsf").string());
   for (float& v : property.velocity) v = 2.2f;
   seistet::io::write_rsf(property, (inputs / "gcc.rsf").string());
+  for (std::size_t i = 0; i < property.node_count(); ++i)
+    property.velocity[i] = layers.velocity[i] < 2000 ? 0.0f : 1.0f;  // labels 0 and 1
+  seistet::io::write_rsf(property, (inputs / "labels.rsf").string());
+  std::ofstream(inputs / "short.csv") << "0, water, 1500, 0\n";
+  std::ofstream(inputs / "partial.csv") << "0, water, 1500, 0, 1000\n";
   property.nx -= 1;
   property.velocity.resize(property.node_count());
   seistet::io::write_rsf(property, (inputs / "small.rsf").string());

@@ -159,6 +159,29 @@ def elastic(seistet, work):
     msh = meshio.read(prefix + ".msh")
     check({"vs", "rho", "velocity"} <= set(msh.cell_data) and {"vs", "rho"} <= set(vtu.cell_data),
           "elastic: MSH and VTU carry vs and rho")
+    # The same layers as a label volume (NumPy, x y z axes) and a material table.
+    labels = np.where(vp < 2000, 0, np.where(vp < 3000, 1, 2)).astype("<f4")
+    n = [int(w) for w in re.findall(r"n[123]=(\d+)", open(model).read())]  # z, x, y
+    npy = os.path.join(work, "labels.npy")
+    np.save(npy, np.ascontiguousarray(labels.reshape(n[2], n[1], n[0]).transpose(1, 0, 2)))
+    table = os.path.join(work, "materials.csv")
+    rows = {0: ("sea water", 1500, 0, 1020), 1: ("shale", 2500, 1250, 2300),
+            2: ("limestone", 3500, 1900, 2600)}
+    open(table, "w").write("# label, name, vp, vs, rho\nlabel, name, vp, vs, rho\n" + "".join(
+        f"{k}, {v[0]}, {v[1]}, {v[2]}, {v[3]}\n" for k, v in rows.items()))
+    prefix = os.path.join(work, "materials")
+    cmd = [seistet, "mesh", npy, "--dx", "50", "--dy", "50", "--dz", "50", "--materials", table,
+           "-o", prefix, "--fmax", str(fmax)]
+    p = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, **MPI_ENV})
+    if not check(p.returncode == 0, "materials run" + ("" if p.returncode == 0 else ": " + p.stderr)):
+        return
+    with h5py.File(prefix + ".h5") as f:
+        group, v, s, r = (f[k][()] for k in ("/group", "/velocity", "/vs", "/rho"))
+    found = {int(g): (float(v[group == g][0]), float(s[group == g][0]), float(r[group == g][0]))
+             for g in np.unique(group)}
+    want = {k: tuple(float(x) for x in row[1:]) for k, row in rows.items()}
+    check(found == want and all(np.ptp(x[group == g]) == 0 for g in found for x in (v, s, r)),
+          f"materials: each region has its row's vp, vs, rho ({found})")
 
 
 def inspect(seistet, work, meshes):

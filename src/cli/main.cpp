@@ -148,14 +148,25 @@ seistet::Grid read_grid_file(const std::string& spec, const GridOptions& grid_op
 
 /// The model files of a mesh run: velocity (or a built-in model), vs, density, labels.
 struct ModelFiles {
-  std::string model, vs, rho, labels;
+  std::string model, vs, rho, labels, materials;
 };
 
 seistet::Grid load_model(const ModelFiles& files, const GridOptions& grid_options) {
   const std::string prefix = "builtin:";
   std::vector<std::string> warnings;
   seistet::Grid grid;
-  if (files.model.rfind(prefix, 0) == 0) {
+  if (!files.materials.empty()) {
+    // The model is a label volume; the table gives each label's properties.
+    if (!files.vs.empty() || !files.rho.empty() || !files.labels.empty()) {
+      throw seistet::InputError(files.materials +
+                                ": with --materials, MODEL is the label volume and the table "
+                                "gives vp, vs and rho; --vs, --rho and --labels contradict it");
+    }
+    const seistet::Grid labels = read_grid_file(files.model, grid_options, false, warnings);
+    grid = labels;
+    seistet::io::apply_materials(files.materials, seistet::io::read_materials(files.materials),
+                                 files.model, labels, grid);
+  } else if (files.model.rfind(prefix, 0) == 0) {
     reject_options(files.model, "a built-in model has its grid", any_given(grid_options.spacing),
                    any_given(grid_options.segy_only), any_given(grid_options.array_only));
     grid = seistet::models::make_builtin_model(files.model.substr(prefix.size()));
@@ -168,7 +179,10 @@ seistet::Grid load_model(const ModelFiles& files, const GridOptions& grid_option
     seistet::io::attach_property(path, read_grid_file(path, grid_options, false, warnings), kind,
                                  grid);
   }
-  if (!files.labels.empty()) seistet::io::read_labels(files.labels, grid, &warnings);
+  if (!files.labels.empty()) {
+    seistet::io::attach_labels(files.labels,
+                               read_grid_file(files.labels, grid_options, false, warnings), grid);
+  }
   for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   return grid;
 }
@@ -179,6 +193,7 @@ struct MeshCommand {
   std::string min_thickness = "0";
   std::string labels;  ///< a label volume on the model's grid (--labels)
   std::string vs, rho;  ///< S velocity and density on the model's grid (--vs, --rho)
+  std::string materials;  ///< a material table for a label volume (--materials)
   std::string size_by = "auto";
   std::string blocks = "auto";
   std::string formats = "h5";
@@ -420,7 +435,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   mesh_cmd->add_option(
       "--labels", mesh.labels,
-      "Material volume on the model's grid (RSF, integer ids stored as floats, negative = air): "
+      "Material volume on the model's grid (any input format, integer ids, negative = air): "
       "the regions are its materials; velocities still come from MODEL");
   mesh_cmd->add_option("--vs", mesh.vs,
                        "S-wave velocity (m/s, 0 in water) on the model's grid, any input format: "
@@ -429,6 +444,11 @@ int main(int argc, char** argv) {
   mesh_cmd->add_option("--rho", mesh.rho,
                        "Density (kg/m^3) on the model's grid, any input format: density contrasts "
                        "are interfaces, every output carries rho per tet");
+  mesh_cmd->add_option(
+      "--materials", mesh.materials,
+      "A material table (CSV rows: label, name, vp, vs, rho) for MODEL given as a label volume "
+      "(integer ids, any input format, negative = air): the regions are its materials, with "
+      "the table's properties");
   mesh_cmd
       ->add_option("--size-by", mesh.size_by,
                    "The wave the sizes follow: vs (where vs > 0, vp in fluids; the default "
@@ -533,7 +553,7 @@ int main(int argc, char** argv) {
       return kExitBadInput;
     }
     return seistet::mpi::run_mesh_job(MPI_COMM_WORLD, job, [&] {
-      return load_model({job.model, mesh.vs, mesh.rho, mesh.labels}, mesh.grid);
+      return load_model({job.model, mesh.vs, mesh.rho, mesh.labels, mesh.materials}, mesh.grid);
     });
   }
   if (!root) return 0;  // inspecting a mesh and writing a model are rank 0's jobs

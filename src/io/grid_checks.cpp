@@ -2,7 +2,10 @@
 #include "io/grid_checks.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <cstdlib>
+#include <fstream>
 #include <sstream>
 #include <utility>
 
@@ -94,20 +97,37 @@ void check_velocities(const std::string& file, const Grid& grid, const NodeName&
   }
 }
 
+namespace {
+
+/// Fails unless `other` (named `what` in the message) has `grid`'s nodes, spacing and origin
+/// (to a millionth of a spacing).
+void require_same_grid(const std::string& file, const std::string& what, const Grid& other,
+                       const Grid& grid) {
+  const auto near = [](double a, double b, double scale) {
+    return std::abs(a - b) <= 1e-6 * scale;
+  };
+  if (other.nx != grid.nx || other.ny != grid.ny || other.nz != grid.nz ||
+      !near(other.dx, grid.dx, grid.dx) || !near(other.dy, grid.dy, grid.dy) ||
+      !near(other.dz, grid.dz, grid.dz) ||
+      !near(other.ox, grid.ox, std::max(grid.dx, std::abs(grid.ox))) ||
+      !near(other.oy, grid.oy, std::max(grid.dy, std::abs(grid.oy))) ||
+      !near(other.oz, grid.oz, std::max(grid.dz, std::abs(grid.oz)))) {
+    const auto describe = [](const Grid& g) {
+      return std::to_string(g.nx) + " x " + std::to_string(g.ny) + " x " + std::to_string(g.nz) +
+             " nodes, " + format_number(g.dx) + " x " + format_number(g.dy) + " x " +
+             format_number(g.dz) + " m from (" + format_number(g.ox) + ", " +
+             format_number(g.oy) + ", " + format_number(g.oz) + ")";
+    };
+    fail(file, what + " (" + describe(other) + ") is not the velocity model's (" +
+                   describe(grid) + "): it must be on the model's grid");
+  }
+}
+
+}  // namespace
+
 void attach_property(const std::string& file, const Grid& property, Property kind, Grid& grid) {
   const char* name = kind == Property::kVs ? "vs" : "density";
-  if (property.nx != grid.nx || property.ny != grid.ny || property.nz != grid.nz ||
-      property.dx != grid.dx || property.dy != grid.dy || property.dz != grid.dz ||
-      property.ox != grid.ox || property.oy != grid.oy || property.oz != grid.oz) {
-    fail(file, std::string("the ") + name + " grid (" + std::to_string(property.nx) + " x " +
-                   std::to_string(property.ny) + " x " + std::to_string(property.nz) + " nodes, " +
-                   format_number(property.dx) + " x " + format_number(property.dy) + " x " +
-                   format_number(property.dz) + " m) is not the velocity model's (" +
-                   std::to_string(grid.nx) + " x " + std::to_string(grid.ny) + " x " +
-                   std::to_string(grid.nz) + ", " + format_number(grid.dx) + " x " +
-                   format_number(grid.dy) + " x " + format_number(grid.dz) +
-                   " m, the same origin)");
-  }
+  require_same_grid(file, std::string("the ") + name + " grid", property, grid);
   std::vector<float> values = property.velocity;
   float largest = 0;
   for (std::size_t i = 0; i < values.size(); ++i) {
@@ -144,6 +164,107 @@ void attach_property(const std::string& file, const Grid& property, Property kin
     }
   }
   (kind == Property::kVs ? grid.vs : grid.rho) = std::move(values);
+}
+
+void attach_labels(const std::string& file, const Grid& labels, Grid& grid,
+                   const NodeName& node_name) {
+  require_same_grid(file, "the labels' grid", labels, grid);
+  grid.material.resize(grid.node_count());
+  for (std::size_t i = 0; i < grid.node_count(); ++i) {
+    const float l = labels.velocity[i];
+    if (!(std::abs(l) < 1e9f) || l != std::nearbyint(l)) {
+      fail(file, "label " + format_number(l) + " at " + node_name(grid, i) +
+                     " is not an integer material id");
+    }
+    grid.material[i] = l < 0 ? -1 : static_cast<std::int32_t>(l);
+    if (grid.material[i] < 0) {
+      grid.velocity[i] = 0;  // air
+    } else if (Grid::is_air(grid.velocity[i])) {
+      fail(file, "material " + std::to_string(grid.material[i]) + " at " + node_name(grid, i) +
+                     " has no positive velocity in the model");
+    }
+  }
+}
+
+std::vector<Material> read_materials(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) fail(path, "cannot open the material table");
+  std::vector<Material> materials;
+  std::string line;
+  for (int number = 1; std::getline(in, line); ++number) {
+    line = line.substr(0, line.find('#'));
+    std::vector<std::string> fields;
+    std::stringstream row(line);
+    for (std::string field; std::getline(row, field, ',');) {
+      const std::size_t first = field.find_first_not_of(" \t\r");
+      const std::size_t last = field.find_last_not_of(" \t\r");
+      fields.push_back(first == std::string::npos ? "" : field.substr(first, last - first + 1));
+    }
+    if (fields.empty() || (fields.size() == 1 && fields[0].empty())) continue;
+    const std::string where = "line " + std::to_string(number) + " ('" + line + "')";
+    if (fields.size() != 5) {
+      fail(path, where + ": a material row is label, name, vp, vs, rho");
+    }
+    const auto number_of = [&](const std::string& text, const char* what) {
+      char* end = nullptr;
+      const double value = std::strtod(text.c_str(), &end);
+      if (text.empty() || *end != '\0' || !std::isfinite(value)) {
+        fail(path, where + ": " + what + " '" + text + "' is not a number");
+      }
+      return value;
+    };
+    if (materials.empty() && fields[0] != "" &&
+        !std::isdigit(static_cast<unsigned char>(fields[0][0]))) {
+      continue;  // the column names
+    }
+    Material m;
+    const double label = number_of(fields[0], "label");
+    if (label < 0 || label != std::nearbyint(label) || label > 1e9) {
+      fail(path, where + ": label " + fields[0] + " is not an integer >= 0");
+    }
+    m.label = static_cast<std::int32_t>(label);
+    m.name = fields[1];
+    if (m.name.empty()) fail(path, where + ": the material has no name");
+    m.vp = static_cast<float>(number_of(fields[2], "vp"));
+    m.vs = static_cast<float>(number_of(fields[3], "vs"));
+    m.rho = static_cast<float>(number_of(fields[4], "rho"));
+    if (!(m.vp >= kKilometresPerSecondBound && m.vp <= kMaxVelocity)) {
+      fail(path, where + ": vp " + fields[2] + " is not a velocity in m/s (" +
+                     format_number(kKilometresPerSecondBound) + " to " +
+                     format_number(kMaxVelocity) + ")");
+    }
+    if (!(m.vs >= 0 && m.vs < m.vp)) fail(path, where + ": vs " + fields[3] + " is not in [0, vp)");
+    if (!(m.rho >= kMinDensity && m.rho <= kMaxDensity)) {
+      fail(path, where + ": rho " + fields[4] + " is not a density in kg/m^3 (" +
+                     format_number(kMinDensity) + " to " + format_number(kMaxDensity) + ")");
+    }
+    for (const Material& other : materials) {
+      if (other.label == m.label) fail(path, where + ": label " + fields[0] + " comes twice");
+    }
+    materials.push_back(m);
+  }
+  if (materials.empty()) fail(path, "the material table has no rows");
+  return materials;
+}
+
+void apply_materials(const std::string& table, const std::vector<Material>& materials,
+                     const std::string& labels_file, const Grid& labels, Grid& grid) {
+  grid.velocity.assign(grid.node_count(), 1.0f);  // the labels' nodes, before the table's values
+  attach_labels(labels_file, labels, grid);
+  grid.vs.assign(grid.node_count(), 0);
+  grid.rho.assign(grid.node_count(), 0);
+  for (std::size_t i = 0; i < grid.node_count(); ++i) {
+    if (grid.material[i] < 0) continue;
+    const auto it = std::find_if(materials.begin(), materials.end(),
+                                 [&](const Material& m) { return m.label == grid.material[i]; });
+    if (it == materials.end()) {
+      fail(table, "no row for label " + std::to_string(grid.material[i]) + " (at " +
+                      xyz_node_name(grid, i) + " of " + labels_file + ")");
+    }
+    grid.velocity[i] = it->vp;
+    grid.vs[i] = it->vs;
+    grid.rho[i] = it->rho;
+  }
 }
 
 }  // namespace seistet::io

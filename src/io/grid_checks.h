@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "core/grid.h"
 
@@ -62,6 +63,32 @@ enum class Property { kVs, kDensity };
 /// Density: finite, in [kMinDensity, kMaxDensity] kg/m^3 at every node that is not air (a
 /// largest value below 20 is g/cm^3). Values at air nodes are ignored (set to 0).
 void attach_property(const std::string& file, const Grid& property, Property kind, Grid& grid);
+
+/// Stores the integer ids of `labels` (read from `file` with no velocity checks, the ids as
+/// values) as grid.material: negative is air (its velocity set to 0). It must have the grid's
+/// nodes, spacing and origin; every id an integer; every non-air node a positive velocity.
+void attach_labels(const std::string& file, const Grid& labels, Grid& grid,
+                   const NodeName& node_name = xyz_node_name);
+
+/// One row of a material table.
+struct Material {
+  std::int32_t label = 0;
+  std::string name;
+  float vp = 0, vs = 0, rho = 0;  ///< m/s, m/s (0: a fluid), kg/m^3
+};
+
+/// Reads a material table a person writes by hand: CSV, one row per material "label, name, vp,
+/// vs, rho"; '#' starts a comment, blank lines and a first row of column names are skipped.
+/// Throws InputError naming the file and line for a row that is not five fields, a label that
+/// is not an integer >= 0 or comes twice, a name that is empty, or properties outside the
+/// bounds of every reader (vp, vs < vp in m/s, density in kg/m^3).
+std::vector<Material> read_materials(const std::string& path);
+
+/// The model a label volume and its material table describe: grid.material from `labels` (as
+/// attach_labels), and velocity, vs and rho of each node from its material's row. Throws
+/// InputError naming the table and the label of a node whose label has no row.
+void apply_materials(const std::string& table, const std::vector<Material>& materials,
+                     const std::string& labels_file, const Grid& labels, Grid& grid);
 
 constexpr float kMinDensity = 500.0f;    ///< kg/m^3: lighter than any water or rock
 constexpr float kMaxDensity = 25000.0f;  ///< kg/m^3: denser than any rock

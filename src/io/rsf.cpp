@@ -473,6 +473,7 @@ Grid read_rsf(const std::string& header_path, std::vector<std::string>* warnings
 
 void read_labels(const std::string& header_path, Grid& grid, std::vector<std::string>* warnings) {
   const Grid labels = read_rsf(header_path, warnings, RsfContent::kLabels);
+  // In the header's own terms first: which key differs.
   const std::int64_t n[3] = {labels.nz, labels.nx, labels.ny},
                      want[3] = {grid.nz, grid.nx, grid.ny};
   const double d[3] = {labels.dz, labels.dx, labels.dy}, want_d[3] = {grid.dz, grid.dx, grid.dy};
@@ -491,21 +492,7 @@ void read_labels(const std::string& header_path, Grid& grid, std::vector<std::st
                             ": labels must be on its grid");
     }
   }
-  grid.material.resize(grid.node_count());
-  for (std::size_t i = 0; i < grid.node_count(); ++i) {
-    const float l = labels.velocity[i];
-    if (!(std::abs(l) < 1e9f) || l != std::nearbyint(l)) {
-      fail(header_path, "label " + format_number(l) + " at " + node_name(grid, i) +
-                            " is not an integer material id");
-    }
-    grid.material[i] = l < 0 ? -1 : static_cast<std::int32_t>(l);
-    if (grid.material[i] < 0) {
-      grid.velocity[i] = 0;  // air
-    } else if (Grid::is_air(grid.velocity[i])) {
-      fail(header_path, "material " + std::to_string(grid.material[i]) + " at " +
-                            node_name(grid, i) + " has no positive velocity in the model");
-    }
-  }
+  attach_labels(header_path, labels, grid, node_name);
 }
 
 void write_rsf(const Grid& grid, const std::string& header_path) {
