@@ -14,6 +14,7 @@
 
 #include "core/errors.h"
 #include "io/array_model.h"
+#include "io/mesh_reader.h"
 
 namespace seistet::io {
 namespace {
@@ -290,7 +291,7 @@ TEST(Hdf5Model, GeometryComesFromTheAttributesUnlessTheOptionsGiveIt) {
   EXPECT_EQ(g.oz, 50);
   ArrayReadOptions options;
   options.dx = options.dy = options.dz = 25;
-  options.origin_given = true;
+  options.origin_given = {true, true, true};
   const Grid h = read_hdf5_model(path + ":velocity/vp", options);
   EXPECT_EQ(h.dx, 25);
   EXPECT_EQ(h.ox, 0);
@@ -341,6 +342,43 @@ TEST(Hdf5Model, BrokenFilesAreRejectedNamingTheCause) {
   write_hdf5(dir + "/c.h5", "/b", "xyz", {10, 20, 5}, {}, "");
   add_dataset(dir + "/c.h5", "/other", {2, 2, 2});
   expect_error(dir + "/c.h5", "2 3-D datasets at the root (/b, /other)");
+}
+
+// HDF5 inputs whose shapes would overrun a fixed buffer: an `axes` attribute of two strings, a
+// PUML /connect of three dimensions; both InputError.
+TEST(Hdf5Model, OversizedAttributesAndDatasetsAreRejected) {
+  const std::string dir = test_directory();
+  const std::string model = dir + "/model.h5";
+  write_hdf5(model, "/vp", "xyz", {10, 20, 5}, {}, "");
+  {
+    const hid_t file = H5Fopen(model.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    const hid_t set = H5Dopen2(file, "/vp", H5P_DEFAULT);
+    const hid_t type = H5Tcopy(H5T_C_S1);
+    H5Tset_size(type, 3);
+    const hsize_t two = 2;
+    const hid_t space = H5Screate_simple(1, &two, nullptr);
+    const hid_t attribute = H5Acreate2(set, "axes", type, space, H5P_DEFAULT, H5P_DEFAULT);
+    H5Awrite(attribute, type, "xyzzyx");
+    H5Aclose(attribute);
+    H5Sclose(space);
+    H5Tclose(type);
+    H5Dclose(set);
+    H5Fclose(file);
+  }
+  EXPECT_NE(error_of([&] { read_hdf5_model(model + ":/vp", {}); }).find("must be one string"),
+            std::string::npos);
+  const std::string mesh = dir + "/mesh.h5";
+  {
+    const hid_t file = H5Fcreate(mesh.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    const hsize_t dims[3] = {2, 4, 3};
+    const hid_t space = H5Screate_simple(3, dims, nullptr);
+    H5Dclose(
+        H5Dcreate2(file, "/connect", H5T_STD_U64LE, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+    H5Sclose(space);
+    H5Fclose(file);
+  }
+  EXPECT_NE(error_of([&] { read_mesh(mesh); }).find("/connect is not (n, 4)"), std::string::npos)
+      << error_of([&] { read_mesh(mesh); });
 }
 
 }  // namespace

@@ -100,6 +100,22 @@ TEST(Segy, IeeeRoundTripIsExact) {
   EXPECT_FALSE(fs::exists(path + ".tmp-" + std::to_string(::getpid())));
 }
 
+TEST(Segy, GivenBinSizesKeepTheCdpPlacement) {
+  const std::string path = test_directory() + "/cube.sgy";
+  write_segy(small_cube(), path);
+  SegyReadOptions options = with_dz(10);
+  options.dx = options.dy = 5;
+  std::vector<std::string> warnings;
+  const Grid g = read_segy(path, options, &warnings);
+  EXPECT_EQ(g.dx, 5);
+  EXPECT_EQ(g.dy, 5);
+  EXPECT_NEAR(g.ox, 400000, 1e-6);
+  EXPECT_NEAR(g.oy, 6500000, 1e-6);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("not from the CDP X/Y (12.5, 25 m)"), std::string::npos)
+      << warnings[0];
+}
+
 TEST(Segy, IbmFloatsCrosslineSortedReadTheSame) {
   const std::string path = test_directory() + "/cube.sgy";
   const Grid grid = small_cube();

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <regex>
 #include <sstream>
@@ -15,6 +16,7 @@
 #include <vector>
 
 #include "core/errors.h"
+#include "io/mesh_reader.h"
 #include "io/msh.h"
 #include "io/vtu.h"
 
@@ -229,6 +231,55 @@ TEST_F(WriteVtu, MshHoldsRegionsAndTaggedFacesAsPhysicalGroups) {
   EXPECT_EQ(files_in(directory_).size(), 2u);  // no temporary file left
   EXPECT_THROW(write_msh(mesh, (directory_ / "no" / "such.msh").string(), MshVersion::k41),
                InputError);
+}
+
+// read_mesh (seistet inspect) gives back what the writers wrote, and rejects broken files
+// with InputError, never another exception or a crash.
+TEST_F(WriteVtu, MeshesReadBackAndBrokenOnesAreRejected) {
+  TetMesh mesh = two_tets_with_boundary();
+  mesh.region = {0, 2};
+  mesh.origin = {0, 0, 0};
+  const std::string vtu = (directory_ / "m.vtu").string(), msh = (directory_ / "m.msh").string(),
+                    msh22 = (directory_ / "m22.msh").string();
+  write_vtu(mesh, vtu);
+  write_msh(mesh, msh, MshVersion::k41);
+  write_msh(mesh, msh22, MshVersion::k22);
+  for (const std::string& path : {vtu, msh, msh22}) {
+    SCOPED_TRACE(path);
+    const TetMesh back = read_mesh(path);
+    EXPECT_EQ(back.tets, mesh.tets);
+    EXPECT_EQ(back.coords, mesh.coords);
+    EXPECT_EQ(back.region, mesh.region);
+    EXPECT_EQ(back.boundary, mesh.boundary);
+  }
+  EXPECT_EQ(read_mesh(vtu).velocity, mesh.velocity);
+  EXPECT_EQ(read_mesh(msh).velocity, mesh.velocity);
+  const auto rejected = [&](const std::string& name, const std::string& text) {
+    const std::string path = (directory_ / name).string();
+    std::ofstream(path, std::ios::binary) << text;
+    try {
+      read_mesh(path);
+      ADD_FAILURE() << name << " was read";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << name << ": " << e.what();
+    }
+  };
+  std::ifstream in(vtu, std::ios::binary);
+  std::string bytes{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  const std::size_t offset = bytes.find("offset=\"", bytes.find("Name=\"offsets\""));
+  rejected("far.vtu", bytes.substr(0, offset) + "offset=\"18446744073709551600" +
+                          bytes.substr(bytes.find('"', offset + 8)));
+  rejected("cut.vtu", bytes.substr(0, bytes.size() - 100));
+  rejected("huge_block.msh", "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n1 5 1 5\n3 1 0 -1\n");
+  rejected("v40.msh", "$MeshFormat\n4 0 8\n$EndMeshFormat\n");
+  rejected("binary.msh", "$MeshFormat\n4.1 1 8\n$EndMeshFormat\n");
+  rejected("names.msh",
+           "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$PhysicalNames\n1\n3 1 "
+           "\"region_99999999999\"\n$EndPhysicalNames\n");
+  rejected("no_tets.msh", "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n1\n1 0 0 0\n$EndNodes\n");
+  rejected("foreign.vtu", "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\">\n");
 }
 
 TEST_F(WriteVtu, OptionalCellDataIsLeftOut) {

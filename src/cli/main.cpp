@@ -546,8 +546,7 @@ int main(int argc, char** argv) {
       array.dx = segy.dx;
       array.dy = segy.dy;
       array.dz = segy.dz;
-      array.origin_given =
-          any_given({mesh.grid.array_only.begin(), mesh.grid.array_only.begin() + 3});
+      for (int k = 0; k < 3; ++k) array.origin_given[k] = mesh.grid.array_only[k]->count() > 0;
     } catch (const seistet::InputError& e) {
       if (root) std::fprintf(stderr, "error: %s\n", e.what());
       return kExitBadInput;

@@ -74,10 +74,9 @@ Grid grid_of_array(const std::string& file, const std::vector<float>& values,
                      ": an array carries none; give --dx, --dy and --dz (m)");
     }
   }
-  if (options.origin_given) {
-    origin = {options.ox, options.oy, options.oz};
-  } else if (stated.origin) {
-    origin = *stated.origin;
+  const std::array<double, 3> given_origin{options.ox, options.oy, options.oz};
+  for (int k = 0; k < 3; ++k) {
+    origin[k] = options.origin_given[k] ? given_origin[k] : stated.origin ? (*stated.origin)[k] : 0;
   }
   grid.dx = spacing[0];
   grid.dy = spacing[1];
@@ -233,6 +232,12 @@ Grid read_npy(const std::string& path, const ArrayReadOptions& options,
     data_offset = 12;
   } else if (major != 1) {
     fail(path, ".npy format version " + std::to_string(major) + " (seistet reads 1, 2 and 3)");
+  }
+  // NumPy itself refuses headers above 10000 bytes unless told otherwise; a longer one is corrupt.
+  constexpr std::uint64_t kMaxHeaderLength = 10000;
+  if (header_length > kMaxHeaderLength) {
+    fail(path, ".npy header of " + std::to_string(header_length) + " bytes, more than " +
+                   std::to_string(kMaxHeaderLength));
   }
   if (!in || data_offset + header_length > file_size) {
     fail(path, ".npy header of " + std::to_string(header_length) +

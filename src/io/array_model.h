@@ -2,6 +2,7 @@
 #pragma once
 // Velocity models stored as bare 3-D arrays: NumPy .npy files and HDF5 datasets.
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -17,9 +18,10 @@ struct ArrayReadOptions {
   std::string axes;
   /// Spacing along x, y, z (m); 0 takes it from the HDF5 attribute `spacing` (x, y, z).
   double dx = 0, dy = 0, dz = 0;
-  /// Origin (m, z down) when `origin_given`; else the HDF5 attribute `origin`, else 0.
+  /// Origin (m, z down) along each axis whose `origin_given` is set; else the HDF5 attribute
+  /// `origin`, else 0.
   double ox = 0, oy = 0, oz = 0;
-  bool origin_given = false;
+  std::array<bool, 3> origin_given{false, false, false};
   /// Check the samples as velocities in m/s (check_velocities); off to read other arrays.
   bool velocities = true;
 };

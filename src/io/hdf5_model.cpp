@@ -100,8 +100,9 @@ std::string text(const std::string& where, hid_t object, const char* name) {
   if (H5Aexists(object, name) <= 0) return "";
   const Handle attribute(H5Aopen(object, name, H5P_DEFAULT), H5Aclose);
   const Handle type(H5Aget_type(attribute.get()), H5Tclose);
-  if (H5Tget_class(type.get()) != H5T_STRING) {
-    fail(where, std::string("attribute '") + name + "' must be a string such as \"xyz\"");
+  const Handle space(H5Aget_space(attribute.get()), H5Sclose);
+  if (H5Tget_class(type.get()) != H5T_STRING || H5Sget_simple_extent_npoints(space.get()) != 1) {
+    fail(where, std::string("attribute '") + name + "' must be one string such as \"xyz\"");
   }
   if (H5Tis_variable_str(type.get()) > 0) {
     const Handle memory(H5Tcopy(H5T_C_S1), H5Tclose);

@@ -5,12 +5,12 @@
 
 #include <algorithm>
 #include <array>
+#include <charconv>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <map>
-#include <regex>
 #include <sstream>
 #include <unordered_map>
 
@@ -33,15 +33,19 @@ bool read_dataset(const std::string& path, hid_t file, const char* name, hid_t t
     return false;
   }
   const hid_t set = H5Dopen2(file, name, H5P_DEFAULT);
+  if (set < 0) fail(path, std::string("cannot open ") + name + " (not a dataset?)");
   const hid_t space = H5Dget_space(set);
-  hsize_t dims[2] = {0, 1};
   const int rank = H5Sget_simple_extent_ndims(space);
-  H5Sget_simple_extent_dims(space, dims, nullptr);
+  hsize_t dims[H5S_MAX_RANK] = {0, 1};
+  if (rank >= 1 && rank <= 2) H5Sget_simple_extent_dims(space, dims, nullptr);
   H5Sclose(space);
   const hsize_t width = rank == 2 ? dims[1] : 1;
-  if (rank < 1 || rank > 2 || width != columns) {
+  // Rows past this are no mesh seistet or a workstation holds: a corrupt header.
+  constexpr hsize_t kMaxRows = hsize_t{1} << 36;
+  if (rank < 1 || rank > 2 || width != columns || dims[0] > kMaxRows) {
     H5Dclose(set);
-    fail(path, std::string("dataset ") + name + " is not (n, " + std::to_string(columns) + ")");
+    fail(path, std::string("dataset ") + name + " is not (n, " + std::to_string(columns) +
+                   ") with n below 2^36");
   }
   out.resize(static_cast<std::size_t>(dims[0] * width));
   const herr_t status = H5Dread(set, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data());
@@ -99,7 +103,8 @@ void tag_faces(const std::map<std::array<std::uint64_t, 3>, std::uint8_t>& trian
 
 class MshReader {
  public:
-  explicit MshReader(const std::string& path) : path_(path), in_(path) {
+  explicit MshReader(const std::string& path)
+      : path_(path), in_(path), file_size_(fs::file_size(path)) {
     if (!in_) fail(path, "cannot open");
   }
 
@@ -114,7 +119,7 @@ class MshReader {
         std::istringstream s(line);
         int file_type = -1;
         s >> version_ >> file_type;
-        if (!s || (version_ != 2.2 && version_ < 4) || version_ >= 5) {
+        if (!s || (version_ != 2.2 && version_ != 4.1)) {
           fail(path_, "MSH format '" + line + "': seistet reads versions 2.2 and 4.1");
         }
         if (file_type != 0) fail(path_, "binary MSH: seistet reads ASCII MSH files");
@@ -165,17 +170,20 @@ class MshReader {
     const auto n = next<std::size_t>("physical names");
     std::string rest;
     std::getline(in_, rest);
-    const std::regex seistet_region("\"region_(-?\\d+)\"");
     for (std::size_t i = 0; i < n; ++i) {
       std::string line;
       if (!std::getline(in_, line)) fail(path_, "truncated $PhysicalNames");
       std::istringstream s(line);
       int dim = 0, tag = 0;
       s >> dim >> tag;
-      std::smatch match;
-      if (dim == 3 && std::regex_search(line, match, seistet_region)) {
-        region_of_tag_[tag] = std::stoi(match[1].str());
-      }
+      // seistet's own volumes, "region_R", go back to region R.
+      const std::string prefix = "\"region_";
+      const std::size_t at = line.find(prefix);
+      if (dim != 3 || at == std::string::npos) continue;
+      const char* first = line.data() + at + prefix.size();
+      std::int32_t region = 0;
+      const auto [end, error] = std::from_chars(first, line.data() + line.size(), region);
+      if (error == std::errc() && *end == '"') region_of_tag_[tag] = region;
     }
   }
 
@@ -232,6 +240,9 @@ class MshReader {
       next<int>("node block entity");
       if (next<int>("node block parametric") != 0) fail(path_, "parametric nodes are not read");
       const auto n = next<std::size_t>("node block size");
+      if (n > file_size_)
+        fail(path_, "a node block of " + std::to_string(n) + " nodes in a " +
+                        std::to_string(file_size_) + "-byte file");
       std::vector<std::uint64_t> tags(n);
       for (auto& t : tags) t = next<std::uint64_t>("node tag");
       for (const std::uint64_t t : tags) {
@@ -331,6 +342,7 @@ class MshReader {
 
   std::string path_;
   std::ifstream in_;
+  std::uintmax_t file_size_ = 0;
   double version_ = 0;
   TetMesh mesh_;
   std::unordered_map<std::uint64_t, std::uint64_t> node_index_, tet_of_element_;
@@ -360,11 +372,27 @@ class VtuReader {
     data_ = text_.find('_', appended);
     if (data_ == std::string::npos) fail(path, "no appended data marker");
     ++data_;
-    const std::regex array("<DataArray type=\"(\\w+)\" Name=\"(\\w+)\"[^>]*offset=\"(\\d+)\"");
-    const std::string header = text_.substr(0, appended);
-    for (auto it = std::sregex_iterator(header.begin(), header.end(), array);
-         it != std::sregex_iterator(); ++it) {
-      arrays_[(*it)[2].str()] = {(*it)[1].str(), std::stoull((*it)[3].str())};
+    // The DataArray elements: their Name and offset attributes.
+    for (std::size_t at = text_.find("<DataArray"); at < appended;
+         at = text_.find("<DataArray", at + 1)) {
+      const std::size_t end = text_.find('>', at);
+      if (end == std::string::npos || end > appended) fail(path, "an unclosed <DataArray");
+      const std::string element = text_.substr(at, end - at);
+      const auto attribute = [&](const std::string& key) {
+        const std::size_t start = element.find(" " + key + "=\"");
+        if (start == std::string::npos) return std::string();
+        const std::size_t first = start + key.size() + 3;
+        const std::size_t last = element.find('"', first);
+        return last == std::string::npos ? std::string() : element.substr(first, last - first);
+      };
+      const std::string name = attribute("Name"), offset = attribute("offset");
+      std::uint64_t value = 0;
+      const auto [ptr, error] =
+          std::from_chars(offset.data(), offset.data() + offset.size(), value);
+      if (name.empty() || error != std::errc() || ptr != offset.data() + offset.size()) {
+        fail(path, "a <DataArray> without a Name or a numeric offset");
+      }
+      arrays_[name] = value;
     }
   }
 
@@ -376,11 +404,14 @@ class VtuReader {
       if (required) fail(path_, "no " + name + " array");
       return {};
     }
-    const std::size_t at = data_ + it->second.second;
+    const std::uint64_t size = text_.size(), offset = it->second;
+    if (offset > size - data_ || size - data_ - offset < 8) {
+      fail(path_, "truncated appended data (" + name + ")");
+    }
+    const std::size_t at = data_ + offset;
     std::uint64_t bytes = 0;
-    if (at + 8 > text_.size()) fail(path_, "truncated appended data (" + name + ")");
     std::memcpy(&bytes, text_.data() + at, 8);
-    if (bytes % sizeof(T) != 0 || at + 8 + bytes > text_.size()) {
+    if (bytes % sizeof(T) != 0 || bytes > size - at - 8) {
       fail(path_, "truncated or mistyped array " + name);
     }
     std::vector<T> out(bytes / sizeof(T));
@@ -391,7 +422,7 @@ class VtuReader {
  private:
   std::string path_, text_;
   std::size_t data_ = 0;
-  std::map<std::string, std::pair<std::string, std::uint64_t>> arrays_;  ///< type, offset
+  std::map<std::string, std::uint64_t> arrays_;  ///< offset in the appended data, by name
 };
 
 TetMesh read_vtu(const std::string& path) {

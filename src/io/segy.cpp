@@ -220,27 +220,12 @@ Grid read_segy(const std::string& path, const SegyReadOptions& options,
   const double vx = (at(0, grid.ny - 1).x - first.x) / static_cast<double>(grid.ny - 1);
   const double vy = (at(0, grid.ny - 1).y - first.y) / static_cast<double>(grid.ny - 1);
   const double du = std::hypot(ux, uy), dv = std::hypot(vx, vy);
-  if (options.dx > 0 || options.dy > 0) {
-    if (!(options.dx > 0 && options.dy > 0)) {
-      fail(path, "--dx and --dy go together: give both bin sizes or neither");
-    }
-    grid.dx = options.dx;
-    grid.dy = options.dy;
-    if (warnings && du > 0 && dv > 0) {
-      warnings->push_back(path + ": bin sizes from --dx and --dy (" + format_number(grid.dx) +
-                          ", " + format_number(grid.dy) + " m), not from the CDP X/Y (" +
-                          format_number(du) + ", " + format_number(dv) + " m)");
-    }
-  } else {
-    if (!(du > 0) || !(dv > 0)) {
-      const std::string how = du > 0 ? "do not change along the crosslines"
-                              : dv > 0
-                                  ? "do not change along the inlines"
-                                  : "are the same in the corner traces (" + format_number(first.x) +
-                                        ", " + format_number(first.y) + ")";
-      fail(path, "the CDP X/Y (trace header bytes 181, 185) " + how +
-                     ": give the bin sizes with --dx and --dy (m)");
-    }
+  const bool given_bins = options.dx > 0 || options.dy > 0;
+  if (given_bins && !(options.dx > 0 && options.dy > 0)) {
+    fail(path, "--dx and --dy go together: give both bin sizes or neither");
+  }
+  if (du > 0 && dv > 0) {
+    // The CDPs place the cube (and, without --dx --dy, size its bins): they must be regular.
     const double cosine = (ux * vx + uy * vy) / (du * dv);
     if (std::abs(cosine) > kPerpendicularCosine) {
       fail(path, "the inline and crossline directions of the CDP X/Y are " +
@@ -262,8 +247,6 @@ Grid read_segy(const std::string& path, const SegyReadOptions& options,
         }
       }
     }
-    grid.dx = du;
-    grid.dy = dv;
     const bool world_axes = std::abs(uy) <= kPerpendicularCosine * du && ux > 0 &&
                             std::abs(vx) <= kPerpendicularCosine * dv && vy > 0;
     if (world_axes) {
@@ -272,6 +255,21 @@ Grid read_segy(const std::string& path, const SegyReadOptions& options,
     } else {
       grid.frame = Grid::Frame{{first.x, first.y}, {ux / du, uy / du}, {vx / dv, vy / dv}};
     }
+  } else if (!given_bins) {
+    const std::string how = du > 0 ? "do not change along the crosslines"
+                            : dv > 0
+                                ? "do not change along the inlines"
+                                : "are the same in the corner traces (" + format_number(first.x) +
+                                      ", " + format_number(first.y) + ")";
+    fail(path, "the CDP X/Y (trace header bytes 181, 185) " + how +
+                   ": give the bin sizes with --dx and --dy (m)");
+  }
+  grid.dx = given_bins ? options.dx : du;
+  grid.dy = given_bins ? options.dy : dv;
+  if (given_bins && warnings && du > 0 && dv > 0) {
+    warnings->push_back(path + ": bin sizes from --dx and --dy (" + format_number(grid.dx) + ", " +
+                        format_number(grid.dy) + " m), not from the CDP X/Y (" + format_number(du) +
+                        ", " + format_number(dv) + " m)");
   }
   check_axis(path, "x (inlines)", grid.nx, grid.dx, grid.ox);
   check_axis(path, "y (crosslines)", grid.ny, grid.dy, grid.oy);
@@ -311,7 +309,8 @@ void write_segy(const Grid& grid, const std::string& path, const SegyWriteOption
                    std::to_string(grid.nx) + " x " + std::to_string(grid.ny) + " x " +
                    std::to_string(grid.nz) + " nodes");
   }
-  if (grid.nz > 65535) fail(path, "SEG-Y rev 1 holds at most 65535 samples per trace");
+  // segyio reads the samples field as signed 16 bits.
+  if (grid.nz > 32767) fail(path, "this writer puts at most 32767 samples in a trace");
   const int format = options.ibm_float ? kIbmFloat : kIeeeFloat;
   // CDP X/Y in centimetres must fit the 32-bit fields.
   constexpr double kCentimetres = 100;

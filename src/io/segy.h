@@ -16,7 +16,8 @@ struct SegyReadOptions {
   /// writers disagree on the unit they put there.
   double dz = 0;
   /// Spacing between inlines (dx) and between crosslines (dy), m; 0 takes them from the CDP X/Y
-  /// of the traces (bytes 181, 185, with the coordinate scalar of byte 71).
+  /// of the traces (bytes 181, 185, with the coordinate scalar of byte 71). The CDPs, where they
+  /// move, place the cube either way.
   double dx = 0, dy = 0;
   /// Check the samples as velocities in m/s (check_velocities); off to read other cubes.
   bool velocities = true;

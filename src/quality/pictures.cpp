@@ -21,7 +21,8 @@ constexpr double kMargin = 50;
 std::string colour(double t) {
   static constexpr std::array<std::array<double, 3>, 5> kStops = {
       {{68, 1, 84}, {59, 82, 139}, {33, 145, 140}, {94, 201, 98}, {253, 231, 37}}};
-  t = std::clamp(t, 0.0, 1.0) * (kStops.size() - 1);
+  if (!(t >= 0)) t = 0;  // NaN too
+  t = std::min(t, 1.0) * (kStops.size() - 1);
   const auto i = std::min<std::size_t>(static_cast<std::size_t>(t), kStops.size() - 2);
   const double f = t - static_cast<double>(i);
   std::array<int, 3> rgb{};
@@ -81,8 +82,13 @@ std::string section_svg(const TetMesh& mesh, int axis, double position, bool z_u
   const double span_u = std::max(box[2] - box[0], 1e-9), span_v = std::max(box[3] - box[1], 1e-9);
   const double scale = kWidth / span_u;
   const double height = span_v * scale;
-  const auto [lo, hi] = std::minmax_element(values.begin(), values.end());
-  const double vmin = *lo, vmax = *hi;
+  double vmin = std::numeric_limits<double>::infinity(), vmax = -vmin;
+  for (const float value : values) {
+    if (!std::isfinite(value)) continue;  // air or a broken file: drawn at the slow end
+    vmin = std::min<double>(vmin, value);
+    vmax = std::max<double>(vmax, value);
+  }
+  if (!(vmin <= vmax)) vmin = vmax = 0;
   const auto x_of = [&](double a) { return kMargin + (a - box[0]) * scale; };
   const auto y_of = [&](double b) {
     return kMargin + (down ? (b - box[1]) : (box[3] - b)) * scale;
