@@ -122,6 +122,7 @@ def write_rsf_like(header_path, values, name):
 
 
 def elastic(seistet, work):
+    import json
     model = os.path.join(work, "layers.rsf")
     p = subprocess.run([seistet, "model", "layers", "-o", model], capture_output=True, text=True)
     check(p.returncode == 0, "seistet model layers: " + p.stderr)
@@ -182,6 +183,10 @@ def elastic(seistet, work):
     want = {k: tuple(float(x) for x in row[1:]) for k, row in rows.items()}
     check(found == want and all(np.ptp(x[group == g]) == 0 for g in found for x in (v, s, r)),
           f"materials: each region has its row's vp, vs, rho ({found})")
+    report = json.load(open(prefix + ".report.json"))
+    names = {reg["material"]: reg["material_name"] for reg in report["regions"]}
+    check(names == {k: row[0] for k, row in rows.items()},
+          f"materials: report.json names each region's material ({names})")
 
 
 def inspect(seistet, work, meshes):

@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <optional>
+#include <string>
 #include <vector>
 
 namespace seistet {
@@ -26,6 +27,8 @@ struct Grid {
   /// Optional material label per node (a --labels volume): when given, the regions are its
   /// materials (connected parts of one label) instead of the velocity jumps; < 0 is air.
   std::vector<std::int32_t> material;
+  /// The name of each material id (index = id) where a material table gave them, else empty.
+  std::vector<std::string> material_names;
   /// Where a grid whose axes are not the world's lies (a rotated SEG-Y survey, meshed in its
   /// own inline, crossline, depth frame): the point x, y metres from the first node along the
   /// grid's x and y axes is world (X, Y) = origin + x * x_axis + y * y_axis (unit vectors).

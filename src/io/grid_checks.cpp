@@ -253,6 +253,12 @@ void apply_materials(const std::string& table, const std::vector<Material>& mate
   attach_labels(labels_file, labels, grid);
   grid.vs.assign(grid.node_count(), 0);
   grid.rho.assign(grid.node_count(), 0);
+  for (const Material& m : materials) {
+    if (static_cast<std::size_t>(m.label) >= grid.material_names.size()) {
+      grid.material_names.resize(static_cast<std::size_t>(m.label) + 1);
+    }
+    grid.material_names[static_cast<std::size_t>(m.label)] = m.name;
+  }
   for (std::size_t i = 0; i < grid.node_count(); ++i) {
     if (grid.material[i] < 0) continue;
     const auto it = std::find_if(materials.begin(), materials.end(),

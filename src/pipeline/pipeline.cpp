@@ -279,6 +279,9 @@ void summarise(const Grid& grid, const PreparedModel& model,
     s.id = r;
     s.grid_volume = model.seg.regions[r].volume;
     s.material = model.seg.regions[r].material;
+    if (s.material >= 0 && static_cast<std::size_t>(s.material) < grid.material_names.size()) {
+      s.material_name = grid.material_names[static_cast<std::size_t>(s.material)];
+    }
     s.v_min = model.seg.regions[r].v_min;
     s.v_max = model.seg.regions[r].v_max;
   }
@@ -437,16 +440,18 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
   }
   json regions = json::array();
   for (const auto& s : r.regions) {
-    regions.push_back({{"region", s.id},
-                       {"material", s.material >= 0 ? json(s.material) : json(nullptr)},
-                       {"tets", s.tets},
-                       {"v_min", s.v_min},
-                       {"v_max", s.v_max},
-                       {"grid_volume_m3", s.grid_volume},
-                       {"shell_volume_m3", s.shell_volume},
-                       {"mesh_volume_m3", s.mesh_volume},
-                       {"mesh_seconds", s.mesh_seconds},
-                       {"subdomains", s.subdomains}});
+    regions.push_back(
+        {{"region", s.id},
+         {"material", s.material >= 0 ? json(s.material) : json(nullptr)},
+         {"material_name", s.material_name.empty() ? json(nullptr) : json(s.material_name)},
+         {"tets", s.tets},
+         {"v_min", s.v_min},
+         {"v_max", s.v_max},
+         {"grid_volume_m3", s.grid_volume},
+         {"shell_volume_m3", s.shell_volume},
+         {"mesh_volume_m3", s.mesh_volume},
+         {"mesh_seconds", s.mesh_seconds},
+         {"subdomains", s.subdomains}});
   }
   j["regions"] = regions;
   json subdomains = json::array();

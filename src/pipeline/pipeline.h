@@ -62,6 +62,7 @@ struct RankSummary {
 struct RegionSummary {
   std::int32_t id = 0;
   std::int32_t material = -1;  ///< its --labels material, -1 without one
+  std::string material_name;   ///< the material's name in a --materials table, else empty
   double grid_volume = 0;   ///< volume of the region's node cells
   double shell_volume = 0;  ///< volume enclosed by its sized boundary
   double mesh_volume = 0;   ///< volume of its tets
