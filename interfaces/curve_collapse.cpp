@@ -1,11 +1,13 @@
 // SPDX-License-Identifier: AGPL-3.0-or-later
-// Collapsing kept curve vertices into a curve neighbour (detail::collapse_curve_vertices).
+// Collapsing kept curve vertices in the box faces into a curve neighbour
+// (detail::collapse_curve_vertices).
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
 #include <iterator>
+#include <limits>
 #include <vector>
 
 #include "core/vec3.h"
@@ -15,8 +17,12 @@
 namespace seistet::interfaces::detail {
 namespace {
 
-/// A collapse must raise the smallest angle around the vertex by this much (cosine).
+/// A collapse must raise the smallest angle around the vertex by this much (cosine)...
 constexpr double kLeastGain = 1e-3;
+/// ...unless its edge is shorter than this times h: then the smallest angle may fall, but not
+/// below the lower of its own and kKeptAngleDeg.
+constexpr double kShortEdge = 0.5;
+constexpr double kKeptAngleDeg = 25;
 /// No collapse may turn a remaining triangle's normal further than this (degrees): the
 /// triangles only lean within their surface.
 constexpr double kMaxTurnDeg = 30;
@@ -75,12 +81,15 @@ class CurveCollapser {
       }
       const std::uint32_t left = sized_id_[chain[kept[j - 1]]];
       const std::uint32_t right = sized_id_[chain[kept[j + 1]]];
-      const double into_left = gain(v, left), into_right = gain(v, right);
-      if (!(std::max(into_left, into_right) > kLeastGain)) {
+      const double room = deviation_room(chain[kept[j]]);
+      const Outcome into_left = outcome(v, left, room), into_right = outcome(v, right, room);
+      if (!into_left.wanted() && !into_right.wanted()) {
         ++j;
         continue;
       }
-      collapse(v, into_left >= into_right ? left : right, chain[kept[j]]);
+      const bool left_better =
+          into_left.wanted() && (!into_right.wanted() || into_left.gain() >= into_right.gain());
+      collapse(v, left_better ? left : right, chain[kept[j]]);
       kept.erase(kept.begin() + static_cast<std::ptrdiff_t>(j));
     }
   }
@@ -90,21 +99,37 @@ class CurveCollapser {
   /// the patches (RemeshOptions::separation).
   bool follows_curve(const std::vector<std::uint32_t>& chain, std::size_t from,
                      std::size_t to) const {
-    const double bound = options_.max_deviation;
-    if (!(bound > 0)) return true;
+    if (!(options_.max_deviation > 0)) return true;
     const Vec3 a = at(sized_.points, sized_id_[chain[from]]);
     const Vec3 b = at(sized_.points, sized_id_[chain[to]]);
     for (std::size_t i = from + 1; i < to; ++i) {
-      const double room =
-          clearance_.empty()
-              ? bound
-              : std::min(bound, std::max(options_.separation_floor * bound,
-                                         options_.separation * clearance_[chain[i]]));
+      const double room = deviation_room(chain[i]);
       if (squared_distance_to_segment(at(fine_.points, chain[i]), a, b) > room * room) {
         return false;
       }
     }
     return true;
+  }
+
+  /// How far the sized surface may pass from fine vertex f: max_deviation, or less where
+  /// another surface is near (RemeshOptions::separation); infinite without a bound.
+  double deviation_room(std::uint32_t f) const {
+    const double bound = options_.max_deviation;
+    if (!(bound > 0)) return std::numeric_limits<double>::infinity();
+    if (clearance_.empty()) return bound;
+    return std::min(
+        bound, std::max(options_.separation_floor * bound, options_.separation * clearance_[f]));
+  }
+
+  /// The box face (2 axis + side) that both points lie in exactly, or kNoBoxFace.
+  int shared_box_face(const Vec3& p, const Vec3& q) const {
+    for (int axis = 0; axis < 3; ++axis) {
+      for (int side = 0; side < 2; ++side) {
+        const double plane = box_[3 * side + axis];
+        if (p[axis] == plane && q[axis] == plane) return 2 * axis + side;
+      }
+    }
+    return kNoBoxFace;
   }
 
   std::array<Vec3, 3> corners(std::uint32_t t, std::uint32_t from, std::uint32_t to) const {
@@ -135,26 +160,53 @@ class CurveCollapser {
     return out;
   }
 
-  /// How much collapsing v into u raises the smallest angle (cosine) of the triangles around
-  /// v, or -1 when the collapse is not allowed: their edge must be shorter than collapse_below
-  /// times h (the patches' own rule), the two must share only the triangles on their
-  /// edge (else the surface would pinch or a triangle double), no remaining triangle may flip,
-  /// flatten or turn more than kMaxTurnDeg, and no new edge may exceed split_above times h.
-  double gain(std::uint32_t v, std::uint32_t u) const {
-    // Only an edge the patches would have collapsed (shorter than collapse_below h).
-    const Vec3 pv = at(sized_.points, v), pu = at(sized_.points, u);
-    const Vec3 middle{0.5 * (pv[0] + pu[0]), 0.5 * (pv[1] + pu[1]), 0.5 * (pv[2] + pu[2])};
-    if (!(norm(sub(pu.data(), pv.data())) <
-          options_.collapse_below * size_.size_at(middle[0], middle[1], middle[2]))) {
-      return -1;
+  /// What collapsing v into u would do to the smallest angle of the triangles around v.
+  struct Outcome {
+    bool allowed = false;
+    bool short_edge = false;  ///< the edge is below kShortEdge h
+    bool planar = false;      ///< every triangle around v lies in a box face
+    double before_cos = 1, after_cos = 1;
+    double gain() const { return before_cos - after_cos; }
+    /// Made where it raises the smallest angle, or, on an edge far too short for the size
+    /// field (which then sets the time step), where the smallest angle stays at least the
+    /// lower of its own and kKeptAngleDeg, or anyhow in the box faces, whose flips and
+    /// smoothing come later (the angles that collapse leaves there are theirs to mend).
+    bool wanted() const {
+      if (!allowed) return false;
+      if (gain() > kLeastGain) return true;
+      return short_edge &&
+             (planar || after_cos <= std::max(before_cos, std::cos(kKeptAngleDeg * M_PI / 180.0)));
     }
+  };
+
+  /// The Outcome of collapsing v into u; allowed only when both lie in one box face (the
+  /// curve runs in it), their edge is shorter than collapse_below times h (the patches' own
+  /// rule), the two share only the triangles on their edge (else the surface would pinch or a
+  /// triangle double), no remaining triangle flips, flattens or turns more than kMaxTurnDeg,
+  /// no new edge exceeds split_above times h, and each triangle off the box faces (the
+  /// interface that meets the face at the curve) stays within half of `room` of the
+  /// triangles off the box faces around v before (within the deviation bound of its surface).
+  Outcome outcome(std::uint32_t v, std::uint32_t u, double room) const {
+    Outcome out;
+    const Vec3 pv = at(sized_.points, v), pu = at(sized_.points, u);
+    if (shared_box_face(pv, pu) == kNoBoxFace) return out;
+    // Only an edge the patches would have collapsed (shorter than collapse_below h).
+    const Vec3 middle{0.5 * (pv[0] + pu[0]), 0.5 * (pv[1] + pu[1]), 0.5 * (pv[2] + pu[2])};
+    const double length = norm(sub(pu.data(), pv.data()));
+    const double h = size_.size_at(middle[0], middle[1], middle[2]);
+    if (!(length < options_.collapse_below * h)) return out;
+    out.short_edge = length < kShortEdge * h;
     std::vector<std::uint32_t> opposite;  // third vertices of the triangles on edge uv
     double before = -1, after = -1;
     const double cos_max_turn = std::cos(kMaxTurnDeg * M_PI / 180.0);
+    std::vector<std::array<Vec3, 3>> off_box;  // the triangles off the box faces, before
+    for (const std::uint32_t t : around_[v]) {
+      if (alive_[t] && box_face_of(sized_, t, box_) == kNoBoxFace)
+        off_box.push_back(corners(t, v, v));
+    }
+    const double fan_room2 = 0.25 * room * room;
     for (const std::uint32_t t : around_[v]) {
       if (!alive_[t]) continue;
-      // Only along the box's edges, see the header.
-      if (box_face_of(sized_, t, box_) == kNoBoxFace) return -1;
       const auto old = corners(t, v, v);
       before = std::max(before, smallest_angle_cos(old[0].data(), old[1].data(), old[2].data()));
       if (has(t, u)) {
@@ -169,25 +221,52 @@ class CurveCollapser {
       const Vec3 n1 =
           cross(sub(moved[1].data(), moved[0].data()), sub(moved[2].data(), moved[0].data()));
       const double l0 = norm(n0), l1 = norm(n1);
-      if (!(l1 > 1e-12 * l0) || dot(n0, n1) < cos_max_turn * l0 * l1) return -1;
+      if (!(l1 > 1e-12 * l0) || dot(n0, n1) < cos_max_turn * l0 * l1) return out;
+      if (box_face_of(sized_, t, box_) == kNoBoxFace && !near_fan(moved, off_box, fan_room2)) {
+        return out;
+      }
       after =
           std::max(after, smallest_angle_cos(moved[0].data(), moved[1].data(), moved[2].data()));
       for (int k = 0; k < 3; ++k) {
         const Vec3 a = moved[k], b = moved[(k + 1) % 3];
         const Vec3 mid{0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), 0.5 * (a[2] + b[2])};
         const double h = size_.size_at(mid[0], mid[1], mid[2]);
-        if (norm(sub(b.data(), a.data())) > options_.split_above * h) return -1;
+        if (norm(sub(b.data(), a.data())) > options_.split_above * h) return out;
       }
     }
-    if (opposite.empty()) return -1;  // not an edge of the surface
+    if (opposite.empty()) return out;  // not an edge of the surface
     std::sort(opposite.begin(), opposite.end());
     opposite.erase(std::unique(opposite.begin(), opposite.end()), opposite.end());
     const std::vector<std::uint32_t> of_v = neighbours(v), of_u = neighbours(u);
     std::vector<std::uint32_t> common;
     std::set_intersection(of_v.begin(), of_v.end(), of_u.begin(), of_u.end(),
                           std::back_inserter(common));
-    if (common != opposite) return -1;
-    return before - after;
+    if (common != opposite) return out;
+    out.allowed = true;
+    out.planar = off_box.empty();
+    out.before_cos = before;
+    out.after_cos = after;
+    return out;
+  }
+
+  /// Whether the centroid and side midpoints of `moved` lie within sqrt(room2) of `fan`.
+  static bool near_fan(const std::array<Vec3, 3>& moved,
+                       const std::vector<std::array<Vec3, 3>>& fan, double room2) {
+    const auto mean = [](const Vec3& a, const Vec3& b, const Vec3& c, double wc) {
+      const double w = 0.5 * (1 - wc);
+      return Vec3{w * (a[0] + b[0]) + wc * c[0], w * (a[1] + b[1]) + wc * c[1],
+                  w * (a[2] + b[2]) + wc * c[2]};
+    };
+    const Vec3 samples[4] = {
+        mean(moved[0], moved[1], moved[2], 1.0 / 3), mean(moved[0], moved[1], moved[2], 0),
+        mean(moved[1], moved[2], moved[0], 0), mean(moved[2], moved[0], moved[1], 0)};
+    for (const Vec3& p : samples) {
+      double nearest = std::numeric_limits<double>::infinity();
+      for (const auto& f : fan)
+        nearest = std::min(nearest, squared_distance_to_triangle(p, f[0], f[1], f[2]));
+      if (nearest > room2) return false;
+    }
+    return true;
   }
 
   void collapse(std::uint32_t v, std::uint32_t u, std::uint32_t fine_v) {

@@ -356,7 +356,7 @@ std::size_t collapse_curves_without_defects(SurfaceComplex& sized, const Surface
                                             const std::vector<float>& clearance,
                                             const std::vector<RegionWedge>& fine_wedges,
                                             const SizeField& size, const RemeshOptions& options) {
-  if (!options.box_edge_collapses) return 0;
+  if (!options.box_curve_collapses) return 0;
   const SurfaceComplex before = sized;
   const std::vector<std::uint8_t> keep_before = keep;
   std::vector<std::uint8_t> forbidden = frozen;

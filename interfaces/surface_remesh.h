@@ -45,9 +45,10 @@ struct RemeshOptions {
   /// together, to raise the smallest angle beside them (detail::slide_curve_vertices); a slide
   /// that makes triangles cross is undone. 0 disables.
   int curve_slide_sweeps = 3;
-  /// Collapse short sized curve edges on the edges of the node box, before the slides
-  /// (detail::collapse_curve_vertices); undone where they make a defect.
-  bool box_edge_collapses = true;
+  /// Collapse short sized curve edges of curves in the faces of the node box (its edges, and
+  /// where interfaces meet it), before the slides (detail::collapse_curve_vertices); undone
+  /// where they make a defect.
+  bool box_curve_collapses = true;
   /// Passes of edge flips and smoothing over the sized triangles in the faces of the node box,
   /// last (detail::improve_box_faces): planar, so nothing leaves its face; undone if it makes
   /// a defect. 0 disables.

@@ -132,20 +132,24 @@ struct CurveCollapses {
 };
 
 /// Collapses kept curve vertices of `sized` (numbered as for slide_curve_vertices) that are not
-/// curve ends and lie on an edge of the node box (every triangle around them in a box face: a
-/// straight curve between flat faces, where a collapse cannot bend the surface) into a kept
-/// neighbour on their curve, in one pass along each curve, where their edge is shorter than
-/// RemeshOptions::collapse_below times h and the collapse raises the smallest angle of the
-/// triangles around the vertex: the lone vertex a patch could
-/// not remove one fine edge from the next kept one (a needle chord) goes into it. A collapse
-/// needs the two to share only the triangles on their edge (no pinch, no doubled triangle),
-/// turns no remaining triangle by more than 30 degrees nor flattens one, makes no edge longer
-/// than RemeshOptions::split_above times h, keeps the chord across within the patches'
-/// deviation bound of the fine curve (max_deviation, lowered by `clearance` per fine vertex when
-/// given, see RemeshOptions::separation), and leaves each curve an interior vertex (two curves
-/// with the same ends stay apart). Fine vertices marked in `forbidden` stay. Clears `keep` of the
-/// collapsed vertices and drops them and the triangles on their collapsed edges from `sized`.
-/// Deterministic; the caller checks for crossings.
+/// curve ends and lie, with the neighbour they go into, in one face of the node box (a box edge,
+/// or where an interface meets a box face) into a kept neighbour on their curve, in one pass
+/// along each curve, where their edge is shorter than RemeshOptions::collapse_below times h and
+/// the collapse raises the smallest angle of the triangles around the vertex, or where the edge
+/// is shorter than half of h (a chord that sets the time step): then the smallest angle may not
+/// fall below the lower of its own and 25 degrees, unless every triangle around the vertex lies
+/// in a box face, whose flips and smoothing (improve_box_faces) come after. That is the lone
+/// vertex a patch could not remove one fine edge from the next kept one (a needle chord), or a
+/// curve vertex a short chord from a box corner. A collapse needs the two to share only the
+/// triangles on their edge (no pinch, no doubled triangle), turns no remaining triangle by more
+/// than 30 degrees nor flattens one, makes no edge longer than RemeshOptions::split_above times
+/// h, keeps the chord across within the patches' deviation bound of the fine curve
+/// (max_deviation, lowered by `clearance` per fine vertex when given, see
+/// RemeshOptions::separation) and each moved triangle off the box faces within half of that
+/// bound of the ones around the vertex before, and leaves each curve an interior vertex (two
+/// curves with the same ends stay apart). Fine vertices marked in `forbidden` stay. Clears
+/// `keep` of the collapsed vertices and drops them and the triangles on their collapsed edges
+/// from `sized`. Deterministic; the caller checks for crossings.
 CurveCollapses collapse_curve_vertices(SurfaceComplex& sized, const SurfaceComplex& fine,
                                        const CurveNetwork& network, std::vector<std::uint8_t>& keep,
                                        const std::vector<std::uint8_t>& forbidden,

@@ -1121,6 +1121,15 @@ double smallest_angle_deg(const SurfaceComplex& c) {
   return least;
 }
 
+/// A uniform size field of h = velocity / 20 (fmax 5, 4 per wavelength) over a small box.
+SizeField uniform_size(float velocity) {
+  Grid grid;
+  grid.nx = grid.ny = grid.nz = 3;
+  grid.dx = grid.dy = grid.dz = 10;
+  grid.velocity.assign(grid.node_count(), velocity);
+  return SizeField(grid, SizeOptions{});
+}
+
 TEST(CurveSlide, MovesAKeptVertexOffItsNeighbourAlongTheFineCurve) {
   // A fine curve of 10 unit edges along x at y = 0.3, z = 1/3 (coordinates a blend would not
   // keep exactly), kept at fine vertices 0, 1 and 10: the sized chord 0-1 is one fine edge, and
@@ -1165,30 +1174,30 @@ TEST(CurveSlide, MovesAKeptVertexOffItsNeighbourAlongTheFineCurve) {
   EXPECT_GE(smallest_angle_deg(pinned), pinned_before);
 }
 
-/// A uniform size field of h = velocity / 20 (fmax 5, 4 per wavelength) over a small box.
-SizeField uniform_size(float velocity) {
-  Grid grid;
-  grid.nx = grid.ny = grid.nz = 3;
-  grid.dx = grid.dy = grid.dz = 10;
-  grid.velocity.assign(grid.node_count(), velocity);
-  return SizeField(grid, SizeOptions{});
-}
+/// A fine curve of 10 unit edges along x (the fine complex's extent, so y = 0 and z = 0 are box
+/// faces) and its curve network, kept at fine vertices 0, 1, 6 and 10.
+struct BoxEdgeCurve {
+  SurfaceComplex fine;
+  CurveNetwork network;
+  std::vector<std::uint8_t> keep = std::vector<std::uint8_t>(11, 0);
+  BoxEdgeCurve() {
+    network.curves.emplace_back();
+    for (std::uint32_t i = 0; i <= 10; ++i) {
+      fine.points.insert(fine.points.end(), {static_cast<double>(i), 0, 0});
+      network.curves[0].push_back(i);
+    }
+    network.on_curve.assign(11, 1);
+    keep[0] = keep[1] = keep[6] = keep[10] = 1;
+  }
+};
 
 TEST(CurveCollapse, RemovesAKeptVertexOneFineEdgeFromItsNeighbour) {
   // A box edge: a fine curve of 10 unit edges along x, kept at fine vertices 0, 1, 6 and 10,
   // with two flat sheets (in z = 0 and y = 0, the box faces of the fine complex's extent)
   // fanning from it to apexes 4 off the curve: the chord 0-1 is one fine edge, and its two
   // triangles are needles. Vertex 1 goes into vertex 0, taking the needles with it.
-  SurfaceComplex fine;
-  CurveNetwork network;
-  network.curves.emplace_back();
-  for (std::uint32_t i = 0; i <= 10; ++i) {
-    fine.points.insert(fine.points.end(), {static_cast<double>(i), 0, 0});
-    network.curves[0].push_back(i);
-  }
-  network.on_curve.assign(11, 1);
-  std::vector<std::uint8_t> keep(11, 0);
-  keep[0] = keep[1] = keep[6] = keep[10] = 1;
+  const BoxEdgeCurve curve;
+  const auto& [fine, network, keep] = curve;
   SurfaceComplex sized;
   sized.points = {0, 0, 0, 1, 0, 0, 6, 0, 0, 10, 0, 0, 4, 4, 0, 4, 0, 4};
   sized.triangles = {0, 1, 4, 1, 2, 4, 2, 3, 4, 1, 0, 5, 2, 1, 5, 3, 2, 5};
@@ -1222,18 +1231,15 @@ TEST(CurveCollapse, RemovesAKeptVertexOneFineEdgeFromItsNeighbour) {
   EXPECT_EQ(std::count(others.collapsed.begin(), others.collapsed.end(), 1u), 0);
   EXPECT_EQ(kept[1], 1);
 
-  // Nothing collapses where a triangle around the vertex leaves the box faces (an interface
-  // meeting the box: only box edges are straight between flat faces), where the new edges would
-  // be longer than split_above h, or where the curve would keep no interior vertex.
-  for (const auto& [what, small, stop, kept_here] :
-       {std::tuple{"off the box", 2000.0f, none, keep},
-        std::tuple{"too long", 80.0f, none, keep},  // h = 4
-        std::tuple{"last interior", 2000.0f, none,
+  // Nothing collapses where the new edges would be longer than split_above h, or where the
+  // curve would keep no interior vertex.
+  for (const auto& [what, small, kept_here] :
+       {std::tuple{"too long", 80.0f, keep},  // h = 4
+        std::tuple{"last interior", 2000.0f,
                    std::vector<std::uint8_t>{1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 1}}}) {
     SCOPED_TRACE(what);
     SurfaceComplex same = sized;
     std::vector<std::uint8_t> k = kept_here;
-    if (std::string(what) == "off the box") same.points[16] = 1;  // apex 5 to (4, 1, 4)
     if (std::string(what) == "last interior") {
       same.points = {0, 0, 0, 1, 0, 0, 10, 0, 0, 4, 4, 0, 4, 0, 4};
       same.triangles = {0, 1, 3, 1, 2, 3, 1, 0, 4, 2, 1, 4};
@@ -1241,11 +1247,81 @@ TEST(CurveCollapse, RemovesAKeptVertexOneFineEdgeFromItsNeighbour) {
     }
     const SurfaceComplex start = same;
     const SizeField field = uniform_size(small);
-    EXPECT_TRUE(detail::collapse_curve_vertices(same, fine, network, k, stop, {}, field, options)
+    EXPECT_TRUE(detail::collapse_curve_vertices(same, fine, network, k, none, {}, field, options)
                     .collapsed.empty());
     EXPECT_EQ(same.points, start.points);
     EXPECT_EQ(same.triangles, start.triangles);
   }
+
+  // An interface meeting the box face z = 0 at the curve (the second sheet leaves y = 0): a
+  // flat one collapses as the box faces do; a bent one, whose new triangle would leave the
+  // triangles around the vertex by more than half the deviation bound, does not.
+  SurfaceComplex flat = sized;
+  flat.points[16] = 1;  // apex 5 to (4, 1, 4)
+  kept = keep;
+  EXPECT_EQ(
+      detail::collapse_curve_vertices(flat, fine, network, kept, none, {}, size, options).collapsed,
+      std::vector<std::uint32_t>{1});
+  SurfaceComplex bent;
+  bent.points = {0, 0, 0, 1, 0, 0, 6, 0, 0, 10, 0, 0, 4, 4, 0, 0.5, 0.5, 3, 5, 3, 0.5};
+  bent.triangles = {0, 1, 4, 1, 2, 4, 2, 3, 4, 1, 0, 5, 1, 5, 6, 2, 1, 6, 3, 2, 6};
+  bent.sides = {{0, 1}, {0, 1}, {0, 1}, {1, 2}, {1, 2}, {1, 2}, {1, 2}};
+  RemeshOptions tight = options;
+  tight.max_deviation = 0.3;  // the new triangle (0, 5, 6) passes 0.28 from the old ones
+  kept = keep;
+  SurfaceComplex bent_tight = bent;
+  detail::collapse_curve_vertices(bent_tight, fine, network, kept, none, {}, size, tight);
+  EXPECT_EQ(kept[1], 1);
+  tight.max_deviation = 1;
+  kept = keep;
+  EXPECT_EQ(
+      detail::collapse_curve_vertices(bent, fine, network, kept, none, {}, size, tight).collapsed,
+      std::vector<std::uint32_t>{1});
+}
+
+TEST(CurveCollapse, TakesAChordFarBelowTheSizeInTheBoxFacesEvenWhereAnAngleFalls) {
+  // The curve of the test above, kept at 0, 1, 6 and 10, with apexes over the chord 0-1: the
+  // triangles around vertex 1 are fair, but the chord is a hundredth of h = 100 and would set
+  // the time step. Collapsing 1 into 0 lowers the smallest angle (8.3 -> 7.6 deg at x = 6):
+  // done in the box faces, whose flips come later; off them, refused.
+  const BoxEdgeCurve curve;
+  const auto& [fine, network, keep] = curve;
+  SurfaceComplex sized;
+  sized.points = {0, 0, 0, 1, 0, 0, 6, 0, 0, 10, 0, 0, 0.5, 0.8, 0, 0.5, 0, 0.8};
+  sized.triangles = {0, 1, 4, 1, 2, 4, 2, 3, 4, 1, 0, 5, 2, 1, 5, 3, 2, 5};
+  sized.sides = {{0, 1}, {0, 1}, {0, 1}, {0, 2}, {0, 2}, {0, 2}};
+  const SizeField size = uniform_size(2000);
+  RemeshOptions options;
+  options.max_deviation = 0.5;
+  const std::vector<std::uint8_t> none(11, 0);
+  // The smallest angle of the triangles with a corner at `at` (x, 0, 0).
+  const auto smallest_angle_at = [](const SurfaceComplex& c, double at) {
+    SurfaceComplex around;
+    around.points = c.points;
+    for (std::size_t t = 0; t < c.triangle_count(); ++t) {
+      bool has = false;
+      for (int k = 0; k < 3; ++k) {
+        const double* p = &c.points[3 * c.triangles[3 * t + k]];
+        has = has || (p[0] == at && p[1] == 0 && p[2] == 0);
+      }
+      if (!has) continue;
+      around.triangles.insert(around.triangles.end(), &c.triangles[3 * t], &c.triangles[3 * t + 3]);
+      around.sides.push_back(c.sides[t]);
+    }
+    return smallest_angle_deg(around);
+  };
+  std::vector<std::uint8_t> kept = keep;
+  SurfaceComplex in_box = sized;
+  EXPECT_EQ(detail::collapse_curve_vertices(in_box, fine, network, kept, none, {}, size, options)
+                .collapsed,
+            std::vector<std::uint32_t>{1});
+  EXPECT_LT(smallest_angle_at(in_box, 0), smallest_angle_at(sized, 1));
+
+  SurfaceComplex off_box = sized;
+  off_box.points[16] = 0.3;  // apex 5 to (0.5, 0.3, 0.8): the second sheet leaves y = 0
+  kept = keep;
+  detail::collapse_curve_vertices(off_box, fine, network, kept, none, {}, size, options);
+  EXPECT_EQ(kept[1], 1);
 }
 
 TEST(BoxFaces, FlipsTheLongDiagonalAndSmoothsAnInnerVertexWithinTheFace) {

@@ -42,4 +42,27 @@ inline double squared_distance_to_segment(const Vec3& p, const Vec3& a, const Ve
   return dot(d, d);
 }
 
+/// Squared distance from p to the triangle abc (its plane where p projects inside it, else
+/// the nearest side); degenerate triangles by their sides.
+inline double squared_distance_to_triangle(const Vec3& p, const Vec3& a, const Vec3& b,
+                                           const Vec3& c) {
+  const Vec3 n = cross(sub(b.data(), a.data()), sub(c.data(), a.data()));
+  const double n2 = dot(n, n);
+  if (n2 > 0) {
+    const Vec3 corners[3] = {a, b, c};
+    bool inside = true;
+    for (int k = 0; k < 3 && inside; ++k) {
+      const Vec3& from = corners[k];
+      const Vec3& to = corners[(k + 1) % 3];
+      inside = dot(cross(sub(to.data(), from.data()), sub(p.data(), from.data())), n) >= 0;
+    }
+    if (inside) {
+      const double h = dot(sub(p.data(), a.data()), n);
+      return h * h / n2;
+    }
+  }
+  return std::min({squared_distance_to_segment(p, a, b), squared_distance_to_segment(p, b, c),
+                   squared_distance_to_segment(p, c, a)});
+}
+
 }  // namespace seistet
