@@ -222,7 +222,8 @@ class CurveCollapser {
           cross(sub(moved[1].data(), moved[0].data()), sub(moved[2].data(), moved[0].data()));
       const double l0 = norm(n0), l1 = norm(n1);
       if (!(l1 > 1e-12 * l0) || dot(n0, n1) < cos_max_turn * l0 * l1) return out;
-      if (box_face_of(sized_, t, box_) == kNoBoxFace && !near_fan(moved, off_box, fan_room2)) {
+      if (box_face_of(sized_, t, box_) == kNoBoxFace &&
+          !near_triangles(moved, off_box, fan_room2)) {
         return out;
       }
       after =
@@ -247,26 +248,6 @@ class CurveCollapser {
     out.before_cos = before;
     out.after_cos = after;
     return out;
-  }
-
-  /// Whether the centroid and side midpoints of `moved` lie within sqrt(room2) of `fan`.
-  static bool near_fan(const std::array<Vec3, 3>& moved,
-                       const std::vector<std::array<Vec3, 3>>& fan, double room2) {
-    const auto mean = [](const Vec3& a, const Vec3& b, const Vec3& c, double wc) {
-      const double w = 0.5 * (1 - wc);
-      return Vec3{w * (a[0] + b[0]) + wc * c[0], w * (a[1] + b[1]) + wc * c[1],
-                  w * (a[2] + b[2]) + wc * c[2]};
-    };
-    const Vec3 samples[4] = {
-        mean(moved[0], moved[1], moved[2], 1.0 / 3), mean(moved[0], moved[1], moved[2], 0),
-        mean(moved[1], moved[2], moved[0], 0), mean(moved[2], moved[0], moved[1], 0)};
-    for (const Vec3& p : samples) {
-      double nearest = std::numeric_limits<double>::infinity();
-      for (const auto& f : fan)
-        nearest = std::min(nearest, squared_distance_to_triangle(p, f[0], f[1], f[2]));
-      if (nearest > room2) return false;
-    }
-    return true;
   }
 
   void collapse(std::uint32_t v, std::uint32_t u, std::uint32_t fine_v) {

@@ -404,6 +404,44 @@ std::size_t improve_box_faces_without_defects(SurfaceComplex& sized, const Surfa
   return changed.size();
 }
 
+/// smooth_interface_vertices within half of the smallest deviation room the patches allow
+/// (separation_floor times max_deviation) on a complex without defects; where it made defects,
+/// the vertices of the changed triangles in them are frozen and it runs again from the start
+/// (nothing is smoothed if that takes long). Returns the number of triangles changed.
+std::size_t smooth_interfaces_without_defects(SurfaceComplex& sized, const SurfaceComplex& fine,
+                                              const std::vector<SpanOpening>& spans,
+                                              const RemeshOptions& options) {
+  if (options.interface_smoothing_sweeps <= 0 || !(options.max_deviation > 0) ||
+      fine.points.empty()) {
+    return 0;
+  }
+  const double room = 0.5 * options.separation_floor * options.max_deviation;
+  const std::array<double, 6> box = detail::node_box(fine);
+  const SurfaceComplex before = sized;
+  std::vector<std::uint8_t> frozen(sized.vertex_count(), 0);
+  constexpr int kRetries = 4;
+  for (int pass = 0; pass <= kRetries; ++pass) {
+    const std::vector<std::uint32_t> changed = detail::smooth_interface_vertices(
+        sized, box, room, options.interface_smoothing_sweeps, frozen);
+    if (changed.empty()) return 0;
+    const std::vector<TriangleIntersection> defects =
+        defects_of_change(sized, changed, spans, options);
+    if (defects.empty()) return changed.size();
+    sized = before;
+    bool blamed = false;
+    for (const TriangleIntersection& d : defects) {
+      for (const std::uint32_t t : {d.first, d.second}) {
+        if (!std::binary_search(changed.begin(), changed.end(), t)) continue;
+        for (int k = 0; k < 3; ++k) frozen[sized.triangles[3 * t + k]] = 1;
+        blamed = true;
+      }
+    }
+    // A defect no changed triangle is part of (a shell or doubled edge elsewhere): no smoothing.
+    if (!blamed) return 0;
+  }
+  return 0;
+}
+
 /// slide_curve_vertices on a complex without defects, then the slides of the curve vertices of
 /// triangles in any defect undone until none is left (all of them, if that takes long). Returns
 /// the number of curve vertices that stay slid. Slides move vertices and change no connectivity,
@@ -667,6 +705,8 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
   const std::size_t slid =
       crossings.empty() ? slide_curves_without_defects(out, fine, network, keep, spans, options)
                         : 0;
+  const std::size_t interface_triangles =
+      crossings.empty() ? smooth_interfaces_without_defects(out, fine, spans, options) : 0;
   const std::size_t box_face_triangles =
       crossings.empty() ? improve_box_faces_without_defects(out, fine, spans, options) : 0;
   std::size_t kept_count = 0;
@@ -686,6 +726,7 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     stats->curve_vertices_slid = slid;
     stats->curve_vertices_collapsed = collapsed;
     stats->box_face_triangles_improved = box_face_triangles;
+    stats->interface_triangles_smoothed = interface_triangles;
     stats->closed_wedges_repaired = closed_wedges_repaired;
     const std::vector<RegionWedge> sized_wedges = region_wedges(out);
     stats->closed_wedges_left =

@@ -53,6 +53,11 @@ struct RemeshOptions {
   /// last (detail::improve_box_faces): planar, so nothing leaves its face; undone if it makes
   /// a defect. 0 disables.
   int box_face_sweeps = 4;
+  /// Passes that move the sized interface vertices inside their patches toward their
+  /// neighbours' centroid on the sized surface where an angle there is below 25 degrees, after
+  /// the slides (detail::smooth_interface_vertices): within half of separation_floor times
+  /// max_deviation of the surface before; undone if it makes a defect. 0 disables.
+  int interface_smoothing_sweeps = 3;
   /// Where a region closes at a curve (a pinch-out, a wedge between faults) its sized opening
   /// there may not fall below this (degrees) while the fine one is more than a degree wider:
   /// such a place is repaired like a crossing, given back its fine triangles. No tet in an
@@ -71,6 +76,8 @@ struct RemeshStats {
   std::size_t curve_vertices_collapsed = 0;
   /// Sized triangles in the box faces that the flips and smoothing changed.
   std::size_t box_face_triangles_improved = 0;
+  /// Sized interface triangles that the smoothing changed.
+  std::size_t interface_triangles_smoothed = 0;
   /// Sized openings of a region at a curve that the remeshing had closed (RemeshOptions::
   /// min_wedge_deg), over all repair rounds, and those left at the end.
   std::size_t closed_wedges_repaired = 0, closed_wedges_left = 0;

@@ -12,6 +12,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/vec3.h"
 #include "interfaces/surface_remesh.h"
 
 namespace seistet::interfaces::detail {
@@ -155,6 +156,42 @@ CurveCollapses collapse_curve_vertices(SurfaceComplex& sized, const SurfaceCompl
                                        const std::vector<std::uint8_t>& forbidden,
                                        const std::vector<float>& clearance, const SizeField& size,
                                        const RemeshOptions& options);
+
+/// Whether the centroid and side midpoints of `triangle` lie within sqrt(room2) of `others`:
+/// a changed triangle that stays this close to the triangles it replaces keeps within that
+/// much of their surface.
+inline bool near_triangles(const std::array<Vec3, 3>& triangle,
+                           const std::vector<std::array<Vec3, 3>>& others, double room2) {
+  const auto mean = [](const Vec3& a, const Vec3& b, const Vec3& c, double wc) {
+    const double w = 0.5 * (1 - wc);
+    return Vec3{w * (a[0] + b[0]) + wc * c[0], w * (a[1] + b[1]) + wc * c[1],
+                w * (a[2] + b[2]) + wc * c[2]};
+  };
+  const auto& [a, b, c] = triangle;
+  const Vec3 samples[4] = {mean(a, b, c, 1.0 / 3), mean(a, b, c, 0), mean(b, c, a, 0),
+                           mean(c, a, b, 0)};
+  for (const Vec3& p : samples) {
+    double nearest = std::numeric_limits<double>::infinity();
+    for (const auto& o : others)
+      nearest = std::min(nearest, squared_distance_to_triangle(p, o[0], o[1], o[2]));
+    if (nearest > room2) return false;
+  }
+  return true;
+}
+
+/// Moves each vertex of `sized` inside one interface patch (every edge from it has two
+/// triangles on one side pair; none of its coordinates on the node box `box`) whose triangles
+/// have an angle below 25 degrees toward its neighbours' centroid brought back onto its
+/// triangles (the nearest point of them; all, half or a quarter of the way), in `sweeps` passes
+/// in vertex order, where that raises the smallest angle around it, turns no triangle by more
+/// than 20 degrees, and keeps the centroid and side midpoints of each moved triangle within
+/// `room` of the triangles around it before: the surface stays within `room` of where it was.
+/// Vertices marked in `frozen` (per sized vertex; the rest when shorter) stay. Returns the
+/// triangles changed. Deterministic; the caller checks for crossings.
+std::vector<std::uint32_t> smooth_interface_vertices(SurfaceComplex& sized,
+                                                     const std::array<double, 6>& box, double room,
+                                                     int sweeps,
+                                                     const std::vector<std::uint8_t>& frozen = {});
 
 /// Edge flips and smoothing of the triangles of `sized` that lie in a face of the node box
 /// `box` (lowest x, y, z, then highest; a triangle lies in a face when its corners have that

@@ -247,11 +247,8 @@ class FlipImprover {
   }
   // K_ii = |grad phi_i|^2 V of each corner (into k) and the lumped mass V / (4 v^2) per corner.
   double corner_terms(const Tet& t, double velocity, std::array<double, 4>& k) const {
-    std::array<Vec3, 4> g;
-    const double det =
-        std::abs(scaled_corner_gradients({point(t[0]), point(t[1]), point(t[2]), point(t[3])}, g));
-    for (int c = 0; c < 4; ++c) k[c] = dot(g[c], g[c]) / (6 * det);
-    return det / (24 * velocity * velocity);
+    return corner_stiffness_and_mass({point(t[0]), point(t[1]), point(t[2]), point(t[3])}, velocity,
+                                     k);
   }
 
   // Whether the change leaves the largest K_ii / m_i (the Rayleigh quotient of M^-1 K at a

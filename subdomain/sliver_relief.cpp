@@ -299,6 +299,24 @@ std::size_t relieve_slivers(const std::vector<double>& boundary_points,
     volume += orientation(at(c[0]), at(c[1]), at(c[2]), at(c[3]));
   }
   const double handedness = volume > 0 ? 1 : -1;
+  // K_ii and m_i of every vertex (corner_stiffness_and_mass summed over its tets), kept up to
+  // date as points go in, and the largest K_ii / m_i any vertex may get for free.
+  std::vector<double> vertex_stiffness(nv, 0.0), vertex_mass(nv, 0.0);
+  double largest_ratio = 0;
+  {
+    std::array<double, 4> k{};
+    for (std::size_t t = 0; t < nt; ++t) {
+      const std::uint32_t* c = &mesh.tets[4 * t];
+      const std::array<const double*, 4> corner{at(c[0]), at(c[1]), at(c[2]), at(c[3])};
+      const double m = corner_stiffness_and_mass(corner, velocity(centroid(corner).data()), k);
+      for (int j = 0; j < 4; ++j) vertex_stiffness[c[j]] += k[j], vertex_mass[c[j]] += m;
+    }
+    for (std::size_t v = 0; v < nv; ++v) {
+      if (vertex_mass[v] > 0)
+        largest_ratio = std::max(largest_ratio, vertex_stiffness[v] / vertex_mass[v]);
+    }
+  }
+  const double free_ratio = options.free_stiffness_share * largest_ratio;
   const auto worst_of = [&](const std::vector<std::array<const double*, 4>>& tets) {
     Worst worst;
     for (const auto& c : tets) {
@@ -333,7 +351,49 @@ std::size_t relieve_slivers(const std::vector<double>& boundary_points,
   struct Insertion {
     std::vector<std::size_t> cavity;
     Worst before, after;
+    struct Terms {
+      std::uint32_t vertex;
+      double stiffness, mass;  ///< K_ii and m_i
+    };
+    std::vector<Terms> vertex_terms;  ///< of the cavity's vertices with the point in
+    bool keeps_step = false;
   };
+  // The cavity's vertices' K_ii and m_i with `new_tets` in place of `old_tets` (their corner ids
+  // in new_ids and old_ids, the point as `point_id`); keeps_step when no K_ii / m_i among them
+  // nor the point's exceeds both the largest before and the free ratio.
+  const auto step_terms =
+      [&](Insertion& result, const std::vector<std::array<const double*, 4>>& old_tets,
+          const std::vector<std::array<const double*, 4>>& new_tets,
+          const std::vector<std::array<std::uint32_t, 4>>& old_ids,
+          const std::vector<std::array<std::uint32_t, 4>>& new_ids, std::uint32_t point_id) {
+        std::map<std::uint32_t, std::pair<double, double>> terms;
+        double before = 0;
+        for (const auto& ids : old_ids) {
+          for (const std::uint32_t v : ids) {
+            terms[v] = {vertex_stiffness[v], vertex_mass[v]};
+            before = std::max(before, vertex_stiffness[v] / vertex_mass[v]);
+          }
+        }
+        std::array<double, 4> k{};
+        for (std::size_t i = 0; i < old_tets.size(); ++i) {
+          const double m =
+              corner_stiffness_and_mass(old_tets[i], velocity(centroid(old_tets[i]).data()), k);
+          for (int j = 0; j < 4; ++j)
+            terms[old_ids[i][j]].first -= k[j], terms[old_ids[i][j]].second -= m;
+        }
+        for (std::size_t i = 0; i < new_tets.size(); ++i) {
+          const double m =
+              corner_stiffness_and_mass(new_tets[i], velocity(centroid(new_tets[i]).data()), k);
+          for (int j = 0; j < 4; ++j)
+            terms[new_ids[i][j]].first += k[j], terms[new_ids[i][j]].second += m;
+        }
+        double after = 0;
+        for (const auto& [v, km] : terms) {
+          after = std::max(after, km.first / km.second);
+          if (v != point_id) result.vertex_terms.push_back({v, km.first, km.second});
+        }
+        result.keeps_step = after <= std::max(before, free_ratio);
+      };
   const auto insertion = [&](const double* p, std::size_t holder, std::size_t sliver) {
     Insertion result;
     std::vector<std::size_t>& cavity = result.cavity;
@@ -349,10 +409,13 @@ std::size_t relieve_slivers(const std::vector<double>& boundary_points,
     }
     if (!in_cavity(cavity, sliver)) return std::optional<Insertion>{};
     std::vector<std::array<const double*, 4>> old_tets, new_tets;
+    std::vector<std::array<std::uint32_t, 4>> old_ids, new_ids;
     std::vector<std::uint32_t> hull_vertices, cavity_vertices;
+    const auto point_id = static_cast<std::uint32_t>(nv);  // stands for p in new_ids
     for (const std::size_t t : cavity) {
       const std::uint32_t* c = &mesh.tets[4 * t];
       old_tets.push_back({at(c[0]), at(c[1]), at(c[2]), at(c[3])});
+      old_ids.push_back({c[0], c[1], c[2], c[3]});
       for (int k = 0; k < 4; ++k) {
         const std::size_t n = across(t, k);
         if (n != nt && in_cavity(cavity, n)) continue;
@@ -361,6 +424,8 @@ std::size_t relieve_slivers(const std::vector<double>& boundary_points,
         if (!(orientation(replaced[0], replaced[1], replaced[2], replaced[3]) * handedness > 0))
           return std::optional<Insertion>{};
         new_tets.push_back(replaced);
+        new_ids.push_back(old_ids.back());
+        new_ids.back()[k] = point_id;
         for (int j = 0; j < 4; ++j)
           if (j != k) hull_vertices.push_back(c[j]);
       }
@@ -375,6 +440,7 @@ std::size_t relieve_slivers(const std::vector<double>& boundary_points,
       return std::optional<Insertion>{};
     result.before = worst_of(old_tets);
     result.after = worst_of(new_tets);
+    step_terms(result, old_tets, new_tets, old_ids, new_ids, point_id);
     return std::optional<Insertion>{std::move(result)};
   };
 
@@ -393,8 +459,9 @@ std::size_t relieve_slivers(const std::vector<double>& boundary_points,
       const std::size_t holder = locate(p.data(), relief.inside_tet);
       if (holder == nt || taken[holder]) continue;
       std::optional<Insertion> candidate = insertion(p.data(), holder, relief.tet);
-      if (!candidate || !(candidate->after.dihedral > candidate->before.dihedral &&
-                          candidate->after.stiffness <= candidate->before.stiffness))
+      if (!candidate || !candidate->keeps_step ||
+          !(candidate->after.dihedral > candidate->before.dihedral &&
+            candidate->after.stiffness <= candidate->before.stiffness))
         continue;
       if (!best || candidate->after.dihedral > best->after.dihedral) {
         best = std::move(candidate);
@@ -404,6 +471,10 @@ std::size_t relieve_slivers(const std::vector<double>& boundary_points,
     if (!best) continue;
     const std::vector<std::size_t>& cavity = best->cavity;
     for (const std::size_t t : cavity) taken[t] = 1;
+    for (const auto& terms : best->vertex_terms) {
+      vertex_stiffness[terms.vertex] = terms.stiffness;
+      vertex_mass[terms.vertex] = terms.mass;
+    }
     const auto index = static_cast<std::uint32_t>(nb + mesh.interior_points.size() / 3);
     mesh.interior_points.insert(mesh.interior_points.end(), best_at.begin(), best_at.end());
     for (const std::size_t t : cavity) {

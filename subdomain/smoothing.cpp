@@ -214,6 +214,15 @@ double scaled_corner_gradients(const std::array<const double*, 4>& p, std::array
   return dot(e1, g[1]);
 }
 
+double corner_stiffness_and_mass(const std::array<const double*, 4>& p, double velocity,
+                                 std::array<double, 4>& k) {
+  std::array<Vec3, 4> g;
+  const double det = std::abs(scaled_corner_gradients(p, g));
+  for (int c = 0; c < 4; ++c)
+    k[c] = det > 0 ? dot(g[c], g[c]) / (6 * det) : std::numeric_limits<double>::infinity();
+  return det / (24 * velocity * velocity);
+}
+
 double tet_stiffness(const std::array<const double*, 4>& p, double velocity) {
   std::array<Vec3, 4> g;
   const double det = scaled_corner_gradients(p, g);

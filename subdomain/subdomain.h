@@ -41,6 +41,13 @@ double tet_stiffness(const std::array<const double*, 4>& p, double velocity);
 /// 6 V. For the P1 stiffness: K_ij = g_i . g_j / (36 |V|).
 double scaled_corner_gradients(const std::array<const double*, 4>& p, std::array<Vec3, 4>& g);
 
+/// The tet p[0..3]'s shares of the mass-lumped P1 acoustic operator at its corners, in a medium
+/// of velocity v: each corner's diagonal stiffness K_ii = |V| |grad phi_i|^2 (into `k`), and the
+/// lumped mass |V| / (4 v^2) each corner gets (returned). Summed over a vertex's tets, K_ii / m_i
+/// is the Rayleigh quotient of M^-1 K there, a lower bound of its largest eigenvalue.
+double corner_stiffness_and_mass(const std::array<const double*, 4>& p, double velocity,
+                                 std::array<double, 4>& k);
+
 /// The cosine of the smallest dihedral angle of the tet p[0..3] (the largest of its six
 /// cosines, so a cap's angle near 180 degrees does not hide its small ones); 1 when flat.
 double smallest_dihedral_cosine(const std::array<const double*, 4>& p);
@@ -70,10 +77,14 @@ std::size_t smooth_for_time_step(const std::vector<double>& boundary_points,
 /// vertices (-Y), left a flat tet whose four corners are all on the boundary, an interior
 /// vertex inserted beside it can replace it and its neighbours by better tets.
 struct ReliefOptions {
-  double below_deg = 10;  ///< tets whose smallest dihedral angle is below this get relief; 0: none
+  double below_deg = 15;  ///< tets whose smallest dihedral angle is below this get relief; 0: none
   /// Heights tried on both sides of the flat tet, in its mean edge length.
   std::array<double, 2> heights{0.5, 0.3};
   double clearance = 0.2;  ///< distance a point keeps from the boundary, in the tet's mean edge
+  /// No vertex of a cavity, nor the point, may end with a larger K_ii / m_i than the largest
+  /// among the cavity's vertices before or this share of the subdomain's largest at the start:
+  /// a point close to the boundary gets few small tets and would set the time step.
+  double free_stiffness_share = 0.5;
 };
 
 /// A relief point and the tet it relieves.
@@ -173,10 +184,11 @@ SubdomainMesh mesh_subdomain(const SubdomainInput& input, const SizeLookup& size
 /// `boundary_triangles`): each point of relief_points goes in by Bowyer and Watson (the
 /// connected tets whose circumsphere holds it, from the tet around it, never across the
 /// boundary, are replaced by the point joined to their hull) when the sliver is among those
-/// tets, every new tet has the mesh's orientation, no vertex is lost, and the new tets have a
+/// tets, every new tet has the mesh's orientation, no vertex is lost, the new tets have a
 /// larger smallest dihedral angle and a smaller largest tet_stiffness (`velocity` at the
-/// centroids) than the old. The cavities are disjoint (a sliver whose cavity would meet an
-/// earlier one stays). Returns the points inserted. Deterministic.
+/// centroids) than the old, and no vertex's K_ii / m_i grows past the bound of
+/// ReliefOptions::free_stiffness_share. The cavities are disjoint (a sliver whose cavity would meet
+/// an earlier one stays). Returns the points inserted. Deterministic.
 std::size_t relieve_slivers(const std::vector<double>& boundary_points,
                             const std::vector<std::uint32_t>& boundary_triangles,
                             SubdomainMesh& mesh, const SizeLookup& velocity,

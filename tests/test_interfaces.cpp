@@ -1324,6 +1324,53 @@ TEST(CurveCollapse, TakesAChordFarBelowTheSizeInTheBoxFacesEvenWhereAnAngleFalls
   EXPECT_EQ(kept[1], 1);
 }
 
+/// A hexagonal fan in the plane z = 0.3 (off the box faces): centre vertex 0 at (cx, 0, z),
+/// ring vertices 1..6 on the unit circle at z + lift (alternately up and down) and its six
+/// triangles, all on one side pair.
+SurfaceComplex hexagon_fan(double cx, double lift) {
+  SurfaceComplex fan;
+  const double z = 0.3;
+  fan.points = {cx, 0, z};
+  for (int i = 0; i < 6; ++i) {
+    fan.points.insert(fan.points.end(), {std::cos(i * M_PI / 3), std::sin(i * M_PI / 3),
+                                         z + (i % 2 == 0 ? lift : -lift)});
+  }
+  for (std::uint32_t i = 0; i < 6; ++i) {
+    fan.triangles.insert(fan.triangles.end(), {0, 1 + i, 1 + (i + 1) % 6});
+    fan.sides.push_back({1, 2});
+  }
+  return fan;
+}
+
+TEST(InterfaceSmoothing, MovesAnInnerVertexOnItsTrianglesAndLeavesTheRim) {
+  const std::array<double, 6> box{-10, -10, -10, 10, 10, 10};
+  // Flat: the centre goes to the middle, in the plane; the rim (edges of one triangle) stays.
+  SurfaceComplex flat = hexagon_fan(0.8, 0);
+  ASSERT_LT(smallest_angle_deg(flat), 20);
+  const SurfaceComplex start = flat;
+  EXPECT_EQ(detail::smooth_interface_vertices(flat, box, 0.1, 3).size(), 6u);
+  EXPECT_NEAR(flat.points[0], 0, 1e-9);
+  EXPECT_NEAR(flat.points[1], 0, 1e-9);
+  EXPECT_NEAR(flat.points[2], 0.3, 1e-12);
+  EXPECT_GT(smallest_angle_deg(flat), 55);
+  EXPECT_EQ(std::vector<double>(flat.points.begin() + 3, flat.points.end()),
+            std::vector<double>(start.points.begin() + 3, start.points.end()));
+
+  // Bent (the rim up and down by 0.05): a move changes the surface; with room for it the centre
+  // moves, with none it stays.
+  SurfaceComplex bent = hexagon_fan(0.8, 0.05);
+  const double bent_before = smallest_angle_deg(bent);
+  EXPECT_TRUE(detail::smooth_interface_vertices(bent, box, 1e-6, 3).empty());
+  EXPECT_EQ(bent.points, hexagon_fan(0.8, 0.05).points);
+  EXPECT_FALSE(detail::smooth_interface_vertices(bent, box, 0.5, 3).empty());
+  EXPECT_GT(smallest_angle_deg(bent), bent_before);
+
+  // A vertex with a coordinate on the box stays: the box faces have their own pass.
+  SurfaceComplex on_box = hexagon_fan(0.8, 0);
+  const std::array<double, 6> touching{-10, -10, 0.3, 10, 10, 10};  // z = 0.3 is a box face
+  EXPECT_TRUE(detail::smooth_interface_vertices(on_box, touching, 0.1, 3).empty());
+}
+
 TEST(BoxFaces, FlipsTheLongDiagonalAndSmoothsAnInnerVertexWithinTheFace) {
   const std::array<double, 6> box{0, 0, 0, 10, 10, 10};  // the face z = 0 among them
   // A thin rhombus split along its long diagonal: flipped to the short one.

@@ -381,6 +381,16 @@ TEST(SliverRelief, TheInsertedPointReplacesTheFlatTetKeepingTheVolume) {
   p.insert(p.end(), mesh.interior_points.begin(), mesh.interior_points.end());
   for (std::size_t t = 0; t < mesh.tets.size(); t += 4)
     EXPECT_GT(signed_volume(p, &mesh.tets[t]), 0) << "tet " << t / 4 << " keeps the orientation";
+
+  // The point goes in with no free stiffness share too: it gives d, whose flat tet made it
+  // the stiffest vertex, a smaller K_ii / m_i, and itself none above that.
+  SubdomainMesh strict;
+  strict.boundary_vertex_count = 5;
+  strict.tets = pyramid.tets;
+  ReliefOptions no_share;
+  no_share.free_stiffness_share = 0;
+  EXPECT_EQ(relieve_slivers(pyramid.points, pyramid.hull, strict, velocity, no_share), 1u);
+  EXPECT_EQ(strict.interior_points, mesh.interior_points);
 }
 
 // Smallest dihedral angle (degrees), volume and positivity of a subdomain mesh.

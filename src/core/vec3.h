@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 
 namespace seistet {
 
@@ -42,27 +43,42 @@ inline double squared_distance_to_segment(const Vec3& p, const Vec3& a, const Ve
   return dot(d, d);
 }
 
-/// Squared distance from p to the triangle abc (its plane where p projects inside it, else
-/// the nearest side); degenerate triangles by their sides.
-inline double squared_distance_to_triangle(const Vec3& p, const Vec3& a, const Vec3& b,
-                                           const Vec3& c) {
+/// The point of triangle abc nearest p: its projection onto the plane where that falls inside
+/// the triangle, else the nearest point of its sides (degenerate triangles by their sides).
+inline Vec3 nearest_point_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
   const Vec3 n = cross(sub(b.data(), a.data()), sub(c.data(), a.data()));
   const double n2 = dot(n, n);
   if (n2 > 0) {
+    const double h = dot(sub(p.data(), a.data()), n) / n2;
+    const Vec3 q{p[0] - h * n[0], p[1] - h * n[1], p[2] - h * n[2]};
     const Vec3 corners[3] = {a, b, c};
     bool inside = true;
     for (int k = 0; k < 3 && inside; ++k) {
       const Vec3& from = corners[k];
       const Vec3& to = corners[(k + 1) % 3];
-      inside = dot(cross(sub(to.data(), from.data()), sub(p.data(), from.data())), n) >= 0;
+      inside = dot(cross(sub(to.data(), from.data()), sub(q.data(), from.data())), n) >= 0;
     }
-    if (inside) {
-      const double h = dot(sub(p.data(), a.data()), n);
-      return h * h / n2;
-    }
+    if (inside) return q;
   }
-  return std::min({squared_distance_to_segment(p, a, b), squared_distance_to_segment(p, b, c),
-                   squared_distance_to_segment(p, c, a)});
+  Vec3 best = a;
+  double best2 = std::numeric_limits<double>::infinity();
+  const Vec3 sides[3][2] = {{a, b}, {b, c}, {c, a}};
+  for (const auto& [from, to] : sides) {
+    const Vec3 d = sub(to.data(), from.data()), f = sub(p.data(), from.data());
+    const double length2 = dot(d, d);
+    const double s = length2 > 0 ? std::clamp(dot(f, d) / length2, 0.0, 1.0) : 0.0;
+    const Vec3 q{from[0] + s * d[0], from[1] + s * d[1], from[2] + s * d[2]};
+    const Vec3 e = sub(p.data(), q.data());
+    if (dot(e, e) < best2) best2 = dot(e, e), best = q;
+  }
+  return best;
+}
+
+/// Squared distance from p to the triangle abc.
+inline double squared_distance_to_triangle(const Vec3& p, const Vec3& a, const Vec3& b,
+                                           const Vec3& c) {
+  const Vec3 e = sub(p.data(), nearest_point_on_triangle(p, a, b, c).data());
+  return dot(e, e);
 }
 
 }  // namespace seistet

@@ -443,6 +443,7 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
                    {"curve_vertices_slid", r.surface.curve_vertices_slid},
                    {"curve_vertices_collapsed", r.surface.curve_vertices_collapsed},
                    {"box_face_triangles_improved", r.surface.box_face_triangles_improved},
+                   {"interface_triangles_smoothed", r.surface.interface_triangles_smoothed},
                    {"min_wedge_deg", o.remesh.min_wedge_deg},
                    {"closed_wedges_repaired", r.surface.closed_wedges_repaired},
                    {"closed_wedges_left", r.surface.closed_wedges_left},
