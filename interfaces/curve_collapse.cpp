@@ -193,9 +193,9 @@ class CurveCollapser {
     // Only an edge the patches would have collapsed (shorter than collapse_below h).
     const Vec3 middle{0.5 * (pv[0] + pu[0]), 0.5 * (pv[1] + pu[1]), 0.5 * (pv[2] + pu[2])};
     const double length = norm(sub(pu.data(), pv.data()));
-    const double h = size_.size_at(middle[0], middle[1], middle[2]);
-    if (!(length < options_.collapse_below * h)) return out;
-    out.short_edge = length < kShortEdge * h;
+    const double h_here = size_.size_at(middle[0], middle[1], middle[2]);
+    if (!(length < options_.collapse_below * h_here)) return out;
+    out.short_edge = length < kShortEdge * h_here;
     std::vector<std::uint32_t> opposite;  // third vertices of the triangles on edge uv
     double before = -1, after = -1;
     const double cos_max_turn = std::cos(kMaxTurnDeg * M_PI / 180.0);
