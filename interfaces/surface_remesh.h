@@ -55,8 +55,9 @@ struct RemeshOptions {
   int box_face_sweeps = 4;
   /// Passes that move the sized interface vertices inside their patches toward their
   /// neighbours' centroid on the sized surface where an angle there is below 25 degrees, after
-  /// the slides (detail::smooth_interface_vertices): within half of separation_floor times
-  /// max_deviation of the surface before; undone if it makes a defect. 0 disables.
+  /// the slides (detail::smooth_interface_vertices): each move within half of separation_floor
+  /// times max_deviation of the surface before it; a defect freezes its place and the pass
+  /// runs again. 0 disables.
   int interface_smoothing_sweeps = 3;
   /// Where a region closes at a curve (a pinch-out, a wedge between faults) its sized opening
   /// there may not fall below this (degrees) while the fine one is more than a degree wider:

@@ -185,7 +185,8 @@ inline bool near_triangles(const std::array<Vec3, 3>& triangle,
 /// triangles (the nearest point of them; all, half or a quarter of the way), in `sweeps` passes
 /// in vertex order, where that raises the smallest angle around it, turns no triangle by more
 /// than 20 degrees, and keeps the centroid and side midpoints of each moved triangle within
-/// `room` of the triangles around it before: the surface stays within `room` of where it was.
+/// `room` of the triangles around it before the move: each move shifts the surface by less than
+/// `room` (and keeps the vertex on it), so `sweeps` passes by less than `sweeps` times `room`.
 /// Vertices marked in `frozen` (per sized vertex; the rest when shorter) stay. Returns the
 /// triangles changed. Deterministic; the caller checks for crossings.
 std::vector<std::uint32_t> smooth_interface_vertices(SurfaceComplex& sized,
