@@ -27,10 +27,6 @@ constexpr double kKeptAngleDeg = 25;
 /// triangles only lean within their surface.
 constexpr double kMaxTurnDeg = 30;
 
-Vec3 at(const std::vector<double>& points, std::uint32_t v) {
-  return {points[3 * v], points[3 * v + 1], points[3 * v + 2]};
-}
-
 class CurveCollapser {
  public:
   CurveCollapser(SurfaceComplex& sized, const SurfaceComplex& fine, const CurveNetwork& network,

@@ -22,10 +22,6 @@ constexpr double kLeastGain = 1e-3;
 /// along a curve the triangles beside it only lean within their surface.
 constexpr double kMaxTurnDeg = 30;
 
-Vec3 at(const std::vector<double>& points, std::uint32_t v) {
-  return {points[3 * v], points[3 * v + 1], points[3 * v + 2]};
-}
-
 /// Cosine of the smallest angle of triangle (a, b, c), the one opposite the shortest edge; 1
 /// when degenerate.
 double smallest_angle_cos(const Vec3& a, const Vec3& b, const Vec3& c) {

@@ -22,10 +22,6 @@ constexpr double kMaxTurnDeg = 20;
 /// Vertices whose triangles all have angles above this (degrees) stay.
 constexpr double kGoodAngleDeg = 25;
 
-Vec3 at(const std::vector<double>& points, std::uint32_t v) {
-  return {points[3 * v], points[3 * v + 1], points[3 * v + 2]};
-}
-
 class InterfaceSmoother {
  public:
   InterfaceSmoother(SurfaceComplex& sized, const std::array<double, 6>& box, double room,

@@ -19,6 +19,11 @@ namespace seistet::interfaces::detail {
 
 constexpr std::uint32_t kNoFineVertex = 0xffffffffu;
 
+/// Vertex v of a coordinate array (x, y, z per vertex).
+inline Vec3 at(const std::vector<double>& points, std::uint32_t v) {
+  return {points[3 * v], points[3 * v + 1], points[3 * v + 2]};
+}
+
 /// (vertex, curve) for every vertex of every curve, sorted and unique.
 std::vector<std::pair<std::uint32_t, std::uint32_t>> curves_by_vertex(const CurveNetwork& network);
 
