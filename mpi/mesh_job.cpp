@@ -285,8 +285,9 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   layout.box_hi = surface_reader.get<std::array<double, 3>>();
   code = attempt(
       [&] {
-        result.time_step = measure_time_step(comm, results, layout, job.options.size.fmax,
-                                             job.options.size.epw, job.options.size.size_by_vs);
+        result.time_step =
+            measure_time_step(comm, results, layout, job.options.size.fmax, job.options.size.epw,
+                              job.options.size.size_by_vs, ranks == 1 ? job.options.threads : 1);
       },
       message);
   code = agree(comm, code, message);

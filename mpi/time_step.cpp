@@ -57,7 +57,7 @@ quality::AcousticOperator local_operator(const std::vector<subdomain::SubdomainR
 quality::TimeStepReport measure_time_step(MPI_Comm comm,
                                           const std::vector<subdomain::SubdomainResult>& results,
                                           const MeshLayout& layout, double fmax, double epw,
-                                          bool size_by_vs) {
+                                          bool size_by_vs, int threads) {
   const std::vector<double>& surface = *layout.surface_points;
   const std::size_t shared = surface.size() / 3;
   // Built by every rank before any collective: a rank that fails here must not leave the others
@@ -84,7 +84,9 @@ quality::TimeStepReport measure_time_step(MPI_Comm comm,
   collective.max = [comm](double* values, std::size_t count) {
     MPI_Allreduce(MPI_IN_PLACE, values, static_cast<int>(count), MPI_DOUBLE, MPI_MAX, comm);
   };
-  const quality::StableStep step = quality::stable_step(op, collective);
+  quality::StableStepOptions options;
+  options.threads = threads;
+  const quality::StableStep step = quality::stable_step(op, collective, options);
 
   quality::TimeStepReport report;
   report.dt_stable = step.dt;

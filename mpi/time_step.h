@@ -27,9 +27,10 @@ struct MeshLayout {
 /// The mode position is in local coordinates. When a rank cannot build its part, every rank
 /// throws MeshingError (after agreeing, so none is left waiting). `size_by_vs`: the mesh was
 /// sized by the results' per-tet vs where vs > 0 (quality::TimeStepReport's ideal follows it).
+/// Each rank's products run on `threads` threads (the report does not depend on their count).
 quality::TimeStepReport measure_time_step(MPI_Comm comm,
                                           const std::vector<subdomain::SubdomainResult>& results,
                                           const MeshLayout& layout, double fmax, double epw,
-                                          bool size_by_vs);
+                                          bool size_by_vs, int threads);
 
 }  // namespace seistet::mpi

@@ -41,12 +41,12 @@ AcousticOperator lattice_operator(const PeriodicLattice& lattice, double velocit
 double dense_lambda_max(const AcousticOperator& op) {
   const std::size_t n = op.vertex_count();
   Eigen::MatrixXd a(n, n);
+  const AcousticOperator::SparseRows k = op.stiffness_rows(2);
   std::vector<double> x(n), y(n);
   for (std::size_t j = 0; j < n; ++j) {
     std::fill(x.begin(), x.end(), 0.0);
-    std::fill(y.begin(), y.end(), 0.0);
     x[j] = 1 / std::sqrt(op.mass()[j]);
-    op.add_stiffness_times(x, y);
+    k.multiply(x, y, 2);
     for (std::size_t i = 0; i < n; ++i) a(i, j) = y[i] / std::sqrt(op.mass()[i]);
   }
   return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(a, Eigen::EigenvaluesOnly)
@@ -70,16 +70,30 @@ TEST(TimeStep, LatticeStepMatchesADenseSolveAndTheInfiniteLattice) {
   const double a = 1 / bcc_mean_edge_per_side();  // mean edge 1
   const AcousticOperator four = lattice_operator(periodic_bcc_lattice(4, a), 1.0);
   const double dense = dense_lambda_max(four);
-  const StableStep lanczos = stable_step(four, {}, 1e-12);
+  const StableStep lanczos = stable_step(four, {}, {1e-12});
   EXPECT_TRUE(lanczos.converged);
   EXPECT_NEAR(lanczos.lambda_max, dense, 1e-9 * dense);
   // A larger period has the same largest eigenvalue: 4 cubes hold the fastest modes.
-  const StableStep six = stable_step(lattice_operator(periodic_bcc_lattice(6, a), 1.0), {}, 1e-12);
+  const StableStep six =
+      stable_step(lattice_operator(periodic_bcc_lattice(6, a), 1.0), {}, {1e-12});
   EXPECT_NEAR(six.lambda_max, dense, 1e-6 * dense);
   EXPECT_NEAR(bcc_step_per_edge(), 2 / std::sqrt(dense), 1e-9);
   // Between the regular tet's a / sqrt(2) and zero, as a lattice of near-regular tets must be.
   EXPECT_GT(bcc_step_per_edge(), 0.3);
   EXPECT_LT(bcc_step_per_edge(), 1 / std::sqrt(2.0));
+}
+
+TEST(TimeStep, SameStepAndModeOnAnyThreadCount) {
+  // A distorted lattice (one vertex pushed), so that the mode is local and the sums matter.
+  const PeriodicLattice lattice = periodic_bcc_lattice(5, 1.0);
+  const AcousticOperator op = lattice_operator(lattice, 1.0, 7, {0.3, -0.2, 0.1});
+  StableStepOptions one, three;
+  three.threads = 3;
+  const StableStep a = stable_step(op, {}, one), b = stable_step(op, {}, three);
+  EXPECT_EQ(a.lambda_max, b.lambda_max);
+  EXPECT_EQ(a.iterations, b.iterations);
+  EXPECT_EQ(a.mode_vertex, b.mode_vertex);
+  EXPECT_EQ(a.mode_amplitude, b.mode_amplitude);
 }
 
 TEST(TimeStep, StepScalesWithEdgeOverVelocity) {
@@ -247,7 +261,7 @@ TEST(TimeStep, ALatticeSizedByVsScoresOneAgainstTheVsSizedIdeal) {
   EXPECT_DOUBLE_EQ(elastic.min_sizing_over_velocity(), vs / vp);
   for (const AcousticOperator* op : {&elastic, &by_vp}) {
     TimeStepReport report;
-    report.dt_stable = stable_step(*op, {}, 1e-12).dt;
+    report.dt_stable = stable_step(*op, {}, {1e-12}).dt;
     report.vertices = lattice.vertex_count;
     compare_to_ideal(report, op->volume_over_sizing_velocity_cubed(),
                      op->min_sizing_over_velocity(), fmax, epw);

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "core/parallel.h"
 #include "core/vec3.h"
 #include "quality/quality.h"
 
@@ -35,10 +36,21 @@ double unit_hash(std::uint64_t id) {
 // equal on every part.
 class Space {
  public:
-  Space(const AcousticOperator& op, const Collective& collective)
-      : op_(op), collective_(collective), scale_(op.mass()), diagonal_(op.vertex_count(), 0.0) {
+  Space(const AcousticOperator& op, const Collective& collective, int threads)
+      : op_(op),
+        collective_(collective),
+        threads_(threads),
+        scale_(op.mass()),
+        diagonal_(op.vertex_count(), 0.0) {
     sum_shared(scale_);
     for (double& s : scale_) s = s > 0 ? 1 / std::sqrt(s) : 0;
+    // This part's rows of M^-1/2 K M^-1/2 (the masses are summed over the parts, the
+    // stiffness only once the product is: sum_shared after each one).
+    matrix_ = op.stiffness_rows(threads);
+    for (std::size_t i = 0; i < scale_.size(); ++i) {
+      for (std::size_t e = matrix_.row_start[i]; e < matrix_.row_start[i + 1]; ++e)
+        matrix_.value[e] *= scale_[i] * scale_[matrix_.column[e]];
+    }
     op.add_stiffness_diagonal(diagonal_);
     sum_shared(diagonal_);
     for (std::size_t i = 0; i < diagonal_.size(); ++i) {
@@ -63,13 +75,8 @@ class Space {
 
   // y = M^-1/2 K M^-1/2 x.
   void apply(const std::vector<double>& x, std::vector<double>& y) const {
-    std::vector<double>& scaled = scratch_;
-    scaled.resize(x.size());
-    for (std::size_t i = 0; i < x.size(); ++i) scaled[i] = scale_[i] * x[i];
-    y.assign(x.size(), 0.0);
-    op_.add_stiffness_times(scaled, y);
+    matrix_.multiply(x, y, threads_);
     sum_shared(y);
-    for (std::size_t i = 0; i < y.size(); ++i) y[i] *= scale_[i];
   }
 
   // The same start on every split of the mesh: a random sign per global vertex id, times A_ii.
@@ -95,10 +102,11 @@ class Space {
 
   const AcousticOperator& op_;
   const Collective& collective_;
+  int threads_;
   std::vector<double> scale_;     ///< M^-1/2
   std::vector<double> diagonal_;  ///< A_ii
   double largest_diagonal_ = 0;
-  mutable std::vector<double> scratch_;
+  AcousticOperator::SparseRows matrix_;  ///< this part's rows of A = M^-1/2 K M^-1/2
 };
 
 // The Lanczos recurrence from space.start(): calls visit(j, q_j) for each basis vector, and
@@ -190,7 +198,6 @@ void AcousticOperator::add_tet(const std::array<std::uint32_t, 4>& v,
   }
   tets_.push_back(v);
   stiffness_.push_back(k);
-  min_dihedral_.push_back(static_cast<float>(tet_shape(p).min_dihedral));
   target_over_sizing_velocity_.push_back(target_size > 0
                                              ? static_cast<float>(target_size / sizing_velocity)
                                              : std::numeric_limits<float>::infinity());
@@ -202,17 +209,81 @@ void AcousticOperator::add_tet(const std::array<std::uint32_t, 4>& v,
   min_sizing_over_velocity_ = std::min(min_sizing_over_velocity_, sizing_velocity / velocity);
 }
 
-void AcousticOperator::add_stiffness_times(const std::vector<double>& x,
-                                           std::vector<double>& y) const {
-  for (std::size_t t = 0; t < tets_.size(); ++t) {
-    const auto& v = tets_[t];
-    const auto& k = stiffness_[t];
-    const double xv[4] = {x[v[0]], x[v[1]], x[v[2]], x[v[3]]};
-    for (int a = 0; a < 4; ++a) {
-      y[v[a]] += k[kUpper[a][0]] * xv[0] + k[kUpper[a][1]] * xv[1] + k[kUpper[a][2]] * xv[2] +
-                 k[kUpper[a][3]] * xv[3];
+void AcousticOperator::SparseRows::multiply(const std::vector<double>& x, std::vector<double>& y,
+                                            int threads) const {
+  const std::size_t rows = row_start.size() - 1;
+  y.resize(rows);
+  run_parallel_ranges(
+      static_cast<std::int64_t>(rows), threads, [&](std::int64_t first, std::int64_t last) {
+        for (auto i = static_cast<std::size_t>(first); i < static_cast<std::size_t>(last); ++i) {
+          double sum = 0;
+          for (std::size_t e = row_start[i]; e < row_start[i + 1]; ++e)
+            sum += value[e] * x[column[e]];
+          y[i] = sum;
+        }
+      });
+}
+
+AcousticOperator::SparseRows AcousticOperator::stiffness_rows(int threads) const {
+  const std::size_t n = vertex_count();
+  // The corners at each vertex, in tet order (4 t + corner).
+  std::vector<std::size_t> corner_start(n + 1, 0);
+  for (const auto& v : tets_)
+    for (const std::uint32_t k : v) ++corner_start[k + 1];
+  for (std::size_t i = 0; i < n; ++i) corner_start[i + 1] += corner_start[i];
+  std::vector<std::size_t> corners(corner_start.back()),
+      next(corner_start.begin(), corner_start.end() - 1);
+  for (std::size_t t = 0; t < tets_.size(); ++t)
+    for (int a = 0; a < 4; ++a) corners[next[tets_[t][a]]++] = 4 * t + a;
+
+  // Row i's columns: the vertices of its corners' tets in the order they first appear, each
+  // value summed in tet order. Rows come in blocks, each block's columns and values built on
+  // its own by one worker (with a map from vertex to its place in the current row), then
+  // joined in block order: the same rows on any thread count.
+  constexpr std::size_t kBlockRows = 4096;
+  struct Block {
+    std::vector<std::uint32_t> column;
+    std::vector<double> value;
+  };
+  std::vector<Block> blocks((n + kBlockRows - 1) / kBlockRows);
+  SparseRows rows;
+  rows.row_start.assign(n + 1, 0);
+  std::vector<std::size_t> workers(static_cast<std::size_t>(std::max(1, threads)));
+  for (std::size_t w = 0; w < workers.size(); ++w) workers[w] = w;
+  run_parallel(workers, threads, [&](std::size_t w) {
+    constexpr std::size_t kNone = std::numeric_limits<std::size_t>::max();
+    std::vector<std::size_t> place(n, kNone);
+    for (std::size_t b = w; b < blocks.size(); b += workers.size()) {
+      Block& block = blocks[b];
+      for (std::size_t i = b * kBlockRows; i < std::min(n, (b + 1) * kBlockRows); ++i) {
+        const std::size_t row = block.column.size();
+        for (std::size_t c = corner_start[i]; c < corner_start[i + 1]; ++c) {
+          const std::size_t t = corners[c] / 4;
+          const int a = static_cast<int>(corners[c] % 4);
+          for (int k = 0; k < 4; ++k) {
+            const std::uint32_t column = tets_[t][k];
+            if (place[column] == kNone) {
+              place[column] = block.column.size();
+              block.column.push_back(column);
+              block.value.push_back(0.0);
+            }
+            block.value[place[column]] += stiffness_[t][kUpper[a][k]];
+          }
+        }
+        rows.row_start[i + 1] = block.column.size() - row;
+        for (std::size_t e = row; e < block.column.size(); ++e) place[block.column[e]] = kNone;
+      }
     }
+  });
+  for (std::size_t i = 0; i < n; ++i) rows.row_start[i + 1] += rows.row_start[i];
+  rows.column.reserve(rows.row_start.back());
+  rows.value.reserve(rows.row_start.back());
+  for (Block& block : blocks) {
+    rows.column.insert(rows.column.end(), block.column.begin(), block.column.end());
+    rows.value.insert(rows.value.end(), block.value.begin(), block.value.end());
+    block = Block{};
   }
+  return rows;
 }
 
 void AcousticOperator::add_stiffness_diagonal(std::vector<double>& y) const {
@@ -227,15 +298,18 @@ AcousticOperator::Star AcousticOperator::star(std::uint32_t v) const {
   for (std::size_t t = 0; t < tets_.size(); ++t) {
     if (std::find(tets_[t].begin(), tets_[t].end(), v) == tets_[t].end()) continue;
     ++s.tets;
-    s.min_dihedral = std::min<double>(s.min_dihedral, min_dihedral_[t]);
+    const auto& v = tets_[t];
+    const std::array<const double*, 4> corners{position_[v[0]].data(), position_[v[1]].data(),
+                                               position_[v[2]].data(), position_[v[3]].data()};
+    s.min_dihedral = std::min(s.min_dihedral, tet_shape(corners).min_dihedral);
     s.min_target_over_sizing_velocity =
         std::min<double>(s.min_target_over_sizing_velocity, target_over_sizing_velocity_[t]);
   }
   return s;
 }
 
-StableStep stable_step(const AcousticOperator& op, const Collective& collective, double tolerance,
-                       int max_iterations) {
+StableStep stable_step(const AcousticOperator& op, const Collective& collective,
+                       const StableStepOptions& options) {
   StableStep result;
   double flat = static_cast<double>(op.flat_tets());
   if (collective.sum) collective.sum(&flat, 1);
@@ -244,21 +318,21 @@ StableStep stable_step(const AcousticOperator& op, const Collective& collective,
     result.converged = true;
     return result;
   }
-  const Space space(op, collective);
+  const Space space(op, collective, options.threads);
   constexpr int kCheckEvery = 10;
   double last_check = 0;
-  // Settled: the largest Ritz value moved by less than `tolerance` over the last kCheckEvery
-  // steps, its residual bound |b s_last| puts an eigenvalue within 1e-3 of it, and it is not
-  // below max_i A_ii (which lambda_max is not: stalling on a lower eigenvalue fails this).
+  // Settled: the largest Ritz value moved by less than `options.tolerance` over the last
+  // kCheckEvery steps, its residual bound |b s_last| puts an eigenvalue within 1e-3 of it, and it
+  // is not below max_i A_ii (which lambda_max is not: stalling on a lower eigenvalue fails this).
   const auto converged = [&](const std::vector<double>& alpha, const std::vector<double>& beta,
                              double b) {
     const int steps = static_cast<int>(alpha.size());
-    if (steps >= max_iterations) return true;
+    if (steps >= options.max_iterations) return true;
     if (steps % kCheckEvery != 0) return false;
     const auto solver = tridiagonal_eigen(alpha, beta, Eigen::ComputeEigenvectors);
     const double top = solver.eigenvalues()(steps - 1);
     const double residual = std::abs(b * solver.eigenvectors()(steps - 1, steps - 1));
-    const bool settled = std::abs(top - last_check) <= tolerance * std::abs(top) &&
+    const bool settled = std::abs(top - last_check) <= options.tolerance * std::abs(top) &&
                          residual <= 1e-3 * std::abs(top) &&
                          top >= (1 - 1e-9) * space.largest_diagonal();
     last_check = top;
@@ -357,7 +431,7 @@ double bcc_step_per_edge() {
       const auto& c = lattice.corners[t];
       op.add_tet(lattice.tets[t], {c[0].data(), c[1].data(), c[2].data(), c[3].data()}, 1.0);
     }
-    return stable_step(op, {}, 1e-12).dt;
+    return stable_step(op, {}, {1e-12}).dt;
   }();
   return factor;
 }

@@ -62,17 +62,29 @@ class AcousticOperator {
 
   /// Lumped mass of this part's tets per local vertex.
   const std::vector<double>& mass() const { return mass_; }
-  /// y += K x over this part's tets (x, y: one entry per local vertex).
-  void add_stiffness_times(const std::vector<double>& x, std::vector<double>& y) const;
   /// y += diag(K) over this part's tets.
   void add_stiffness_diagonal(std::vector<double>& y) const;
+
+  /// A sparse matrix by rows: row i holds value[row_start[i] .. row_start[i + 1]) in the
+  /// columns column[...].
+  struct SparseRows {
+    std::vector<std::size_t> row_start;
+    std::vector<std::uint32_t> column;
+    std::vector<double> value;
+    /// y = this x, the rows spread over `threads` threads; each row sums in column order, so y
+    /// does not depend on the thread count.
+    void multiply(const std::vector<double>& x, std::vector<double>& y, int threads) const;
+  };
+  /// K over this part's tets, one row per local vertex, each entry summed in tet order (built on
+  /// `threads` threads, the same on any count). Assembled once, a product costs a third of one
+  /// over the tets and reads memory in order.
+  SparseRows stiffness_rows(int threads) const;
 
  private:
   std::vector<std::uint64_t> global_ids_;
   std::size_t shared_;
   std::vector<std::array<std::uint32_t, 4>> tets_;
-  std::vector<std::array<double, 10>> stiffness_;  ///< upper triangle of each 4 x 4, by rows
-  std::vector<float> min_dihedral_;                ///< per tet, degrees
+  std::vector<std::array<double, 10>> stiffness_;   ///< upper triangle of each 4 x 4, by rows
   std::vector<float> target_over_sizing_velocity_;  ///< per tet, s (+inf: unknown)
   std::vector<double> mass_;
   std::vector<std::array<double, 3>> position_;
@@ -104,15 +116,23 @@ struct StableStep {
   double mode_amplitude = -1;
 };
 
+/// How stable_step iterates.
+struct StableStepOptions {
+  /// It stops when the largest Ritz value changed by less than this (relative) over 10 steps,
+  /// its residual bound is below 1e-3 of it and it is at least max_i A_ii,
+  double tolerance = 1e-7;
+  /// or after this many steps (then `converged` is false).
+  int max_iterations = 400;
+  /// Threads for the products (the result does not depend on their count).
+  int threads = 1;
+};
+
 /// Largest eigenvalue of M^-1 K by Lanczos, without reorthogonalisation, then its Ritz vector by
-/// a second identical pass. It stops when the largest Ritz value changed by less than
-/// `tolerance` (relative) over 10 steps, its residual bound is below 1e-3 of it and it is at
-/// least max_i A_ii, or after `max_iterations` (then `converged` is false). A Ritz value never
-/// exceeds lambda_max, so dt errs long by about half the relative error of lambda_max.
-/// Collective over the parts; every part gets the same lambda_max and dt (to rounding: sums over
-/// parts may add in another order).
+/// a second identical pass. A Ritz value never exceeds lambda_max, so dt errs long by about half
+/// the relative error of lambda_max. Collective over the parts; every part gets the same
+/// lambda_max and dt (to rounding: sums over parts may add in another order).
 StableStep stable_step(const AcousticOperator& op, const Collective& collective = {},
-                       double tolerance = 1e-7, int max_iterations = 400);
+                       const StableStepOptions& options = {});
 
 /// The periodic BCC lattice of n^3 cubes of side a: cube corners (vertices 0 .. n^3-1) and cube
 /// centres (n^3 .. 2n^3-1), 12 congruent tets per cube, each with its corners unwrapped so that
