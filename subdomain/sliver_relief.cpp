@@ -20,38 +20,6 @@ Vec3 add_scaled(const double* p, const Vec3& direction, double length) {
   return {p[0] + length * direction[0], p[1] + length * direction[1], p[2] + length * direction[2]};
 }
 
-/// Squared distance from p to the triangle (a, b, c) (Ericson, Real-Time Collision Detection,
-/// 5.1.5: the closest point by the Voronoi regions of the corners and edges).
-double squared_distance_to_triangle(const Vec3& p, const double* a, const double* b,
-                                    const double* c) {
-  const Vec3 ab = sub(b, a), ac = sub(c, a), ap = sub(p.data(), a);
-  const double d1 = dot(ab, ap), d2 = dot(ac, ap);
-  auto at = [&](double s, double t) {
-    Vec3 q{a[0] + s * ab[0] + t * ac[0], a[1] + s * ab[1] + t * ac[1],
-           a[2] + s * ab[2] + t * ac[2]};
-    const Vec3 d = sub(p.data(), q.data());
-    return dot(d, d);
-  };
-  if (d1 <= 0 && d2 <= 0) return at(0, 0);
-  const Vec3 bp = sub(p.data(), b);
-  const double d3 = dot(ab, bp), d4 = dot(ac, bp);
-  if (d3 >= 0 && d4 <= d3) return at(1, 0);
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return at(d1 / (d1 - d3), 0);
-  const Vec3 cp = sub(p.data(), c);
-  const double d5 = dot(ab, cp), d6 = dot(ac, cp);
-  if (d6 >= 0 && d5 <= d6) return at(0, 1);
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return at(0, d2 / (d2 - d6));
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && d4 - d3 >= 0 && d5 - d6 >= 0) {
-    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-    return at(1 - w, w);
-  }
-  const double denominator = 1 / (va + vb + vc);
-  return at(vb * denominator, vc * denominator);
-}
-
 /// Six times the signed volume of the tet (a, b, c, d).
 double orientation(const double* a, const double* b, const double* c, const double* d) {
   return dot(sub(b, a), cross(sub(c, a), sub(d, a)));
@@ -158,7 +126,11 @@ std::vector<ReliefPoint> relief_points(const std::vector<double>& points,
                                        const ReliefOptions& options) {
   const std::size_t nt = tets.size() / 4;
   const auto at = [&](std::uint32_t v) { return &points[3 * static_cast<std::size_t>(v)]; };
-  // Candidates: on both sides of each flat boundary tet, at two heights.
+  const auto point = [&](std::uint32_t v) {
+    const double* p = at(v);
+    return Vec3{p[0], p[1], p[2]};
+  };
+  // Candidates: on both sides of each flat boundary tet, at each height.
   std::vector<Vec3> candidate;
   std::vector<double> clearance;    // the distance a candidate must keep from the boundary
   std::vector<std::size_t> source;  // the bad tet of each candidate
@@ -184,10 +156,14 @@ std::vector<ReliefPoint> relief_points(const std::vector<double>& points,
     if (!(largest > 0)) continue;
     for (double& c : normal) c /= largest;
     const Vec3 centre = centroid(corner);
-    for (const double height : options.heights) {
+    std::vector<std::pair<double, double>> heights;  // (height, clearance)
+    for (const double height : options.heights) heights.emplace_back(height, options.clearance);
+    if (shape.min_dihedral < options.thin_below_deg)
+      heights.emplace_back(options.thin_height, options.thin_clearance);
+    for (const auto& [height, room] : heights) {
       for (const double side : {1.0, -1.0}) {
         candidate.push_back(add_scaled(centre.data(), normal, side * height * shape.mean_edge));
-        clearance.push_back(options.clearance * shape.mean_edge);
+        clearance.push_back(room * shape.mean_edge);
         source.push_back(t);
         largest_clearance = std::max(largest_clearance, clearance.back());
       }
@@ -227,8 +203,8 @@ std::vector<ReliefPoint> relief_points(const std::vector<double>& points,
     const std::uint32_t* v = &boundary_triangles[f];
     const auto [lo, hi] = box(v, 3);
     cells.for_each_near(lo, hi, [&](std::size_t i) {
-      nearest[i] = std::min(
-          nearest[i], squared_distance_to_triangle(candidate[i], at(v[0]), at(v[1]), at(v[2])));
+      nearest[i] = std::min(nearest[i], squared_distance_to_triangle(candidate[i], point(v[0]),
+                                                                     point(v[1]), point(v[2])));
     });
   }
 

@@ -81,6 +81,10 @@ struct ReliefOptions {
   /// Heights tried on both sides of the flat tet, in its mean edge length.
   std::array<double, 2> heights{0.5, 0.3};
   double clearance = 0.2;  ///< distance a point keeps from the boundary, in the tet's mean edge
+  /// For tets below `thin_below_deg` also this height, with `thin_clearance`: room in a layer
+  /// about a grid node thick, where the heights above reach its far side. Such a point is
+  /// close to the boundary and stiff, so it is tried only where the angle floor is at stake.
+  double thin_height = 0.15, thin_clearance = 0.1, thin_below_deg = 5;
   /// No vertex of a cavity, nor the point, may end with a larger K_ii / m_i than the largest
   /// among the cavity's vertices before or this share of the subdomain's largest at the start:
   /// a point close to the boundary gets few small tets and would set the time step.

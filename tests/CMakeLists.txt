@@ -20,11 +20,13 @@ function(seistet_cli_test name)
 endfunction()
 
 # A sanitized build runs 2-5 times slower: its per-model and per-test time limits are wider.
+# The per-model limit is a hang guard, not a speed test: the largest model of the 30 (seed 13
+# at 2 cells, 2 M tets) takes 30-70 s on a loaded 2-core machine.
 if(SEISTET_SANITIZE)
   set(model_timeout 300)
   set(script_timeout 1800)
 else()
-  set(model_timeout 60)
+  set(model_timeout 180)
   set(script_timeout 900)
 endif()
 

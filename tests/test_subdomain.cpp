@@ -317,7 +317,10 @@ struct Pyramid {
   std::vector<double> points{0, 0, 0, 10, 0, 0, 0, 10, 0, 10, 10, 0, 5, 5, 60};
   std::vector<std::uint32_t> tets{0, 1, 2, 3, 0, 1, 3, 4, 0, 3, 2, 4};
   std::vector<std::uint32_t> hull{0, 2, 1, 1, 2, 3, 0, 1, 4, 1, 3, 4, 3, 2, 4, 2, 0, 4};
-  explicit Pyramid(double rise) { points[11] = rise; }
+  explicit Pyramid(double rise, double apex = 60) {
+    points[11] = rise;
+    points[14] = apex;
+  }
 };
 
 TEST(SliverRelief, OffersOnePointAboveAFlatBoundaryTetInsideTheRegion) {
@@ -334,6 +337,39 @@ TEST(SliverRelief, OffersOnePointAboveAFlatBoundaryTetInsideTheRegion) {
   EXPECT_NEAR(relief[1], 5, 0.25);
   EXPECT_GT(relief[2], 0.25 * 11.4);
   EXPECT_LT(relief[2], 0.55 * 11.4);
+}
+
+TEST(SliverRelief, AThinRegionGetsItsPointLowerDown) {
+  // The apex only 6 m up: at 0.3 and 0.5 of abcd's mean edge (3.4 and 5.7 m) a point is within
+  // 0.2 of it (2.3 m) of the sloping sides, so only the thin height, 0.15 (1.7 m, with a
+  // clearance of 0.1), has room; its tets are far better than the sliver (1.6 degrees, so
+  // below the thin height's 5).
+  const Pyramid thin(0.2, 6);
+  ReliefOptions without_thin;
+  without_thin.thin_below_deg = 1;
+  EXPECT_TRUE(relief_points(thin.points, 5, thin.hull, thin.tets, without_thin).empty());
+  const std::vector<ReliefPoint> points =
+      relief_points(thin.points, 5, thin.hull, thin.tets, ReliefOptions{});
+  ASSERT_EQ(points.size(), 1u);
+  EXPECT_NEAR(points[0].at[2], 0.1 + 0.15 * 11.4, 0.3);
+
+  SubdomainMesh mesh;
+  mesh.boundary_vertex_count = 5;
+  mesh.tets = thin.tets;
+  const SizeLookup velocity = [](const double*) { return 2000.0; };
+  ASSERT_EQ(relieve_slivers(thin.points, thin.hull, mesh, velocity, ReliefOptions{}), 1u);
+  std::vector<double> p = thin.points;
+  p.insert(p.end(), mesh.interior_points.begin(), mesh.interior_points.end());
+  double smallest = 180;
+  for (std::size_t t = 0; t < mesh.tets.size(); t += 4) {
+    EXPECT_GT(signed_volume(p, &mesh.tets[t]), 0);
+    smallest =
+        std::min(smallest, quality::tet_shape({&p[3 * mesh.tets[t]], &p[3 * mesh.tets[t + 1]],
+                                               &p[3 * mesh.tets[t + 2]], &p[3 * mesh.tets[t + 3]]})
+                               .min_dihedral);
+  }
+  EXPECT_GT(smallest, 10.0);
+  EXPECT_EQ(hull_faces(mesh.tets), sorted_triangles(thin.hull));
 }
 
 TEST(SliverRelief, NoPointForAGoodTetOrATetWithAnInteriorCorner) {
