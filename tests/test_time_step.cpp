@@ -84,8 +84,9 @@ TEST(TimeStep, LatticeStepMatchesADenseSolveAndTheInfiniteLattice) {
 }
 
 TEST(TimeStep, SameStepAndModeOnAnyThreadCount) {
-  // A distorted lattice (one vertex pushed), so that the mode is local and the sums matter.
-  const PeriodicLattice lattice = periodic_bcc_lattice(5, 1.0);
+  // A distorted lattice (one vertex pushed), so that the mode is local and the sums matter;
+  // 4394 vertices: two blocks of rows, built by different workers.
+  const PeriodicLattice lattice = periodic_bcc_lattice(13, 1.0);
   const AcousticOperator op = lattice_operator(lattice, 1.0, 7, {0.3, -0.2, 0.1});
   StableStepOptions one, three;
   three.threads = 3;

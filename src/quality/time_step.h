@@ -71,13 +71,13 @@ class AcousticOperator {
     std::vector<std::size_t> row_start;
     std::vector<std::uint32_t> column;
     std::vector<double> value;
-    /// y = this x, the rows spread over `threads` threads; each row sums in column order, so y
-    /// does not depend on the thread count.
+    /// y = this x, the rows spread over `threads` threads; each row sums in its stored order,
+    /// so y does not depend on the thread count.
     void multiply(const std::vector<double>& x, std::vector<double>& y, int threads) const;
   };
   /// K over this part's tets, one row per local vertex, each entry summed in tet order (built on
-  /// `threads` threads, the same on any count). Assembled once, a product costs a third of one
-  /// over the tets and reads memory in order.
+  /// `threads` threads, the same on any count). Assembled once, a product reads about 15
+  /// entries per vertex, where one over the tets reads 10 per tet (about 60 per vertex).
   SparseRows stiffness_rows(int threads) const;
 
  private:
