@@ -47,6 +47,11 @@ struct SurfaceNetsOptions {
   /// sides, the two would be a needle's length apart, and every sized triangle at their chord
   /// a needle.
   double curve_margin = 0.2;
+  /// Fraction of its cell's width that every vertex keeps, while smoothed, off each face of its
+  /// cell inside the grid (box faces excepted): vertices of two cells that meet at a grid node
+  /// or edge, pulled together around a layer's one-node tip, would otherwise end a needle's
+  /// length apart on two different interfaces, and every tet between them a sliver.
+  double cell_margin = 0.05;
   int threads = 1;  ///< threads for the grid passes (the complex does not depend on it)
 };
 

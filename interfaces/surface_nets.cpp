@@ -419,9 +419,12 @@ SurfaceComplex extract_fine_complex(const Grid& grid, const std::vector<std::int
               }
               const double lo = std::max(0.0, vertex_cell[v][k] * spacing[k]);
               const double hi = std::min(extent[k], (vertex_cell[v][k] + 1) * spacing[k]);
-              const double margin = options.curve_margin * (hi - lo);
-              next[3 * v + k] = std::clamp(target, lo + (pressed[v] & lo_face(k) ? margin : 0),
-                                           hi - (pressed[v] & hi_face(k) ? margin : 0));
+              const auto margin = [&](std::uint8_t face, bool on_box) {
+                if (pressed[v] & face) return options.curve_margin * (hi - lo);
+                return on_box ? 0.0 : options.cell_margin * (hi - lo);
+              };
+              next[3 * v + k] = std::clamp(target, lo + margin(lo_face(k), lo <= 0.0),
+                                           hi - margin(hi_face(k), hi >= extent[k]));
             }
           }
         });

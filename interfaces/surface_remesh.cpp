@@ -601,7 +601,7 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
   std::vector<char> dirty(patches.size(), 1);
   PatchSnapshots snapshots;  // for the patches this process remeshes again in a later round
   double patch_seconds = 0, critical_seconds = 0;
-  int round = 0, repair_round = 0;
+  int round = 0, repair_round = 0, crossing_round = 0;
   // Openings of regions at the fine curves, and how often closed sized ones were repaired.
   const std::vector<RegionWedge> fine_wedges = region_wedges(fine);
   int wedge_rounds = 0;
@@ -680,6 +680,7 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
         break;  // the fine complex itself crosses here: nothing finer to fall back to
       }
       ++repair_round;
+      crossing_round += !crossings.empty();
       repairing = true;
     }
     for (std::uint32_t u : newly_kept) keep[u] = 1;
@@ -715,6 +716,7 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
 
   if (stats) {
     stats->repair_rounds = repair_round;
+    stats->crossing_repair_rounds = crossing_round;
     stats->frozen_vertices = static_cast<std::size_t>(
         std::count_if(frozen.begin(), frozen.end(), [](std::uint8_t f) { return f != 0; }));
     if (crossings.size() > 4) crossings.resize(4);

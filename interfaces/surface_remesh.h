@@ -94,6 +94,7 @@ struct RemeshStats {
   /// independently remeshed patches crossed were given back their fine triangles (with a wider
   /// margin each round) until none crossed. `frozen_vertices` counts the fine vertices kept so.
   int repair_rounds = 0;
+  int crossing_repair_rounds = 0;  ///< of those, the rounds for crossings (not closed openings)
   std::size_t frozen_vertices = 0;
   /// Crossing sized triangles left when the repair could not go further (the fine complex
   /// itself crosses there): empty on success. At most a few, sorted.

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <map>
 #include <memory>
 #include <set>
@@ -662,6 +663,57 @@ TEST(FineComplex, CurveNeighboursKeepTheMarginOffTheirSharedCellFace) {
             10);
 }
 
+/// The number of pairs of vertices of `fine`, both off every box face, closer than `room`.
+int close_inner_vertex_pairs(const SurfaceComplex& fine, const std::array<double, 3>& extent,
+                             double room) {
+  using Cell = std::array<std::int64_t, 3>;
+  std::map<Cell, std::vector<std::array<double, 3>>> cells;  // of width `room`
+  const auto cell_of = [&](const std::array<double, 3>& p) {
+    return Cell{static_cast<std::int64_t>(std::floor(p[0] / room)),
+                static_cast<std::int64_t>(std::floor(p[1] / room)),
+                static_cast<std::int64_t>(std::floor(p[2] / room))};
+  };
+  int close = 0;
+  for (std::uint32_t v = 0; v < fine.vertex_count(); ++v) {
+    const auto p = point(fine, v);
+    bool on_box = false;
+    for (int k = 0; k < 3; ++k) on_box = on_box || p[k] <= 0 || p[k] >= extent[k];
+    if (on_box) continue;
+    const Cell c = cell_of(p);
+    for (std::int64_t x = c[0] - 1; x <= c[0] + 1; ++x)
+      for (std::int64_t y = c[1] - 1; y <= c[1] + 1; ++y)
+        for (std::int64_t z = c[2] - 1; z <= c[2] + 1; ++z) {
+          const auto it = cells.find({x, y, z});
+          if (it == cells.end()) continue;
+          for (const auto& q : it->second) close += distance(p, q) < room;
+        }
+    cells[c].push_back(p);
+  }
+  return close;
+}
+
+TEST(FineComplex, VerticesOfDifferentCellsKeepTwiceTheCellMarginApart) {
+  // Every vertex keeps `cell_margin` of its cell's width off the cell's faces inside the grid,
+  // so two vertices off the box are at least twice that apart. Without it, smoothing pulls the
+  // two interfaces around a layer's one-node tip onto the same grid node: on a random model
+  // (seed 1262 of tests/geology at 10 m) a 2|3 and a 3|4 vertex ended 0.19 m apart, and the tets
+  // between them had 2.07 deg.
+  const std::string path = std::string(SEISTET_SHARED_DATA) + "/gempy/gempy2.rsf";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " is not here";
+  const Grid grid = io::read_rsf(path);
+  const Segmentation seg = segment(grid, SegmentationOptions{});
+  const SurfaceNetsOptions options;
+  const double room = 2 * options.cell_margin * std::min({grid.dx, grid.dy, grid.dz}) * (1 - 1e-9);
+  EXPECT_EQ(
+      close_inner_vertex_pairs(extract_fine_complex(grid, seg.label, options), grid.extent(), room),
+      0);
+  SurfaceNetsOptions unkept = options;
+  unkept.cell_margin = 0;
+  EXPECT_GT(
+      close_inner_vertex_pairs(extract_fine_complex(grid, seg.label, unkept), grid.extent(), room),
+      10);
+}
+
 /// The largest angle of triangle (a, b, c) of `c`, in degrees.
 double largest_angle_deg(const SurfaceComplex& c, std::uint32_t a, std::uint32_t b,
                          std::uint32_t d) {
@@ -725,7 +777,9 @@ TEST(SizedComplex, TwoPatchesOfOneRegionNeverShareAnEdgeOrATriangle) {
   const SurfaceComplex sized =
       remesh_complex(fine, trace_feature_curves(fine), size, RemeshOptions{}, &stats);
   // The body's sized patches join its rim vertices differently, or it would be flat: no
-  // region may see one directed edge twice, and no repair was needed to get there.
+  // region may see one directed edge twice, and no crossing needed repair to get there (an
+  // opening the sizes closed at the rim may: 2 here since the fine vertices keep their cell
+  // margin).
   std::map<std::array<std::int64_t, 3>, int> directed;  // (region, from, to)
   for (std::size_t t = 0; t < sized.triangle_count(); ++t) {
     for (const std::int32_t region : {sized.sides[t].below, sized.sides[t].above}) {
@@ -741,7 +795,7 @@ TEST(SizedComplex, TwoPatchesOfOneRegionNeverShareAnEdgeOrATriangle) {
   for (const auto& [edge, count] : directed) doubled += count > 1;
   EXPECT_EQ(doubled, 0);
   EXPECT_EQ(count_duplicate_triangles(sized), 0);
-  EXPECT_EQ(stats.repair_rounds, 0);
+  EXPECT_EQ(stats.crossing_repair_rounds, 0);
   EXPECT_EQ(check_region_shells(sized, 3), "");
   EXPECT_TRUE(find_self_intersections(sized).empty());
   // Not flat, though thin: a chord may sag 0.75 of a spacing and the body is a spacing thick
@@ -863,7 +917,11 @@ TEST(SizedComplex, TheFacesOfAThinCurvedLensKeepTheirRoom) {
   const Grid grid = curved_thin_lens();
   const Segmentation seg = segment(grid, SegmentationOptions{});
   ASSERT_EQ(seg.regions.size(), 2u);
-  const SurfaceComplex fine = extract_fine_complex(grid, seg.label, SurfaceNetsOptions{});
+  // The lens as the nets draw it without the cell margin, its faces closer together: the
+  // separation must keep them apart on its own.
+  SurfaceNetsOptions nets;
+  nets.cell_margin = 0;
+  const SurfaceComplex fine = extract_fine_complex(grid, seg.label, nets);
   SizeOptions size_options;
   size_options.fmax = 2500.0 / (4 * 6 * 10.0);  // elements of six cells
   const SizeField size(grid, size_options);
