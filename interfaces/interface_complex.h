@@ -51,7 +51,7 @@ struct SurfaceNetsOptions {
   /// cell inside the grid (box faces excepted): vertices of two cells that meet at a grid node
   /// or edge, pulled together around a layer's one-node tip, would otherwise end a needle's
   /// length apart on two different interfaces, and every tet between them a sliver.
-  double cell_margin = 0.05;
+  double cell_margin = 0.1;
   int threads = 1;  ///< threads for the grid passes (the complex does not depend on it)
 };
 

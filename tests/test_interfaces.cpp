@@ -778,8 +778,7 @@ TEST(SizedComplex, TwoPatchesOfOneRegionNeverShareAnEdgeOrATriangle) {
       remesh_complex(fine, trace_feature_curves(fine), size, RemeshOptions{}, &stats);
   // The body's sized patches join its rim vertices differently, or it would be flat: no
   // region may see one directed edge twice, and no crossing needed repair to get there (an
-  // opening the sizes closed at the rim may: 2 here since the fine vertices keep their cell
-  // margin).
+  // opening the sizes closed at the rim may: with cell_margin 0.05 two did).
   std::map<std::array<std::int64_t, 3>, int> directed;  // (region, from, to)
   for (std::size_t t = 0; t < sized.triangle_count(); ++t) {
     for (const std::int32_t region : {sized.sides[t].below, sized.sides[t].above}) {
