@@ -641,15 +641,25 @@ std::pair<int, int> short_inner_curve_edges(const SurfaceComplex& fine, double l
   return {short_edges, inner};
 }
 
-TEST(FineComplex, CurveNeighboursKeepTheMarginOffTheirSharedCellFace) {
+/// gempy2 (eight faults, 200 x 200 x 50 m cells) segmented with the default options; skipped
+/// where the shared data is not here.
+class FineComplexOfGempy2 : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const std::string path = std::string(SEISTET_SHARED_DATA) + "/gempy/gempy2.rsf";
+    if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " is not here";
+    grid = io::read_rsf(path);
+    seg = segment(grid, SegmentationOptions{});
+  }
+  Grid grid;
+  Segmentation seg;
+};
+
+TEST_F(FineComplexOfGempy2, CurveNeighboursKeepTheMarginOffTheirSharedCellFace) {
   // Two curve vertices in neighbouring cells each keep `curve_margin` of the cell's width off
   // the face between them, so an edge inside a curve is never shorter than twice that. On a
   // real model with eight faults (50 m by 200 m cells), smoothing without the margin presses
   // some pairs together to needles of a few metres.
-  const std::string path = std::string(SEISTET_SHARED_DATA) + "/gempy/gempy2.rsf";
-  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " is not here";
-  const Grid grid = io::read_rsf(path);
-  const Segmentation seg = segment(grid, SegmentationOptions{});
   const SurfaceNetsOptions options;
   const double shortest =
       2 * options.curve_margin * std::min({grid.dx, grid.dy, grid.dz}) * (1 - 1e-9);
@@ -692,16 +702,12 @@ int close_inner_vertex_pairs(const SurfaceComplex& fine, const std::array<double
   return close;
 }
 
-TEST(FineComplex, VerticesOfDifferentCellsKeepTwiceTheCellMarginApart) {
+TEST_F(FineComplexOfGempy2, VerticesOfDifferentCellsKeepTwiceTheCellMarginApart) {
   // Every vertex keeps `cell_margin` of its cell's width off the cell's faces inside the grid,
   // so two vertices off the box are at least twice that apart. Without it, smoothing pulls the
   // two interfaces around a layer's one-node tip onto the same grid node: on a random model
   // (seed 1262 of tests/geology at 10 m) a 2|3 and a 3|4 vertex ended 0.19 m apart, and the tets
   // between them had 2.07 deg.
-  const std::string path = std::string(SEISTET_SHARED_DATA) + "/gempy/gempy2.rsf";
-  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " is not here";
-  const Grid grid = io::read_rsf(path);
-  const Segmentation seg = segment(grid, SegmentationOptions{});
   const SurfaceNetsOptions options;
   const double room = 2 * options.cell_margin * std::min({grid.dx, grid.dy, grid.dz}) * (1 - 1e-9);
   EXPECT_EQ(
@@ -730,17 +736,13 @@ double largest_angle_deg(const SurfaceComplex& c, std::uint32_t a, std::uint32_t
   return largest;
 }
 
-TEST(FineComplex, NoQuadIsSplitIntoAFlatTriangleWhereItsOtherSplitIsNot) {
+TEST_F(FineComplexOfGempy2, NoQuadIsSplitIntoAFlatTriangleWhereItsOtherSplitIsNot) {
   // Smoothing straightens a feature curve, and three vertices of a quad on it end nearly in
   // line. Split along the diagonal between the outer two (the shorter one before smoothing),
   // they made a triangle of a fraction of a degree, which the repair keeps where it falls back
   // to the fine surface (gempy2 at 1.5 Hz: a 0.3 deg sized triangle and a 0.27 deg tet).
   // Triangles 2q and 2q + 1 are the two halves of quad q.
-  const std::string path = std::string(SEISTET_SHARED_DATA) + "/gempy/gempy2.rsf";
-  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " is not here";
-  const Grid grid = io::read_rsf(path);
-  const SurfaceComplex fine =
-      extract_fine_complex(grid, segment(grid, SegmentationOptions{}).label, SurfaceNetsOptions{});
+  const SurfaceComplex fine = extract_fine_complex(grid, seg.label, SurfaceNetsOptions{});
   ASSERT_EQ(fine.triangle_count() % 2, 0u);
   constexpr double kFlat = 170;
   int flat = 0, needlessly_flat = 0;
