@@ -42,6 +42,12 @@ void check_options(const SizeOptions& options) {
     msg << "thickness factor must be finite and >= 0 (got " << options.thickness_factor << ")";
     throw InputError(msg.str());
   }
+  if (!(options.thickness_floor_spacings >= 0) || std::isinf(options.thickness_floor_spacings)) {
+    std::ostringstream msg;
+    msg << "thickness floor must be finite and >= 0 grid spacings (got "
+        << options.thickness_floor_spacings << ")";
+    throw InputError(msg.str());
+  }
   if (options.hmin > options.hmax) {
     std::ostringstream msg;
     msg << "--hmin must be <= --hmax (got --hmin " << options.hmin << " > --hmax " << options.hmax

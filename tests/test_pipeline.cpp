@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "core/errors.h"
 #include "merge/merge.h"
 #include "models/builtin_models.h"
 #include "pipeline/pipeline.h"
@@ -291,6 +292,42 @@ TEST(Determinism, SameMeshOnRepeatedRunsAndAnyThreadCount) {
     EXPECT_EQ(other->mesh.target_size, first.mesh.target_size);
     EXPECT_EQ(mesh_hash(other->mesh), mesh_hash(first.mesh));
   }
+}
+
+/// 20 x 20 x 20 nodes at 10 m: 2000 m/s above z = 95 m, a bed one node thick at 2600 m/s, and
+/// 3200 m/s below; at 15 Hz and 4 elements per wavelength h is 33-53 m.
+Grid one_node_bed() {
+  Grid grid;
+  grid.nx = grid.ny = grid.nz = 20;
+  grid.dx = grid.dy = grid.dz = 10;
+  grid.velocity.resize(grid.node_count());
+  for (std::int64_t iy = 0; iy < grid.ny; ++iy) {
+    for (std::int64_t ix = 0; ix < grid.nx; ++ix) {
+      for (std::int64_t iz = 0; iz < grid.nz; ++iz)
+        grid.velocity[grid.index(ix, iy, iz)] = iz < 10 ? 2000.0f : (iz == 10 ? 2600.0f : 3200.0f);
+    }
+  }
+  return grid;
+}
+
+// The bed's own thickness bound is one spacing (twice the half spacing to its interfaces); the
+// floor decides its elements, in grid spacings.
+TEST(ThicknessFloor, SizesABedOneNodeThickAtTheFloor) {
+  const Grid grid = one_node_bed();
+  for (const double floor : {1.0, 1.5, 2.0}) {
+    MeshOptions options;
+    options.size.fmax = 15;
+    options.size.thickness_floor_spacings = floor;
+    StageLog log(true);
+    const PreparedModel model = prepare_subdomains(grid, options, log);
+    ASSERT_EQ(model.seg.regions.size(), 3u);
+    EXPECT_NEAR(model.size->node_sizes()[grid.index(10, 10, 10)], 10 * floor, 1e-4) << floor;
+    EXPECT_NEAR(model.size->min_size(), 10 * floor, 1e-4) << floor;
+  }
+  MeshOptions negative;
+  negative.size.thickness_floor_spacings = -1;
+  StageLog log(true);
+  EXPECT_THROW(prepare_subdomains(grid, negative, log), InputError);
 }
 
 // The seed geometry (water, sediment layers, a salt body cutting through them, a hard layer) at

@@ -140,9 +140,10 @@ PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, S
     const double spacing = std::min({grid.dx, grid.dy, grid.dz});
     const double radius =
         std::min(size.max_size() / (2 * options.size.thickness_factor), 16 * spacing);
-    size.limit(interfaces::thickness_size_bound(grid, seg.label, options.size.thickness_factor,
-                                                radius, std::max(options.size.hmin, 2 * spacing),
-                                                options.threads));
+    size.limit(interfaces::thickness_size_bound(
+        grid, seg.label, options.size.thickness_factor, radius,
+        std::max(options.size.hmin, options.size.thickness_floor_spacings * spacing),
+        options.threads));
   }
   log.end(fmt::format("h from {:.1f} to {:.1f} m with the thickness bound", size.min_size(),
                       size.max_size()));
