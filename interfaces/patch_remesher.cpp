@@ -551,8 +551,9 @@ class PatchRemesher {
       // No edge may come out too long, or too far off the fine surface. Where the edge is
       // degenerate, its collapse need only leave each chord from `to` no longer and no farther
       // off than the chord from `from` it replaces: two vertices that splits projected onto
-      // one spot of a fine crease (0.08 m apart at h = 30 m, a 0.07 deg needle on random
-      // seed 1018) are otherwise kept wherever the chords around them already miss a bound.
+      // one spot of a fine crease (0.08 m apart where h is 30 m or more, a 0.07 deg needle
+      // on random seed 1018) are otherwise kept wherever the chords around them already miss a
+      // bound.
       const bool degenerate = length(e) < kDegenerateEdge * target(e);
       for (VertexIndex w : mesh_.vertices_around_target(mesh_.halfedge(from))) {
         if (w == to) continue;

@@ -23,10 +23,10 @@ struct SizeOptions {
   /// (thickness_size_bound) once the regions are known.
   double thickness_factor = 1.0;
   /// The thickness bound never goes below this many of the smallest grid spacings (nor below
-  /// hmin). A bed one or two nodes thick is bounded at 1 spacing (twice the half spacing from
-  /// its nodes to its interfaces), so this decides its elements: 2 left tets of two spacings in
-  /// beds the smoothed surfaces make 0.2-1 spacing thick (the Delaunay slivers of one surface's
-  /// vertices, with no room for a point inside); 1.5 on 300 random models at 4 cells: pass
+  /// hmin). A bed one or two nodes thick has a bound of 1 spacing (twice the half spacing from
+  /// its nodes to its interfaces), so this sets its elements. With 2, beds that the smoothed
+  /// surfaces make 0.2-1 spacing thick got tets two spacings long: flat tets of four vertices of
+  /// one surface, with no room for a point inside. 1.5 on 300 random models at 4 cells: pass
   /// 248 -> 260, median solver work over the ideal 14.1x -> 17.1x; 1: 262 pass but 24.5x.
   double thickness_floor_spacings = 1.5;
   /// Where the grid has vs (Grid::vs): v is vs where vs > 0, the slowest wave that propagates,
