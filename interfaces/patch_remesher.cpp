@@ -62,8 +62,6 @@ using AabbTree = CGAL::AABB_tree<CGAL::AABB_traits<Kernel, Primitive>>;
 
 /// Collapses and moves that would leave a triangle with a smaller angle (12 deg) are refused.
 const double kMinCollapseAngleCos = std::cos(12.0 * M_PI / 180.0);
-/// An edge shorter than this times its target is degenerate (see try_collapse).
-constexpr double kDegenerateEdge = 0.05;
 /// A split may not leave a triangle on a constrained edge with a smaller angle (6 deg): no flip
 /// can remove it. (At 12 deg, as for collapses, the built-in seed model at 8 Hz came out with a
 /// size ratio p99 of 1.210 instead of 1.207, and 300 random models gained nothing more.)
@@ -548,22 +546,14 @@ class PatchRemesher {
         cos_after = std::max(cos_after, min_angle_cos(target_point, p2, p1));
       }
       if (cos_after > std::max(cos_before, kMinCollapseAngleCos)) return false;
-      // No edge may come out too long, or too far off the fine surface. Where the edge is
-      // degenerate, its collapse need only leave each chord from `to` no longer and no farther
-      // off than the chord from `from` it replaces: two vertices that splits projected onto
-      // one spot of a fine crease (0.08 m apart where h is 30 m or more, a 0.07 deg needle
-      // on random seed 1018) are otherwise kept wherever the chords around them already miss a
-      // bound.
-      const bool degenerate = length(e) < kDegenerateEdge * target(e);
+      // No edge may come out too long, or too far off the fine surface.
       for (VertexIndex w : mesh_.vertices_around_target(mesh_.halfedge(from))) {
         if (w == to) continue;
         const Point& pw = mesh_.point(w);
-        const auto too_long = [&](const Point& end) {
-          const double len = std::sqrt(CGAL::squared_distance(pw, end));
-          return len > in_.options.split_above * in_.size.at(CGAL::midpoint(pw, end));
-        };
-        if (too_long(target_point) && !(degenerate && too_long(mesh_.point(from)))) return false;
-        if (deviates(to, w) && !(degenerate && deviates(from, w))) return false;
+        const Point mid = CGAL::midpoint(pw, target_point);
+        const double len = std::sqrt(CGAL::squared_distance(pw, target_point));
+        if (len > in_.options.split_above * in_.size.at(mid)) return false;
+        if (deviates(to, w)) return false;
       }
     }
     if (!move_keeps_orientation(from, target_point, false, mesh_.face(h),

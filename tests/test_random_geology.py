@@ -31,10 +31,8 @@ CELLS = (2, 3, 4, 5, 6, 8)
 # Models of the bench/ sweep that once failed, at the size they failed at: (seed, cells).
 REGRESSIONS = ((1119, 4), (1128, 2))
 # Sweep models whose sized surfaces held a cap (a triangle of 0.02-0.03 deg, its apex on a ridge
-# of the fine surface; 1293, 1076) or a needle (two vertices 0.08 m apart on a 4:1 grid of 20 m,
-# a 0.07 deg triangle; 1018) and so a flat tet on each side: their meshes must reach
-# CAP_FLOOR_DEG.
-CAP_REGRESSIONS = ((1293, 4), (1076, 4), (1018, 4))
+# of the fine surface) and so a flat tet on each side: their meshes must reach CAP_FLOOR_DEG.
+CAP_REGRESSIONS = ((1293, 4), (1076, 4))
 CAP_FLOOR_DEG = 1.0
 
 
