@@ -38,15 +38,11 @@ void check_options(const SizeOptions& options) {
     throw_option("--grading", "finite and > 0", options.grading);
   }
   if (!(options.thickness_factor >= 0) || std::isinf(options.thickness_factor)) {
-    std::ostringstream msg;
-    msg << "thickness factor must be finite and >= 0 (got " << options.thickness_factor << ")";
-    throw InputError(msg.str());
+    throw_option("thickness factor", "finite and >= 0", options.thickness_factor);
   }
   if (!(options.thickness_floor_spacings >= 0) || std::isinf(options.thickness_floor_spacings)) {
-    std::ostringstream msg;
-    msg << "thickness floor must be finite and >= 0 grid spacings (got "
-        << options.thickness_floor_spacings << ")";
-    throw InputError(msg.str());
+    throw_option("thickness floor", "finite and >= 0 grid spacings",
+                 options.thickness_floor_spacings);
   }
   if (options.hmin > options.hmax) {
     std::ostringstream msg;
