@@ -279,10 +279,24 @@ class PatchRemesher {
       }
       surface_.emplace_back(q[0], q[1], q[2]);
     }
-    // The deviation allowed over each fine triangle: the bound, or less where another surface
-    // is near (RemeshOptions::separation).
+    normal_.reserve(surface_.size());
+    for (const Triangle& tri : surface_)
+      normal_.push_back(unit(CGAL::normal(tri[0], tri[1], tri[2])));
+    // The deviation allowed over each fine triangle: the bound along its normal
+    // (RemeshOptions::deviation_axis_scale), or less where another surface is near
+    // (RemeshOptions::separation). The floor stays that of the smallest spacing, so surfaces
+    // close together are kept apart as on an isotropic grid.
     const double bound = in_.options.max_deviation;
-    tolerance_.assign(tris.size(), bound);
+    const auto& scale = in_.options.deviation_axis_scale;
+    const bool isotropic = scale[0] == 1 && scale[1] == 1 && scale[2] == 1;
+    free_tolerance_.assign(tris.size(), bound);
+    for (std::size_t i = 0; i < tris.size() && !isotropic; ++i) {
+      const Vector& n = normal_[i];
+      free_tolerance_[i] =
+          bound * std::sqrt(CGAL::square(scale[0] * n.x()) + CGAL::square(scale[1] * n.y()) +
+                            CGAL::square(scale[2] * n.z()));
+    }
+    tolerance_ = free_tolerance_;
     for (std::size_t i = 0; i < tris.size() && !in_.clearance.empty(); ++i) {
       for (int k = 0; k < 3; ++k) {
         const double room = in_.clearance[fine.triangles[3 * tris[i] + k]];
@@ -293,9 +307,6 @@ class PatchRemesher {
     }
     least_tolerance_ =
         tolerance_.empty() ? bound : *std::min_element(tolerance_.begin(), tolerance_.end());
-    normal_.reserve(surface_.size());
-    for (const Triangle& tri : surface_)
-      normal_.push_back(unit(CGAL::normal(tri[0], tri[1], tri[2])));
     // No internal kd-tree: every query starts from a nearby vertex's anchor instead.
     tree_.insert(surface_.begin(), surface_.end());
     tree_.build();
@@ -436,10 +447,9 @@ class PatchRemesher {
   /// keep, and on the fine mesh of the first rounds the surface queries would cost much and
   /// change little.
   bool deviates(VertexIndex a, VertexIndex b) const {
-    const double bound = in_.options.max_deviation;
-    if (!(bound > 0)) return false;
-    if (!bound_everywhere_ && !(tolerance_[anchor_[a].triangle] < bound) &&
-        !(tolerance_[anchor_[b].triangle] < bound)) {
+    if (!(in_.options.max_deviation > 0)) return false;
+    if (!bound_everywhere_ && !near_another_surface(anchor_[a].triangle) &&
+        !near_another_surface(anchor_[b].triangle)) {
       return false;
     }
     const Point &pa = mesh_.point(a), &pb = mesh_.point(b);
@@ -452,9 +462,12 @@ class PatchRemesher {
     const double tol = tolerance_[t];
     if (len < 4 * tol) return false;
     if (CGAL::squared_distance(mid, q) > tol * tol) return true;
-    return tol < bound && (normal_[t] * normal_[anchor_[a].triangle] < 0 ||
-                           normal_[t] * normal_[anchor_[b].triangle] < 0);
+    return near_another_surface(t) && (normal_[t] * normal_[anchor_[a].triangle] < 0 ||
+                                       normal_[t] * normal_[anchor_[b].triangle] < 0);
   }
+
+  /// True when another surface bounds the deviation over fine triangle t.
+  bool near_another_surface(std::size_t t) const { return tolerance_[t] < free_tolerance_[t]; }
 
   double length(EdgeIndex e) const {
     return std::sqrt(
@@ -927,8 +940,7 @@ class PatchRemesher {
   /// of a thin body, or a fold's other limb, would span the region.
   bool faces_like_its_neighbours(VertexIndex v, const Anchor& to) const {
     if (!(in_.options.max_deviation > 0)) return true;
-    if (!(tolerance_[to.triangle] < in_.options.max_deviation) &&
-        !(tolerance_[anchor_[v].triangle] < in_.options.max_deviation)) {
+    if (!near_another_surface(to.triangle) && !near_another_surface(anchor_[v].triangle)) {
       return true;
     }
     const Vector& n = normal_[to.triangle];
@@ -1004,6 +1016,7 @@ class PatchRemesher {
   TriangleList surface_;
   std::vector<std::uint8_t> boundary_edges_;  // per surface_ triangle: bit k = edge (k, k+1)
   std::vector<double> tolerance_;             // per surface_ triangle: see deviates()
+  std::vector<double> free_tolerance_;        // the same where no other surface is near
   std::vector<Vector> normal_;                // per surface_ triangle, unit
   double least_tolerance_ = 0;
   bool bound_everywhere_ = false;  // set once the curves are coarsened, see deviates()

@@ -592,11 +592,15 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
       }
     }
   }
-  // The room between fine surfaces, where it is less than what the deviation bound allows:
-  // two rings of fine edges (about two grid spacings) around a vertex are its own surface.
+  // The room between fine surfaces, where it is less than what the deviation bound allows
+  // (along the coarsest axis, RemeshOptions::deviation_axis_scale): two rings of fine edges
+  // (about two grid spacings) around a vertex are its own surface.
+  const auto& scale = options.deviation_axis_scale;
+  const double largest_bound =
+      options.max_deviation * std::max({1.0, scale[0], scale[1], scale[2]});
   const std::vector<float> clearance =
       options.max_deviation > 0 && options.separation > 0
-          ? surface_clearance(fine, options.max_deviation / options.separation, 2, options.threads)
+          ? surface_clearance(fine, largest_bound / options.separation, 2, options.threads)
           : std::vector<float>{};
   std::vector<char> dirty(patches.size(), 1);
   PatchSnapshots snapshots;  // for the patches this process remeshes again in a later round

@@ -30,6 +30,15 @@ struct RemeshOptions {
   /// default) lets the pipeline set 0.75 of the smallest grid spacing, so interfaces stay
   /// within a grid spacing of the data.
   double max_deviation = -1;
+  /// Per axis (x, y, z): how much farther a fine triangle facing that axis may be followed
+  /// than max_deviation. A triangle's bound is max_deviation times the length of its unit
+  /// normal with each component scaled by these, so with the grid's spacings over the
+  /// smallest one it is 0.75 of the spacing along the normal: on a grid four times coarser
+  /// across than in depth a steep interface's fine surface is stepped four times as coarsely,
+  /// and bounding it by the depth spacing made chords follow the steps. The clearance reach
+  /// grows with the largest scale, so the separation below holds as before. (1, 1, 1) bounds
+  /// every triangle alike; the pipeline sets the grid's ratios.
+  std::array<double, 3> deviation_axis_scale = {1, 1, 1};
   /// Where another fine surface is near (the other face of a thin body, a neighbouring patch
   /// at a pinch-out or a shallow wedge: surface_clearance, measured up to max_deviation /
   /// separation), the deviation is bounded by this fraction of the clearance, but not below

@@ -945,6 +945,87 @@ TEST(SizedComplex, TheFacesOfAThinCurvedLensKeepTheirRoom) {
   EXPECT_LT(shell_volumes(flattened, 2)[lens], 0.75 * fine_volume);
 }
 
+/// A plane dipping at 60 degrees between 2000 and 3000 m/s on a grid four times coarser across
+/// (40 m) than in depth (10 m): the surface nets step it by whole lateral cells.
+Grid steep_plane_on_a_flat_grid() {
+  Grid grid;
+  grid.nx = grid.ny = 20;
+  grid.nz = 96;
+  grid.dx = grid.dy = 40;
+  grid.dz = 10;
+  grid.velocity.assign(grid.node_count(), 2000.0f);
+  const double slope = std::tan(60 * kPi / 180);
+  for (std::int64_t iz = 0; iz < grid.nz; ++iz) {
+    for (std::int64_t iy = 0; iy < grid.ny; ++iy) {
+      for (std::int64_t ix = 0; ix < grid.nx; ++ix) {
+        if (iz * grid.dz > 130 + slope * (ix * grid.dx + 0.3 * iy * grid.dy)) {
+          grid.velocity[grid.index(ix, iy, iz)] = 3000;
+        }
+      }
+    }
+  }
+  return grid;
+}
+
+TEST(SizedComplex, ASteepInterfaceOnAnAnisotropicGridIsBoundedAlongItsNormal) {
+  const Grid grid = steep_plane_on_a_flat_grid();
+  const Segmentation seg = segment(grid, SegmentationOptions{});
+  ASSERT_EQ(seg.regions.size(), 2u);
+  const SurfaceComplex fine = extract_fine_complex(grid, seg.label, SurfaceNetsOptions{});
+  SizeOptions size_options;
+  size_options.fmax = 2000.0 / (4 * 4 * 40.0);  // elements of four lateral cells
+  const SizeField size(grid, size_options);
+  const CurveNetwork curves = trace_feature_curves(fine);
+  const auto interface_angle = [&](const SurfaceComplex& c) {
+    double least = 180;
+    for (std::size_t t = 0; t < c.triangle_count(); ++t) {
+      if (c.sides[t].below >= 0) least = std::min(least, min_angle_deg(c, t));
+    }
+    return least;
+  };
+  RemeshOptions depth_bound;
+  depth_bound.max_deviation = 7.5;  // 0.75 of the smallest spacing, as the pipeline sets it
+  RemeshOptions normal_bound = depth_bound;
+  normal_bound.deviation_axis_scale = {4, 4, 1};  // as the pipeline sets it for this grid
+  RemeshStats depth_stats, normal_stats;
+  const SurfaceComplex by_depth = remesh_complex(fine, curves, size, depth_bound, &depth_stats);
+  const SurfaceComplex by_normal = remesh_complex(fine, curves, size, normal_bound, &normal_stats);
+  for (const SurfaceComplex* sized : {&by_depth, &by_normal}) {
+    EXPECT_TRUE(find_self_intersections(*sized).empty());
+    EXPECT_EQ(check_region_shells(*sized, 2), "");
+  }
+  // How far the sized interface's chords pass from the true plane.
+  const double slope = std::tan(60 * kPi / 180);
+  const std::array<double, 3> normal = [&] {
+    const double norm = std::sqrt(1 + slope * slope * (1 + 0.3 * 0.3));
+    return std::array<double, 3>{-slope / norm, -0.3 * slope / norm, 1 / norm};
+  }();
+  const auto farthest_chord = [&](const SurfaceComplex& c) {
+    double farthest = 0;
+    for (std::size_t t = 0; t < c.triangle_count(); ++t) {
+      if (c.sides[t].below < 0) continue;  // a box face
+      for (int k = 0; k < 3; ++k) {
+        const auto a = point(c, c.triangles[3 * t + k]);
+        const auto b = point(c, c.triangles[3 * t + (k + 1) % 3]);
+        double off = -130 * normal[2];
+        for (int j = 0; j < 3; ++j) off += normal[j] * 0.5 * (a[j] + b[j]);
+        farthest = std::max(farthest, std::abs(off));
+      }
+    }
+    return farthest;
+  };
+  // Bounded by the depth spacing the chords follow the nets' lateral steps: 2742 triangles
+  // (with the box faces), the smallest interface angle 9.7 degrees. Bounded by 0.75 of the
+  // spacing along the normal (3.5 times the depth bound here) they do not: 531 triangles,
+  // 14.1 degrees, and the chords stay as close to the true plane (10.0 m against 12.1 m).
+  EXPECT_LT(by_normal.triangle_count(), by_depth.triangle_count() / 2);
+  EXPECT_GT(interface_angle(by_normal), interface_angle(by_depth) + 2);
+  const double spacing_along_normal =
+      std::hypot(grid.dx * normal[0], grid.dy * normal[1], grid.dz * normal[2]);
+  EXPECT_LT(farthest_chord(by_normal), 0.75 * spacing_along_normal);
+  EXPECT_LT(farthest_chord(by_normal), farthest_chord(by_depth) + 0.25 * grid.dz);
+}
+
 TEST(RepairZones, GrowOnlyWhereCrossingsComeBack) {
   // Pairs of right triangles with unit legs (longest edge sqrt 2) at x = 0, 100 and 1000.
   SurfaceComplex sized;

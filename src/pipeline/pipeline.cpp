@@ -187,7 +187,10 @@ PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, S
   interfaces::RemeshOptions remesh_options = options.remesh;
   remesh_options.threads = options.threads;
   if (remesh_options.max_deviation < 0) {
-    remesh_options.max_deviation = 0.75 * std::min({grid.dx, grid.dy, grid.dz});
+    const double smallest = std::min({grid.dx, grid.dy, grid.dz});
+    remesh_options.max_deviation = 0.75 * smallest;
+    remesh_options.deviation_axis_scale = {grid.dx / smallest, grid.dy / smallest,
+                                           grid.dz / smallest};
   }
   model.sized = interfaces::remesh_complex(fine, curves, size, remesh_options, &model.surface,
                                           patch_runner);
