@@ -265,23 +265,80 @@ void find_thin_runs(const Grid& grid, const std::vector<std::int32_t>& label, in
   }
 }
 
-/// The thin-part removal (see SegmentationOptions::min_thickness): every node of a thin run
-/// (find_thin_runs) with a region on at least one side goes, through its thinnest such run,
+/// The runs in depth of a region (not air) at the top or the bottom face of the grid that span
+/// at most `limit` and do not fill their column, where they are part of a slab: no column
+/// next to it (in x or y) whose node at that face is of the same region holds more than one
+/// node more of it. Beside a column where the region is much thicker the run stays, so an
+/// interface that meets the face steeply keeps its last column: moved, it left a notch (a
+/// plane dipping 60 degrees on a 40/10 m grid: the sized surface's smallest angle 14.1 -> 6.2
+/// deg). Keeping the runs beside any thicker column instead left strips one column wide at
+/// the slabs' edges: on 300 random models 280 passed instead of 285, with 4 below 1 degree.
+void find_face_slabs(const Grid& grid, const std::vector<std::int32_t>& label, double limit,
+                     std::vector<ThinRun>& runs) {
+  const auto max_nodes = static_cast<Index>(std::floor(limit / grid.dz + 1e-9));
+  if (max_nodes < 1) return;
+  for (const bool top : {true, false}) {
+    // Node k from the face of column ix + nx * iy, and per column the nodes of the run at the
+    // face (0 for air or a run that fills the column).
+    const auto node = [&](Index ix, Index iy, Index k) {
+      return grid.index(ix, iy, top ? k : grid.nz - 1 - k);
+    };
+    std::vector<Index> depth(static_cast<std::size_t>(grid.nx * grid.ny), 0);
+    for (Index iy = 0; iy < grid.ny; ++iy) {
+      for (Index ix = 0; ix < grid.nx; ++ix) {
+        const std::int32_t region = label[node(ix, iy, 0)];
+        if (region == kAir) continue;
+        Index k = 1;
+        while (k < grid.nz && label[node(ix, iy, k)] == region) ++k;
+        if (k < grid.nz) depth[static_cast<std::size_t>(ix + grid.nx * iy)] = k;
+      }
+    }
+    const auto within = [&](Index ix, Index iy, Index nodes) {
+      const Index d = depth[static_cast<std::size_t>(ix + grid.nx * iy)];
+      return d >= 1 && d <= nodes;
+    };
+    for (Index iy = 0; iy < grid.ny; ++iy) {
+      for (Index ix = 0; ix < grid.nx; ++ix) {
+        if (!within(ix, iy, max_nodes)) continue;
+        const std::int32_t region = label[node(ix, iy, 0)];
+        bool slab = true;
+        const std::array<std::array<Index, 2>, 4> next{
+            {{ix - 1, iy}, {ix + 1, iy}, {ix, iy - 1}, {ix, iy + 1}}};
+        for (const auto& [jx, jy] : next) {
+          if (jx >= 0 && jx < grid.nx && jy >= 0 && jy < grid.ny &&
+              label[node(jx, jy, 0)] == region && !within(jx, jy, max_nodes + 1)) {
+            slab = false;
+          }
+        }
+        if (!slab) continue;
+        const Index d = depth[static_cast<std::size_t>(ix + grid.nx * iy)];
+        runs.push_back({grid.index(ix, iy, 0), 1, grid.nz, top ? 0 : grid.nz - d,
+                        top ? d - 1 : grid.nz - 1, static_cast<double>(d) * grid.dz});
+      }
+    }
+  }
+}
+
+/// The thin-part removal (see SegmentationOptions::min_thickness and min_face_thickness;
+/// negative lengths are one spacing): every node of a thin run (find_thin_runs,
+/// find_face_slabs) with a region on at least one side goes, through its thinnest such run,
 /// to the nearer side's region (the closer velocity on a tie; a neighbour that is itself thin
 /// there only when the other is too). One pass, computed from the labels before it, so the
 /// order of the scan does not matter: further passes eat into what the first one enlarged
 /// (random-geology seed 1: 7.1 % of the volume moved instead of 6.6 %, and a mesh that was not
 /// conforming). Returns (node, old label) for every moved node, by node.
 std::vector<std::pair<std::size_t, std::int32_t>> remove_thin_parts(
-    const Grid& grid, double min_thickness, int threads, std::vector<std::int32_t>& label) {
+    const Grid& grid, double min_thickness, double min_face_thickness, int threads,
+    std::vector<std::int32_t>& label) {
   const double spacing[3] = {grid.dz, grid.dx, grid.dy};
   std::vector<ThinRun> by_axis[3];
   run_parallel(std::vector<std::size_t>{0, 1, 2}, threads, [&](std::size_t axis) {
     find_thin_runs(grid, label, static_cast<int>(axis),
                    min_thickness < 0 ? spacing[axis] : min_thickness, by_axis[axis]);
   });
-  std::vector<ThinRun> runs;  // in axis order, whatever the threads did
+  std::vector<ThinRun> runs;  // in axis order, whatever the threads did, then the face slabs
   for (const auto& r : by_axis) runs.insert(runs.end(), r.begin(), r.end());
+  find_face_slabs(grid, label, min_face_thickness < 0 ? grid.dz : min_face_thickness, runs);
   if (runs.empty()) return {};
   std::vector<std::size_t> thin;  // sorted: the nodes of every thin run
   for (const ThinRun& r : runs) {
@@ -982,6 +1039,8 @@ Segmentation segment(const Grid& grid, const SegmentationOptions& options) {
           "a finite ratio >= 1", options.sharpness);
   require(std::isfinite(options.min_thickness), "--min-thickness", "a finite length",
           options.min_thickness);
+  require(std::isfinite(options.min_face_thickness), "--min-face-thickness", "a finite length",
+          options.min_face_thickness);
   require(options.min_region_volume >= 0 && std::isfinite(options.min_region_volume),
           "--min-region", "finite and >= 0", options.min_region_volume);
   if (grid.node_count() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max())) {
@@ -998,8 +1057,9 @@ Segmentation segment(const Grid& grid, const SegmentationOptions& options) {
   }
   std::vector<std::pair<std::size_t, std::int32_t>> moved;
   std::vector<std::int32_t> after_thin;
-  if (options.min_thickness != 0) {
-    moved = remove_thin_parts(grid, options.min_thickness, options.threads, result.label);
+  if (options.min_thickness != 0 || options.min_face_thickness != 0) {
+    moved = remove_thin_parts(grid, options.min_thickness, options.min_face_thickness,
+                              options.threads, result.label);
     if (!moved.empty()) after_thin = result.label;
   }
   if (options.min_region_volume > 0) {

@@ -26,6 +26,14 @@ struct SegmentationOptions {
   /// measured to cost angle, not win it: seed at 5 Hz 6.25 -> 4.02 deg (it shaves the salt
   /// cap's rim), 60 unseen random-geology runs 47 -> 49 meshes below 5 deg.
   double min_thickness = 0;
+  /// Slabs of a region at most this thick (m) in depth that lie against the top or bottom
+  /// face of the grid, with another region beyond them, go to that region as above. A layer
+  /// that only begins in the grid's last node row (or ends in its first) is such a slab: its
+  /// interface runs a fraction of a cell off the face, and every tet between them is flat.
+  /// Negative (the default): one grid spacing in depth; 0 keeps them. Only in depth and only
+  /// slabs (find_face_slabs): at a side face, or beside a steep interface's last column, the
+  /// same move notches the interface (at every face: seed at 5 Hz 17.52 -> 4.54 deg).
+  double min_face_thickness = -1;
   /// A sharp step: a link whose relative jump is at least `sharp_jump` and at least `sharpness`
   /// times that of each link next to it on its grid line (one node on, either side; a step back
   /// of at least `sharp_jump` there is the far face of a body one node thick, and not counted)

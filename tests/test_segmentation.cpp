@@ -408,6 +408,62 @@ TEST(Segmentation, OneNodeBedGoesToTheNeighbourOfCloserVelocity) {
   EXPECT_EQ(at25.label[thick.index(1, 1, 5)], at25.label[thick.index(1, 1, 11)]);
 }
 
+TEST(Segmentation, ALayerBeginningInTheLastNodeRowGoesToTheOneAbove) {
+  // 2000 m/s over 4000 m/s from iz = 11, the bottom row, where x < 3; from iz = 10 (two
+  // nodes) where x = 3 and from iz = 7 (five nodes) where x > 3, steep. A fault at x = 3 cuts
+  // a one-node bed at iz = 5.
+  const auto velocity = [](Index ix, Index, Index iz) {
+    if (iz == 5 && ix < 3) return 3000.0f;
+    return iz >= (ix < 3 ? 11 : ix == 3 ? 10 : 7) ? 4000.0f : 2000.0f;
+  };
+  const Grid grid = make_grid(6, 5, 12, 20, 20, 10, velocity);
+  // The default moves the bottom row's one-node part (a flat slab between an interface half
+  // a cell off the face and the face), not the two-node part beside it, nor the bed inside the
+  // grid.
+  const Segmentation s = segment(grid, {});
+  ASSERT_EQ(s.regions.size(), 3u);
+  const std::int32_t upper = s.label[grid.index(0, 0, 0)];
+  const std::int32_t lower = s.label[grid.index(4, 2, 11)];
+  EXPECT_NE(lower, upper);
+  for (Index iy = 0; iy < grid.ny; ++iy) {
+    EXPECT_EQ(s.label[grid.index(0, iy, 11)], upper);
+    EXPECT_EQ(s.label[grid.index(1, iy, 11)], upper);
+    EXPECT_EQ(s.label[grid.index(2, iy, 11)], upper);
+    EXPECT_EQ(s.label[grid.index(3, iy, 11)], lower);
+  }
+  EXPECT_NE(s.label[grid.index(1, 2, 5)], upper);
+  ASSERT_EQ(s.thin_transfers.size(), 1u);
+  const ThinTransfer& t = s.thin_transfers[0];
+  EXPECT_EQ(t.from, lower);
+  EXPECT_EQ(t.to, upper);
+  EXPECT_EQ(t.nodes, 3 * 5);
+  EXPECT_DOUBLE_EQ(t.volume, 50.0 * 80.0 * 5.0);  // the node cells clipped to the box
+  EXPECT_EQ(total_volume(s), box_volume(grid));
+  // A steep interface's last column (one node at the face, five beside it) stays.
+  const Grid steep = make_grid(6, 5, 12, 20, 20, 10, [](Index ix, Index, Index iz) {
+    return iz >= (ix < 2 ? 12 : ix == 2 ? 11 : 7) ? 4000.0f : 2000.0f;
+  });
+  const Segmentation at_steep = segment(steep, {});
+  EXPECT_TRUE(at_steep.thin_transfers.empty());
+  EXPECT_EQ(at_steep.label[steep.index(2, 2, 11)], at_steep.label[steep.index(5, 2, 11)]);
+  // 0 keeps it; 20 m moves the two-node part too.
+  SegmentationOptions keep;
+  keep.min_face_thickness = 0;
+  const Segmentation kept = segment(grid, keep);
+  EXPECT_EQ(kept.label[grid.index(1, 2, 11)], kept.label[grid.index(4, 2, 11)]);
+  EXPECT_TRUE(kept.thin_transfers.empty());
+  const Grid slab = make_grid(6, 5, 12, 20, 20, 10, [](Index ix, Index, Index iz) {
+    return iz >= (ix < 3 ? 11 : 10) ? 4000.0f : 2000.0f;
+  });
+  SegmentationOptions two_nodes;
+  two_nodes.min_face_thickness = 20;
+  EXPECT_EQ(segment(slab, {}).regions.size(), 2u);
+  EXPECT_EQ(segment(slab, two_nodes).regions.size(), 1u);
+  SegmentationOptions broken;
+  broken.min_face_thickness = std::nan("");
+  EXPECT_THROW(segment(grid, broken), InputError);
+}
+
 TEST(Segmentation, PointContactThroughALayerGoesToTheLayer) {
   // 2000 below iz = 4, 4000 from iz = 6, a 3000 layer at iz = 4, 5 with a hole at (3, 3): 2000
   // at iz = 4 and 4000 at iz = 5 there, so the outer regions touch through that one grid face.

@@ -192,6 +192,7 @@ struct MeshCommand {
   seistet::mpi::MeshJob job;
   std::string min_region = "auto";
   std::string min_thickness = "0";
+  std::string min_face_thickness = "auto";
   std::string labels;  ///< a label volume on the model's grid (--labels)
   std::string vs, rho;  ///< S velocity and density on the model's grid (--vs, --rho)
   std::string materials;  ///< a material table for a label volume (--materials)
@@ -223,6 +224,10 @@ void finish_options(MeshCommand& cmd) {
       cmd.min_thickness == "auto"
           ? -1  // one grid spacing along each axis
           : non_negative(cmd.min_thickness, "--min-thickness", "a length >= 0 in m");
+  options.segmentation.min_face_thickness =
+      cmd.min_face_thickness == "auto"
+          ? -1  // one grid spacing in depth
+          : non_negative(cmd.min_face_thickness, "--min-face-thickness", "a length >= 0 in m");
   if (cmd.blocks != "auto") {
     std::array<int, 3> counts{0, 0, 0};
     char tail = 0;
@@ -461,6 +466,12 @@ int main(int argc, char** argv) {
                    "across the nearer interface; auto = one grid spacing along each axis (the "
                    "one-node parts: pinch-out tips, one-node beds), 0 keeps everything; the "
                    "report lists the volume moved")
+      ->capture_default_str();
+  mesh_cmd
+      ->add_option("--min-face-thickness", mesh.min_face_thickness,
+                   "The same for parts against the top or bottom face of the grid, in depth: "
+                   "auto = one grid spacing (a layer beginning in the last node row), 0 keeps "
+                   "them")
       ->capture_default_str();
   mesh_cmd
       ->add_option("--blocks", mesh.blocks,

@@ -410,6 +410,9 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
       {"sharpness", o.segmentation.sharpness},
       {"min_thickness",
        o.segmentation.min_thickness < 0 ? json("auto") : json(o.segmentation.min_thickness)},
+      {"min_face_thickness", o.segmentation.min_face_thickness < 0
+                                 ? json("auto")
+                                 : json(o.segmentation.min_face_thickness)},
       {"threads", o.threads},
       {"blocks",
        o.blocks.counts == std::array<int, 3>{0, 0, 0} ? json("auto") : json(o.blocks.counts)}};
