@@ -16,7 +16,7 @@
 namespace seistet::interfaces {
 namespace {
 
-constexpr std::uint32_t kPatchTaskVersion = 4;
+constexpr std::uint32_t kPatchTaskVersion = 5;
 
 }  // namespace
 

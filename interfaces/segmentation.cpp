@@ -272,7 +272,7 @@ void find_thin_runs(const Grid& grid, const std::vector<std::int32_t>& label, in
 /// interface that meets the face steeply keeps its last column: moved, it left a notch (a
 /// plane dipping 60 degrees on a 40/10 m grid: the sized surface's smallest angle 14.1 -> 6.2
 /// deg). Keeping the runs beside any thicker column instead left strips one column wide at
-/// the slabs' edges: on 300 random models 280 passed instead of 285, with 4 below 1 degree.
+/// the slabs' edges: 280 of 300 random models passed (283 with this rule), 4 below 1 degree.
 void find_face_slabs(const Grid& grid, const std::vector<std::int32_t>& label, double limit,
                      std::vector<ThinRun>& runs) {
   const auto max_nodes = static_cast<Index>(std::floor(limit / grid.dz + 1e-9));
