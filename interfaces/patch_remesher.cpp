@@ -288,6 +288,8 @@ class PatchRemesher {
     // close together are kept apart as on an isotropic grid.
     const double bound = in_.options.max_deviation;
     const auto& scale = in_.options.deviation_axis_scale;
+    // The length of a unit normal is 1 only up to rounding: isotropic grids skip it and keep
+    // their meshes bit for bit.
     const bool isotropic = scale[0] == 1 && scale[1] == 1 && scale[2] == 1;
     free_tolerance_.assign(tris.size(), bound);
     for (std::size_t i = 0; i < tris.size() && !isotropic; ++i) {

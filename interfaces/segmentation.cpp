@@ -278,23 +278,26 @@ void find_face_slabs(const Grid& grid, const std::vector<std::int32_t>& label, d
   const auto max_nodes = static_cast<Index>(std::floor(limit / grid.dz + 1e-9));
   if (max_nodes < 1) return;
   for (const bool top : {true, false}) {
-    // Node k from the face of column ix + nx * iy, and per column the nodes of the run at the
-    // face (0 for air or a run that fills the column).
+    // Node k from the face of column (ix, iy), and per column the nodes of the run at the face
+    // (0 for air or a run that fills the column).
     const auto node = [&](Index ix, Index iy, Index k) {
       return grid.index(ix, iy, top ? k : grid.nz - 1 - k);
     };
-    std::vector<Index> depth(static_cast<std::size_t>(grid.nx * grid.ny), 0);
+    const auto column = [&](Index ix, Index iy) {
+      return static_cast<std::size_t>(ix + grid.nx * iy);
+    };
+    std::vector<Index> depth(column(0, grid.ny), 0);
     for (Index iy = 0; iy < grid.ny; ++iy) {
       for (Index ix = 0; ix < grid.nx; ++ix) {
         const std::int32_t region = label[node(ix, iy, 0)];
         if (region == kAir) continue;
         Index k = 1;
         while (k < grid.nz && label[node(ix, iy, k)] == region) ++k;
-        if (k < grid.nz) depth[static_cast<std::size_t>(ix + grid.nx * iy)] = k;
+        if (k < grid.nz) depth[column(ix, iy)] = k;
       }
     }
     const auto within = [&](Index ix, Index iy, Index nodes) {
-      const Index d = depth[static_cast<std::size_t>(ix + grid.nx * iy)];
+      const Index d = depth[column(ix, iy)];
       return d >= 1 && d <= nodes;
     };
     for (Index iy = 0; iy < grid.ny; ++iy) {
@@ -311,7 +314,7 @@ void find_face_slabs(const Grid& grid, const std::vector<std::int32_t>& label, d
           }
         }
         if (!slab) continue;
-        const Index d = depth[static_cast<std::size_t>(ix + grid.nx * iy)];
+        const Index d = depth[column(ix, iy)];
         runs.push_back({grid.index(ix, iy, 0), 1, grid.nz, top ? 0 : grid.nz - d,
                         top ? d - 1 : grid.nz - 1, static_cast<double>(d) * grid.dz});
       }
