@@ -96,11 +96,42 @@ class InterfaceSmoother {
     return worst;
   }
 
+  /// The cosine of the narrowest fold (fold_cos) between a triangle around v and the triangle
+  /// of the same patch across one of its edges, with v at `to`.
+  double tightest_fold_cos(std::uint32_t v, const Vec3& to) const {
+    const auto position = [&](std::uint32_t x) { return x == v ? to : at(sized_.points, x); };
+    double tightest = -1;
+    for (const std::uint32_t t : around_[v]) {
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t a = sized_.triangles[3 * t + k];
+        const std::uint32_t b = sized_.triangles[3 * t + (k + 1) % 3];
+        const std::uint32_t c = sized_.triangles[3 * t + (k + 2) % 3];
+        for (const std::uint32_t u : around_[a]) {
+          if (u == t || !(sized_.sides[u] == sized_.sides[t])) continue;
+          std::uint32_t d = kNoFineVertex;  // u's apex across (a, b), if u holds b
+          bool holds_b = false;
+          for (int j = 0; j < 3; ++j) {
+            const std::uint32_t x = sized_.triangles[3 * u + j];
+            if (x == b) {
+              holds_b = true;
+            } else if (x != a) {
+              d = x;
+            }
+          }
+          if (!holds_b || d == kNoFineVertex) continue;
+          const Vec3 pa = position(a), pb = position(b), pc = position(c), pd = position(d);
+          tightest = std::max(tightest, fold_cos(pa.data(), pb.data(), pc.data(), pd.data()));
+        }
+      }
+    }
+    return tightest;
+  }
+
   /// v to its neighbours' centroid, brought back onto its triangles as they are (the nearest
   /// point of them), then halfway and a quarter of the way there from where it is; the first
   /// that raises the smallest angle around it, turns no triangle by over kMaxTurnDeg, and
   /// keeps every moved triangle's centroid and side midpoints within the room of the triangles
-  /// before.
+  /// before, and narrows no fold below kMinFoldDeg.
   bool try_move(std::uint32_t v) {
     const Vec3 here = at(sized_.points, v);
     std::vector<std::array<Vec3, 3>> star;
@@ -124,7 +155,9 @@ class InterfaceSmoother {
       if (dot(d, d) < nearest2) nearest2 = dot(d, d), target = q;
     }
     const double before = worst_cos(v, here);
+    const double fold_before = tightest_fold_cos(v, here);
     const double cos_max_turn = std::cos(kMaxTurnDeg * M_PI / 180.0);
+    const double cos_min_fold = std::cos(kMinFoldDeg * M_PI / 180.0);
     for (const double f : {1.0, 0.5, 0.25}) {
       const Vec3 to{here[0] + f * (target[0] - here[0]), here[1] + f * (target[1] - here[1]),
                     here[2] + f * (target[2] - here[2])};
@@ -141,6 +174,8 @@ class InterfaceSmoother {
                near_triangles(moved, star, room2_);
       }
       if (!fits) continue;
+      const double fold = tightest_fold_cos(v, to);
+      if (fold > cos_min_fold && fold > fold_before) continue;  // see kMinFoldDeg
       for (int j = 0; j < 3; ++j) sized_.points[3 * v + j] = to[j];
       for (const std::uint32_t t : around_[v]) mark_changed(t);
       return true;

@@ -70,6 +70,8 @@ const double kMinCapAngleCos = std::cos(6.0 * M_PI / 180.0);
 const double kMinValenceFlipAngleCos = std::cos(20.0 * M_PI / 180.0);
 /// remove_caps: a triangle with a smaller angle (3 deg) is a cap.
 const double kCapAngleCos = std::cos(3.0 * M_PI / 180.0);
+/// See kMinFoldDeg.
+const double kMinFoldCos = std::cos(detail::kMinFoldDeg * M_PI / 180.0);
 
 /// Splitting that does not end (a folded or degenerate place of a patch): the patch falls back
 /// to its fine triangles.
@@ -178,6 +180,7 @@ class PatchRemesher {
     }
     flip_edges(FlipGoal::kAngles);
     remove_caps();
+    remove_tips();
     export_result(result);
     return result;
   }
@@ -515,6 +518,71 @@ class PatchRemesher {
     return true;
   }
 
+  using FaceCorners = std::array<VertexIndex, 3>;  ///< a triangle's vertices in mesh order
+
+  /// The corners of the triangles around `v`.
+  std::vector<FaceCorners> star_of(VertexIndex v) const {
+    std::vector<FaceCorners> star;
+    for (FaceIndex f : mesh_.faces_around_target(mesh_.halfedge(v))) {
+      if (f == Mesh::null_face()) continue;
+      const HalfedgeIndex h = mesh_.halfedge(f);
+      star.push_back({mesh_.source(h), mesh_.target(h), mesh_.target(mesh_.next(h))});
+    }
+    return star;
+  }
+
+  /// The cosine of the narrowest fold (fold_cos) at the edges of `faces`, with `moved` at `at`.
+  /// `faces` are triangles as an operation leaves them; across an edge the neighbour is another of
+  /// them or else the mesh's triangle there, unless that is one of `gone` (the triangles the
+  /// operation removes).
+  double tightest_fold_cos(const std::vector<FaceCorners>& faces, VertexIndex moved,
+                           const Point& at, std::initializer_list<FaceIndex> gone = {}) const {
+    const auto coordinates = [&](VertexIndex x) {
+      const Point& p = x == moved ? at : mesh_.point(x);
+      return Vec3{p.x(), p.y(), p.z()};
+    };
+    double tightest = -1;
+    for (std::size_t i = 0; i < faces.size(); ++i) {
+      const FaceCorners& face = faces[i];
+      for (int k = 0; k < 3; ++k) {
+        const VertexIndex p = face[k], q = face[(k + 1) % 3], r = face[(k + 2) % 3];
+        VertexIndex s = Mesh::null_vertex();  // the apex across edge (p, q)
+        std::size_t across_index = faces.size();
+        for (std::size_t o = 0; o < faces.size() && s == Mesh::null_vertex(); ++o) {
+          for (int j = 0; j < 3; ++j) {
+            if (faces[o][j] == q && faces[o][(j + 1) % 3] == p) {
+              s = faces[o][(j + 2) % 3];
+              across_index = o;
+              break;
+            }
+          }
+        }
+        if (across_index < i) continue;  // measured from that side already
+        if (s == Mesh::null_vertex()) {
+          const auto [h, found] = CGAL::halfedge(q, p, mesh_);
+          if (!found || mesh_.is_border(h)) continue;
+          const FaceIndex across = mesh_.face(h);
+          if (std::find(gone.begin(), gone.end(), across) != gone.end()) continue;
+          s = mesh_.target(mesh_.next(h));
+        }
+        const Vec3 cp = coordinates(p), cq = coordinates(q), cr = coordinates(r),
+                   cs = coordinates(s);
+        tightest = std::max(tightest, fold_cos(cp.data(), cq.data(), cr.data(), cs.data()));
+      }
+    }
+    return tightest;
+  }
+
+  /// Whether an operation that turns the triangles `before` into `after` keeps every fold
+  /// open (kMinFoldDeg) or no narrower than it was.
+  bool keeps_folds_open(const std::vector<FaceCorners>& before,
+                        const std::vector<FaceCorners>& after, VertexIndex moved, const Point& at,
+                        std::initializer_list<FaceIndex> gone = {}) const {
+    const double cos_after = tightest_fold_cos(after, moved, at, gone);
+    if (!(cos_after > kMinFoldCos)) return true;
+    return !(cos_after > tightest_fold_cos(before, Mesh::null_vertex(), Point()));
+  }
+
   double face_min_angle_cos(FaceIndex f, VertexIndex moved, const Point& at) const {
     Point p[3];
     int k = 0;
@@ -575,6 +643,7 @@ class PatchRemesher {
                                 mesh_.face(mesh_.opposite(h)))) {
       return false;
     }
+    if (!collapse_keeps_folds_open(h)) return false;
     const std::uint32_t fine = fine_id_[to];
     const bool fixed = fixed_[to];
     const Anchor anchor = anchor_[to];
@@ -584,6 +653,28 @@ class PatchRemesher {
     fixed_[kept] = fixed;
     anchor_[kept] = anchor;
     return true;
+  }
+
+  /// keeps_folds_open for the collapse of `h` (from -> to): the triangles around both ends
+  /// become those around `to`, less the two on the edge.
+  bool collapse_keeps_folds_open(HalfedgeIndex h) const {
+    const VertexIndex from = mesh_.source(h), to = mesh_.target(h);
+    const auto has = [](const FaceCorners& f, VertexIndex v) {
+      return f[0] == v || f[1] == v || f[2] == v;
+    };
+    std::vector<FaceCorners> before = star_of(from), after;
+    for (FaceCorners f : before) {
+      if (has(f, to)) continue;
+      std::replace(f.begin(), f.end(), from, to);
+      after.push_back(f);
+    }
+    for (const FaceCorners& f : star_of(to)) {
+      if (has(f, from)) continue;
+      before.push_back(f);
+      after.push_back(f);
+    }
+    return keeps_folds_open(before, after, Mesh::null_vertex(), Point(),
+                            {mesh_.face(h), mesh_.face(mesh_.opposite(h))});
   }
 
   // --- curve coarsening -------------------------------------------------------------------
@@ -693,6 +784,53 @@ class PatchRemesher {
     }
   }
 
+  /// Removes tips: movable interior vertices with three triangles. Such a vertex is the apex of
+  /// a three-sided cone, nearly flat where the surface is smooth, and the volume mesher can only
+  /// fill a nearly flat cone with one flat tet (a 0.76 deg sliver with three faces on one
+  /// interface). The three triangles become one (the collapse into a neighbour, under
+  /// try_collapse's guards) where tip_lies_on_its_base. Removing one lowers its neighbours'
+  /// valence, so passes repeat while they remove any.
+  void remove_tips() {
+    for (int pass = 0, changed = 1; changed && pass < 3; ++pass) {
+      changed = 0;
+      std::vector<VertexIndex> tips;
+      for (VertexIndex v : mesh_.vertices()) {
+        if (mesh_.degree(v) == 3 && !mesh_.is_border(v) && !fixed_[v] && !frozen_[v])
+          tips.push_back(v);
+      }
+      for (VertexIndex v : tips) {
+        if (mesh_.is_removed(v) || mesh_.degree(v) != 3) continue;
+        if (!tip_lies_on_its_base(v)) continue;
+        for (HalfedgeIndex out : CGAL::halfedges_around_source(v, mesh_)) {
+          if (try_collapse(out, true)) {
+            ++changed;
+            break;
+          }
+        }
+      }
+    }
+  }
+
+  /// Whether the tip `v` (three neighbours) lies within the deviation bound over its fine
+  /// triangle of the triangle of its neighbours, and that triangle's centre within the bound
+  /// over the fine triangle nearest to it.
+  bool tip_lies_on_its_base(VertexIndex v) const {
+    Point p[3];
+    int k = 0;
+    for (VertexIndex w : mesh_.vertices_around_target(mesh_.halfedge(v))) p[k++] = mesh_.point(w);
+    const Vector n = CGAL::cross_product(p[1] - p[0], p[2] - p[0]);
+    const double n2 = n.squared_length();
+    if (!(n2 > 0)) return false;
+    if (!(in_.options.max_deviation > 0)) return true;  // no bound: see deviates()
+    const double height = std::abs((mesh_.point(v) - p[0]) * n) / std::sqrt(n2);
+    if (!(height <= tolerance_[anchor_[v].triangle])) return false;
+    const Point centre = CGAL::centroid(p[0], p[1], p[2]);
+    const auto [q, primitive] = tree_.closest_point_and_primitive(
+        centre, {anchor_[v].point, surface_.begin() + anchor_[v].triangle});
+    const auto t = static_cast<std::size_t>(primitive - surface_.begin());
+    return CGAL::squared_distance(centre, q) <= CGAL::square(tolerance_[t]);
+  }
+
   /// Flips the longest edge of a cap (`h` in the cap's face) unless it is constrained or the
   /// new edge exists or is a bad chord.
   bool flip_under(HalfedgeIndex h) {
@@ -724,10 +862,14 @@ class PatchRemesher {
       return worst;
     };
     double best = star_cos(here);
+    const std::vector<FaceCorners> star = star_of(v);
     std::optional<Anchor> chosen;
     for (const double fraction : {1.0, 0.5, 0.25}) {
       const auto projected = project_inside(here + fraction * (mean - here), v);
-      if (!projected || !move_keeps_orientation(v, projected->point, false, cap)) continue;
+      if (!projected || !move_keeps_orientation(v, projected->point, false, cap) ||
+          !keeps_folds_open(star, star, v, projected->point)) {
+        continue;
+      }
       Vector others(0, 0, 0);
       for (FaceIndex g : mesh_.faces_around_target(mesh_.halfedge(v))) {
         if (g != Mesh::null_face() && g != cap)
@@ -911,7 +1053,8 @@ class PatchRemesher {
   }
 
   /// Whether flipping the edge of `h` (triangles (b, a, c) and (a, b, d), a its target) into
-  /// (a, c, d) and (c, b, d) keeps the old pair's orientation, unfolded.
+  /// (a, c, d) and (c, b, d) keeps the old pair's orientation, unfolded, and narrows no fold
+  /// with the triangles around (kMinFoldDeg).
   bool flip_keeps_orientation(HalfedgeIndex h) const {
     const HalfedgeIndex o = mesh_.opposite(h);
     const Point &pa = mesh_.point(mesh_.target(h)), &pb = mesh_.point(mesh_.target(o)),
@@ -925,7 +1068,11 @@ class PatchRemesher {
     const double lo = std::sqrt(n_old.squared_length());
     if (!(l1 > 0 && l2 > 0 && lo > 0)) return false;
     if (n1 * n_old < cos_max_turn_ * l1 * lo || n2 * n_old < cos_max_turn_ * l2 * lo) return false;
-    return n1 * n2 >= cos_max_turn_ * l1 * l2;
+    if (!(n1 * n2 >= cos_max_turn_ * l1 * l2)) return false;
+    const VertexIndex a = mesh_.target(h), b = mesh_.target(o);
+    const VertexIndex c = mesh_.target(mesh_.next(h)), d = mesh_.target(mesh_.next(o));
+    return keeps_folds_open({{b, a, c}, {a, b, d}}, {{a, c, d}, {c, b, d}}, Mesh::null_vertex(),
+                            Point(), {mesh_.face(h), mesh_.face(o)});
   }
 
   Vector vertex_normal(VertexIndex v) const {
@@ -981,7 +1128,9 @@ class PatchRemesher {
       if (projected && faces_like_its_neighbours(v, *projected)) moves.emplace_back(v, *projected);
     }
     for (const auto& [v, to] : moves) {
-      if (move_keeps_orientation(v, to.point, true)) {
+      if (!move_keeps_orientation(v, to.point, true)) continue;
+      const std::vector<FaceCorners> star = star_of(v);
+      if (keeps_folds_open(star, star, v, to.point)) {
         mesh_.point(v) = to.point;
         anchor_[v] = to;
       }

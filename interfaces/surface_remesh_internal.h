@@ -19,6 +19,12 @@ namespace seistet::interfaces::detail {
 
 constexpr std::uint32_t kNoFineVertex = 0xffffffffu;
 
+/// No remeshing operation may narrow a fold (fold_cos: the angle between two adjacent
+/// triangles of one patch, on the side of one region) below this (degrees) unless it was
+/// narrower before: every tet in a fold is as flat as the fold (a layer one node thick whose
+/// sized tip had closed to 1.4 deg).
+constexpr double kMinFoldDeg = 15;
+
 /// Vertex v of a coordinate array (x, y, z per vertex).
 inline Vec3 at(const std::vector<double>& points, std::uint32_t v) {
   return {points[3 * v], points[3 * v + 1], points[3 * v + 2]};

@@ -18,6 +18,7 @@
 #include <tuple>
 #include <vector>
 
+#include "core/vec3.h"
 #include "interfaces/feature_curves.h"
 #include "interfaces/interface_complex.h"
 #include "interfaces/model_window.h"
@@ -967,15 +968,32 @@ Grid steep_plane_on_a_flat_grid() {
   return grid;
 }
 
+/// The stages before the remeshing of a grid, with default options and sizes for `fmax`.
+struct FineStages {
+  FineStages(const Grid& grid, double fmax)
+      : seg(segment(grid, SegmentationOptions{})),
+        fine(extract_fine_complex(grid, seg.label, SurfaceNetsOptions{})),
+        size(grid,
+             [&] {
+               SizeOptions options;
+               options.fmax = fmax;
+               return options;
+             }()),
+        curves(trace_feature_curves(fine)) {}
+
+  Segmentation seg;
+  SurfaceComplex fine;
+  SizeField size;
+  CurveNetwork curves;
+};
+
 TEST(SizedComplex, ASteepInterfaceOnAnAnisotropicGridIsBoundedAlongItsNormal) {
   const Grid grid = steep_plane_on_a_flat_grid();
-  const Segmentation seg = segment(grid, SegmentationOptions{});
-  ASSERT_EQ(seg.regions.size(), 2u);
-  const SurfaceComplex fine = extract_fine_complex(grid, seg.label, SurfaceNetsOptions{});
-  SizeOptions size_options;
-  size_options.fmax = 2000.0 / (4 * 4 * 40.0);  // elements of four lateral cells
-  const SizeField size(grid, size_options);
-  const CurveNetwork curves = trace_feature_curves(fine);
+  const FineStages stages(grid, 2000.0 / (4 * 4 * 40.0));  // elements of four lateral cells
+  ASSERT_EQ(stages.seg.regions.size(), 2u);
+  const SurfaceComplex& fine = stages.fine;
+  const SizeField& size = stages.size;
+  const CurveNetwork& curves = stages.curves;
   const auto interface_angle = [&](const SurfaceComplex& c) {
     double least = 180;
     for (std::size_t t = 0; t < c.triangle_count(); ++t) {
@@ -1024,6 +1042,72 @@ TEST(SizedComplex, ASteepInterfaceOnAnAnisotropicGridIsBoundedAlongItsNormal) {
       std::hypot(grid.dx * normal[0], grid.dy * normal[1], grid.dz * normal[2]);
   EXPECT_LT(farthest_chord(by_normal), 0.75 * spacing_along_normal);
   EXPECT_LT(farthest_chord(by_normal), farthest_chord(by_depth) + 0.25 * grid.dz);
+}
+
+/// A slow layer two nodes thick inside rock on a 4:1 grid (20 m deep, 80 m across), thinning
+/// to one node and ending halfway across: the pinch-out of random model 1053.
+Grid a_layer_thinning_to_one_node() {
+  Grid grid;
+  grid.nx = 20;
+  grid.ny = 8;
+  grid.nz = 26;
+  grid.dx = grid.dy = 80;
+  grid.dz = 20;
+  grid.velocity.assign(grid.node_count(), 3840.0f);
+  for (std::int64_t iy = 0; iy < grid.ny; ++iy) {
+    for (std::int64_t ix = 0; ix < 11; ++ix) {
+      grid.velocity[grid.index(ix, iy, 16)] = 1800;
+      if (ix < 9) grid.velocity[grid.index(ix, iy, 15)] = 1800;
+    }
+  }
+  return grid;
+}
+
+/// The narrowest fold of a complex, in degrees: the angle, on the narrower side, between two
+/// triangles of one patch that share an edge.
+double narrowest_fold_deg(const SurfaceComplex& c) {
+  std::map<std::pair<std::uint32_t, std::uint32_t>, std::vector<std::size_t>> by_edge;
+  for (std::size_t t = 0; t < c.triangle_count(); ++t) {
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t a = c.triangles[3 * t + k], b = c.triangles[3 * t + (k + 1) % 3];
+      by_edge[{std::min(a, b), std::max(a, b)}].push_back(t);
+    }
+  }
+  double narrowest = 180;
+  for (const auto& [edge, tris] : by_edge) {
+    if (tris.size() != 2 || !(c.sides[tris[0]] == c.sides[tris[1]])) continue;
+    std::array<std::uint32_t, 2> apex{};
+    for (int i = 0; i < 2; ++i) {
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t v = c.triangles[3 * tris[i] + k];
+        if (v != edge.first && v != edge.second) apex[i] = v;
+      }
+    }
+    const auto p = point(c, edge.first), q = point(c, edge.second);
+    const auto r = point(c, apex[0]), s = point(c, apex[1]);
+    narrowest = std::min(narrowest,
+                         std::acos(fold_cos(p.data(), q.data(), r.data(), s.data())) * 180 / kPi);
+  }
+  return narrowest;
+}
+
+TEST(SizedComplex, APinchOutTipStaysOpen) {
+  const Grid grid = a_layer_thinning_to_one_node();
+  const FineStages stages(grid, 15);  // 30 m in the layer: 1.5 depth spacings, 0.4 lateral ones
+  ASSERT_EQ(stages.seg.regions.size(), 2u);
+  const SurfaceComplex& fine = stages.fine;
+  RemeshOptions options;
+  options.max_deviation = 0.75 * grid.dz;  // as the pipeline sets it for this grid
+  options.deviation_axis_scale = {4, 4, 1};
+  const SurfaceComplex sized = remesh_complex(fine, stages.curves, stages.size, options);
+  EXPECT_TRUE(find_self_intersections(sized).empty());
+  EXPECT_EQ(check_region_shells(sized, 2), "");
+  // The fine tip is rounded (its narrowest fold is 66 degrees); no remeshing step may close it
+  // below 15 degrees (detail::kMinFoldDeg), since every tet in a fold is as flat as the fold.
+  // Unguarded, the patches' collapses and the interface smoothing closed it to 11.3 degrees.
+  const double fine_fold = narrowest_fold_deg(fine);
+  ASSERT_GT(fine_fold, 15);
+  EXPECT_GE(narrowest_fold_deg(sized), 15);
 }
 
 TEST(RepairZones, GrowOnlyWhereCrossingsComeBack) {

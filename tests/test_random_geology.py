@@ -30,10 +30,16 @@ import random_geology  # noqa: E402
 CELLS = (2, 3, 4, 5, 6, 8)
 # Models of the bench/ sweep that once failed, at the size they failed at: (seed, cells).
 REGRESSIONS = ((1119, 4), (1128, 2))
-# Sweep models whose sized surfaces held a cap (a triangle of 0.02-0.03 deg, its apex on a ridge
-# of the fine surface) and so a flat tet on each side: their meshes must reach CAP_FLOOR_DEG.
-CAP_REGRESSIONS = ((1293, 4), (1076, 4))
-CAP_FLOOR_DEG = 1.0
+# Sweep models whose sized surfaces once forced a flat tet, and the angle floor (deg) their
+# meshes must reach since: ((seed, cells), ...), floor.
+FLOORED_REGRESSIONS = (
+    # A cap (a triangle of 0.02-0.03 deg, its apex on a ridge of the fine surface): a flat tet
+    # on each side.
+    (((1293, 4), (1076, 4)), 1.0),
+    # The tip of a three-triangle cone (1022, 0.76 deg) and the sized tip of a layer one node
+    # thick closed to a fold (1053 and 1280, 1.42 and 2.23 deg).
+    (((1022, 4), (1053, 4), (1280, 4)), 5.0),
+)
 
 
 def main():
@@ -67,12 +73,14 @@ def main():
                                 regions_must_follow=not args.regions_report_only)
         records.append(rec)
         print(harness.format_line(rec), flush=True)
-    for seed, cells in CAP_REGRESSIONS:
-        rec = harness.run_model(args.seistet, seed, cells, args.workdir, timeout=args.timeout,
-                                keep=args.keep, min_dihedral=max(args.min_dihedral, CAP_FLOOR_DEG),
-                                regions_must_follow=not args.regions_report_only)
-        records.append(rec)
-        print(harness.format_line(rec), flush=True)
+    for models, floor in FLOORED_REGRESSIONS:
+        for seed, cells in models:
+            rec = harness.run_model(args.seistet, seed, cells, args.workdir,
+                                    timeout=args.timeout, keep=args.keep,
+                                    min_dihedral=max(args.min_dihedral, floor),
+                                    regions_must_follow=not args.regions_report_only)
+            records.append(rec)
+            print(harness.format_line(rec), flush=True)
     sharp = harness.run_given_model(args.seistet, random_geology.sharp_contrast_model(),
                                     "sharp-contrast", 4, args.workdir, timeout=args.timeout,
                                     keep=args.keep, min_dihedral=args.min_dihedral)

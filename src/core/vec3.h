@@ -34,6 +34,21 @@ inline double smallest_angle_cos(const double* a, const double* b, const double*
   return std::clamp((s1 + s2 - opposite) / denom, -1.0, 1.0);
 }
 
+/// The cosine of the fold at edge pq between triangles (p, q, r) and (p, q, s): of the angle
+/// between the two half-planes, on the side where it is at most 180 degrees, the room a region
+/// has there. 1 when either triangle is degenerate (a closed fold).
+inline double fold_cos(const double* p, const double* q, const double* r, const double* s) {
+  const Vec3 edge = sub(q, p), u = sub(r, p), w = sub(s, p);
+  const double e2 = dot(edge, edge);
+  if (!(e2 > 0)) return 1;
+  const double fu = dot(u, edge) / e2, fw = dot(w, edge) / e2;
+  const Vec3 up{u[0] - fu * edge[0], u[1] - fu * edge[1], u[2] - fu * edge[2]};
+  const Vec3 wp{w[0] - fw * edge[0], w[1] - fw * edge[1], w[2] - fw * edge[2]};
+  const double lu = dot(up, up), lw = dot(wp, wp);
+  if (!(lu > 0 && lw > 0)) return 1;
+  return std::clamp(dot(up, wp) / std::sqrt(lu * lw), -1.0, 1.0);
+}
+
 /// Squared distance from p to the segment ab.
 inline double squared_distance_to_segment(const Vec3& p, const Vec3& a, const Vec3& b) {
   const Vec3 ab = sub(b.data(), a.data()), ap = sub(p.data(), a.data());
