@@ -213,6 +213,12 @@ double non_negative(const std::string& text, const std::string& option, const st
   throw seistet::InputError(option + " must be 'auto' or " + what + " (got " + text + ")");
 }
 
+/// A length option: 'auto' is -1 (one grid spacing, see SegmentationOptions), else a length
+/// >= 0 in m.
+double length_or_auto(const std::string& text, const std::string& option) {
+  return text == "auto" ? -1 : non_negative(text, option, "a length >= 0 in m");
+}
+
 /// The options CLI11 cannot check on its own, turned into the job.
 void finish_options(MeshCommand& cmd) {
   auto& options = cmd.job.options;
@@ -220,14 +226,9 @@ void finish_options(MeshCommand& cmd) {
     options.segmentation.min_region_volume =
         non_negative(cmd.min_region, "--min-region", "a volume >= 0 in m^3");
   }
-  options.segmentation.min_thickness =
-      cmd.min_thickness == "auto"
-          ? -1  // one grid spacing along each axis
-          : non_negative(cmd.min_thickness, "--min-thickness", "a length >= 0 in m");
+  options.segmentation.min_thickness = length_or_auto(cmd.min_thickness, "--min-thickness");
   options.segmentation.min_face_thickness =
-      cmd.min_face_thickness == "auto"
-          ? -1  // one grid spacing in depth
-          : non_negative(cmd.min_face_thickness, "--min-face-thickness", "a length >= 0 in m");
+      length_or_auto(cmd.min_face_thickness, "--min-face-thickness");
   if (cmd.blocks != "auto") {
     std::array<int, 3> counts{0, 0, 0};
     char tail = 0;

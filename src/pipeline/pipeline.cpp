@@ -396,6 +396,10 @@ std::string to_json(const merge::ConformityReport& c) {
 
 std::string report_json(const MeshResult& r, const MeshOptions& o, const std::string& model) {
   using nlohmann::json;
+  // A length that is negative for one grid spacing (SegmentationOptions) as the CLI spells it.
+  const auto length_or_auto = [](double length) {
+    return length < 0 ? json("auto") : json(length);
+  };
   json j;
   j["model"] = model;
   j["options"] = {
@@ -408,11 +412,8 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
       {"jump", o.segmentation.jump},
       {"sharp_jump", o.segmentation.sharp_jump},
       {"sharpness", o.segmentation.sharpness},
-      {"min_thickness",
-       o.segmentation.min_thickness < 0 ? json("auto") : json(o.segmentation.min_thickness)},
-      {"min_face_thickness", o.segmentation.min_face_thickness < 0
-                                 ? json("auto")
-                                 : json(o.segmentation.min_face_thickness)},
+      {"min_thickness", length_or_auto(o.segmentation.min_thickness)},
+      {"min_face_thickness", length_or_auto(o.segmentation.min_face_thickness)},
       {"threads", o.threads},
       {"blocks",
        o.blocks.counts == std::array<int, 3>{0, 0, 0} ? json("auto") : json(o.blocks.counts)}};
