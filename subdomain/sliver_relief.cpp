@@ -38,6 +38,53 @@ int face_beyond(const double* p, const std::array<const double*, 4>& corner) {
   return -1;
 }
 
+std::array<std::uint32_t, 3> sorted_face(std::uint32_t a, std::uint32_t b, std::uint32_t c) {
+  std::array<std::uint32_t, 3> f{a, b, c};
+  std::sort(f.begin(), f.end());
+  return f;
+}
+
+/// A direction in which to look for a relief point from a flat tet's centre, and on how many
+/// sides of the centre (1 or 2).
+struct ReliefDirection {
+  Vec3 unit;
+  int sides;
+};
+
+/// The directions in which to look for relief points from a flat tet's centre: with faces on
+/// the boundary (on_boundary(k): the face opposite corner k), the sum of their unit normals
+/// toward the tet, one side (a point there lies in front of every one of them, which the tets
+/// joining it to them need); and the normal of its largest face, both sides, unless that is
+/// nearly the first.
+template <typename OnBoundary>
+std::vector<ReliefDirection> relief_directions(const std::array<const double*, 4>& corner,
+                                               OnBoundary on_boundary) {
+  Vec3 inward{0, 0, 0}, largest_normal{0, 0, 0};
+  double largest = 0;
+  for (int k = 0; k < 4; ++k) {
+    const double* a = corner[(k + 1) % 4];
+    Vec3 n = cross(sub(corner[(k + 2) % 4], a), sub(corner[(k + 3) % 4], a));
+    const double area = norm(n);
+    if (!(area > 0)) continue;
+    for (double& c : n) c /= area;
+    if (dot(n, sub(corner[k], a)) < 0) n = {-n[0], -n[1], -n[2]};
+    if (area > largest) largest = area, largest_normal = n;
+    if (on_boundary(k))
+      for (int d = 0; d < 3; ++d) inward[d] += n[d];
+  }
+  std::vector<ReliefDirection> directions;
+  const double inward_length = norm(inward);
+  if (inward_length > 0) {
+    directions.push_back(
+        {Vec3{inward[0] / inward_length, inward[1] / inward_length, inward[2] / inward_length}, 1});
+  }
+  constexpr double kSameDirectionCos = 0.999;
+  if (largest > 0 &&
+      (directions.empty() || std::abs(dot(directions[0].unit, largest_normal)) < kSameDirectionCos))
+    directions.push_back({largest_normal, 2});
+  return directions;
+}
+
 /// Whether p lies in the tet, which is not flat, or on its boundary.
 bool in_tet(const Vec3& p, const std::array<const double*, 4>& corner) {
   return orientation(corner[0], corner[1], corner[2], corner[3]) != 0 &&
@@ -50,6 +97,9 @@ Vec3 centroid(const std::array<const double*, 4>& corner) {
     for (int k = 0; k < 3; ++k) centre[k] += c[k] / 4;
   return centre;
 }
+
+/// Changes made to a cavity to make it star-shaped from its point before it is given up.
+constexpr int kStarRepairs = 32;
 
 /// The smallest dihedral angle and the largest stiffness among some tets.
 struct Worst {
@@ -130,7 +180,13 @@ std::vector<ReliefPoint> relief_points(const std::vector<double>& points,
     const double* p = at(v);
     return Vec3{p[0], p[1], p[2]};
   };
-  // Candidates: on both sides of each flat boundary tet, at each height.
+  std::vector<std::array<std::uint32_t, 3>> boundary_faces;
+  for (std::size_t f = 0; f + 2 < boundary_triangles.size(); f += 3) {
+    boundary_faces.push_back(
+        sorted_face(boundary_triangles[f], boundary_triangles[f + 1], boundary_triangles[f + 2]));
+  }
+  std::sort(boundary_faces.begin(), boundary_faces.end());
+  // Candidates: in front of each flat boundary tet's boundary faces, at each height.
   std::vector<Vec3> candidate;
   std::vector<double> clearance;    // the distance a candidate must keep from the boundary
   std::vector<std::size_t> source;  // the bad tet of each candidate
@@ -142,30 +198,25 @@ std::vector<ReliefPoint> relief_points(const std::vector<double>& points,
     const std::array<const double*, 4> corner{at(v[0]), at(v[1]), at(v[2]), at(v[3])};
     const quality::TetShape shape = quality::tet_shape(corner);
     if (!(shape.min_dihedral < options.below_deg)) continue;
-    // The normal of the largest face: across a flat tet.
-    Vec3 normal{0, 0, 0};
-    double largest = -1;
-    for (int k = 0; k < 4; ++k) {
-      const double* a = corner[(k + 1) % 4];
-      const Vec3 n = cross(sub(corner[(k + 2) % 4], a), sub(corner[(k + 3) % 4], a));
-      if (norm(n) > largest) {
-        largest = norm(n);
-        normal = n;
-      }
-    }
-    if (!(largest > 0)) continue;
-    for (double& c : normal) c /= largest;
+    const std::vector<ReliefDirection> directions = relief_directions(corner, [&](int k) {
+      return std::binary_search(boundary_faces.begin(), boundary_faces.end(),
+                                sorted_face(v[(k + 1) % 4], v[(k + 2) % 4], v[(k + 3) % 4]));
+    });
     const Vec3 centre = centroid(corner);
     std::vector<std::pair<double, double>> heights;  // (height, clearance)
     for (const double height : options.heights) heights.emplace_back(height, options.clearance);
     if (shape.min_dihedral < options.thin_below_deg)
       heights.emplace_back(options.thin_height, options.thin_clearance);
-    for (const auto& [height, room] : heights) {
-      for (const double side : {1.0, -1.0}) {
-        candidate.push_back(add_scaled(centre.data(), normal, side * height * shape.mean_edge));
-        clearance.push_back(room * shape.mean_edge);
-        source.push_back(t);
-        largest_clearance = std::max(largest_clearance, clearance.back());
+    for (const ReliefDirection& direction : directions) {
+      for (const auto& [height, room] : heights) {
+        for (const double side : {1.0, -1.0}) {
+          if (side < 0 && direction.sides == 1) continue;
+          candidate.push_back(
+              add_scaled(centre.data(), direction.unit, side * height * shape.mean_edge));
+          clearance.push_back(room * shape.mean_edge);
+          source.push_back(t);
+          largest_clearance = std::max(largest_clearance, clearance.back());
+        }
       }
     }
   }
@@ -208,24 +259,20 @@ std::vector<ReliefPoint> relief_points(const std::vector<double>& points,
     });
   }
 
-  // Per bad tet the candidate farthest from the boundary, if clear of it and of the points
-  // already chosen.
+  // Per bad tet the candidates clear of the boundary, farthest first.
   std::vector<ReliefPoint> chosen;
   for (std::size_t first = 0; first < candidate.size();) {
     std::size_t last = first;
     while (last < candidate.size() && source[last] == source[first]) ++last;
-    std::size_t best = last;
+    std::vector<std::size_t> clear;
     for (std::size_t i = first; i < last; ++i) {
-      if (!inside[i] || !(std::sqrt(nearest[i]) >= clearance[i])) continue;
-      if (best == last || nearest[i] > nearest[best]) best = i;
+      if (inside[i] && std::sqrt(nearest[i]) >= clearance[i]) clear.push_back(i);
     }
-    if (best != last) {
-      bool clear = true;
-      for (std::size_t c = 0; c < chosen.size() && clear; ++c) {
-        clear = norm(sub(candidate[best].data(), chosen[c].at.data())) >= clearance[best];
-      }
-      if (clear) chosen.push_back({candidate[best], source[best], inside_tet[best]});
-    }
+    std::stable_sort(clear.begin(), clear.end(),
+                     [&](std::size_t a, std::size_t b) { return nearest[a] > nearest[b]; });
+    if (clear.size() > options.alternatives) clear.resize(options.alternatives);
+    for (const std::size_t i : clear)
+      chosen.push_back({candidate[i], source[i], inside_tet[i], clearance[i]});
     first = last;
   }
   return chosen;
@@ -370,6 +417,46 @@ std::size_t relieve_slivers(const std::vector<double>& boundary_points,
         }
         result.keeps_step = after <= std::max(before, free_ratio);
       };
+  // Whether p sees the face of tet t opposite its corner k from inside.
+  const auto sees = [&](const double* p, std::size_t t, int k) {
+    const std::uint32_t* c = &mesh.tets[4 * t];
+    std::array<const double*, 4> replaced{at(c[0]), at(c[1]), at(c[2]), at(c[3])};
+    replaced[k] = p;
+    return orientation(replaced[0], replaced[1], replaced[2], replaced[3]) * handedness > 0;
+  };
+  // Makes the cavity star-shaped from p: where p does not see a face of its hull from inside,
+  // the tet beyond joins, or, where the face is on the boundary (or beyond is taken), the tet
+  // that has it leaves. False when the sliver or the holder would have to leave, or after
+  // `kStarRepairs` changes. Near a boundary that bends, the circumsphere test alone takes in
+  // tets whose boundary faces p lies behind.
+  const auto make_star_shaped = [&](const double* p, std::vector<std::size_t>& cavity,
+                                    std::size_t holder, std::size_t sliver) {
+    for (int change = 0; change <= kStarRepairs; ++change) {
+      std::size_t leaving = cavity.size();
+      std::size_t joining = nt;
+      for (std::size_t i = 0; i < cavity.size() && leaving == cavity.size() && joining == nt; ++i) {
+        for (int k = 0; k < 4; ++k) {
+          const std::size_t n = across(cavity[i], k);
+          if ((n != nt && in_cavity(cavity, n)) || sees(p, cavity[i], k)) continue;
+          if (n != nt && !taken[n]) {
+            joining = n;
+          } else {
+            if (cavity[i] == sliver || cavity[i] == holder) return false;
+            leaving = i;
+          }
+          break;
+        }
+      }
+      if (joining != nt) {
+        cavity.push_back(joining);
+      } else if (leaving != cavity.size()) {
+        cavity.erase(cavity.begin() + static_cast<std::ptrdiff_t>(leaving));
+      } else {
+        return true;
+      }
+    }
+    return false;
+  };
   const auto insertion = [&](const double* p, std::size_t holder, std::size_t sliver) {
     Insertion result;
     std::vector<std::size_t>& cavity = result.cavity;
@@ -384,6 +471,7 @@ std::size_t relieve_slivers(const std::vector<double>& boundary_points,
       }
     }
     if (!in_cavity(cavity, sliver)) return std::optional<Insertion>{};
+    if (!make_star_shaped(p, cavity, holder, sliver)) return std::optional<Insertion>{};
     std::vector<std::array<const double*, 4>> old_tets, new_tets;
     std::vector<std::array<std::uint32_t, 4>> old_ids, new_ids;
     std::vector<std::uint32_t> hull_vertices, cavity_vertices;
@@ -420,31 +508,54 @@ std::size_t relieve_slivers(const std::vector<double>& boundary_points,
     return std::optional<Insertion>{std::move(result)};
   };
 
-  // Each relief point, or one on the line from the sliver's centre through it nearer or
-  // farther, goes in by Bowyer and Watson where that makes the tets it replaces better at
-  // both the smallest angle and the stiffest tet; of the positions, the best smallest angle.
-  for (const ReliefPoint& relief : reliefs) {
-    if (taken[relief.tet] || taken[relief.inside_tet]) continue;
-    const std::uint32_t* s = &mesh.tets[4 * relief.tet];
+  // Per sliver, of its relief points and those on the line from its centre through them
+  // nearer or farther, the one whose Bowyer-Watson insertion makes the tets it replaces better
+  // at the smallest angle, the stiffest tet and the vertices' K_ii / m_i (below the floor:
+  // the angle and either) with the best smallest angle.
+  std::vector<const ReliefPoint*> inserted;  // the relief points whose tries went in
+  for (std::size_t first = 0; first < reliefs.size();) {
+    std::size_t last = first;
+    while (last < reliefs.size() && reliefs[last].tet == reliefs[first].tet) ++last;
+    const std::size_t sliver = reliefs[first].tet;
+    if (taken[sliver]) {
+      first = last;
+      continue;
+    }
+    const std::uint32_t* s = &mesh.tets[4 * sliver];
     const Vec3 centre = centroid({at(s[0]), at(s[1]), at(s[2]), at(s[3])});
     std::optional<Insertion> best;
     Vec3 best_at{};
-    for (const double stretch : {1.0, 0.75, 1.25, 0.5, 1.5}) {
-      Vec3 p;
-      for (int j = 0; j < 3; ++j) p[j] = centre[j] + stretch * (relief.at[j] - centre[j]);
-      const std::size_t holder = locate(p.data(), relief.inside_tet);
-      if (holder == nt || taken[holder]) continue;
-      std::optional<Insertion> candidate = insertion(p.data(), holder, relief.tet);
-      if (!candidate || !candidate->keeps_step ||
-          !(candidate->after.dihedral > candidate->before.dihedral &&
-            candidate->after.stiffness <= candidate->before.stiffness))
-        continue;
-      if (!best || candidate->after.dihedral > best->after.dihedral) {
-        best = std::move(candidate);
-        best_at = p;
+    const ReliefPoint* best_relief = nullptr;
+    for (std::size_t r = first; r < last; ++r) {
+      const ReliefPoint& relief = reliefs[r];
+      if (taken[relief.inside_tet]) continue;
+      bool clear = true;  // of the points already in
+      for (std::size_t c = 0; c < inserted.size() && clear; ++c)
+        clear = norm(sub(relief.at.data(), inserted[c]->at.data())) >= relief.clearance;
+      if (!clear) continue;
+      for (const double stretch : {1.0, 0.75, 1.25, 0.5, 1.5}) {
+        Vec3 p;
+        for (int j = 0; j < 3; ++j) p[j] = centre[j] + stretch * (relief.at[j] - centre[j]);
+        const std::size_t holder = locate(p.data(), relief.inside_tet);
+        if (holder == nt || taken[holder]) continue;
+        std::optional<Insertion> candidate = insertion(p.data(), holder, relief.tet);
+        if (!candidate || !(candidate->after.dihedral > candidate->before.dihedral)) continue;
+        const bool less_stiff = candidate->after.stiffness <= candidate->before.stiffness;
+        // Below the angle floor either guard on the step suffices; above it, both must hold.
+        if (candidate->before.dihedral < options.thin_below_deg
+                ? !(less_stiff || candidate->keeps_step)
+                : !(less_stiff && candidate->keeps_step))
+          continue;
+        if (!best || candidate->after.dihedral > best->after.dihedral) {
+          best = std::move(candidate);
+          best_at = p;
+          best_relief = &relief;
+        }
       }
     }
+    first = last;
     if (!best) continue;
+    inserted.push_back(best_relief);
     const std::vector<std::size_t>& cavity = best->cavity;
     for (const std::size_t t : cavity) taken[t] = 1;
     for (const auto& terms : best->vertex_terms) {

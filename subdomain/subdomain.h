@@ -78,17 +78,23 @@ std::size_t smooth_for_time_step(const std::vector<double>& boundary_points,
 /// vertex inserted beside it can replace it and its neighbours by better tets.
 struct ReliefOptions {
   double below_deg = 15;  ///< tets whose smallest dihedral angle is below this get relief; 0: none
-  /// Heights tried on both sides of the flat tet, in its mean edge length.
+  /// Heights tried from the flat tet's centre along each direction (relief_points), in its mean
+  /// edge length.
   std::array<double, 2> heights{0.5, 0.3};
   double clearance = 0.2;  ///< distance a point keeps from the boundary, in the tet's mean edge
   /// For tets below `thin_below_deg` also this height, with `thin_clearance`: room in a layer
   /// about a grid node thick, where the heights above reach its far side. Such a point is
-  /// close to the boundary and stiff, so it is tried only where the angle floor is at stake.
+  /// close to the boundary and stiff, so it is tried only where the angle floor is at stake,
+  /// and there either guard on the step suffices (`free_stiffness_share`, or no new tet
+  /// stiffer than the sliver). Lower heights (0.075, 0.0375) relieved two more of 300 random
+  /// models but set the step in others (seed 1173: 0.101 -> 0.047 of the ideal lattice's).
   double thin_height = 0.15, thin_clearance = 0.1, thin_below_deg = 5;
   /// No vertex of a cavity, nor the point, may end with a larger K_ii / m_i than the largest
   /// among the cavity's vertices before or this share of the subdomain's largest at the start:
   /// a point close to the boundary gets few small tets and would set the time step.
   double free_stiffness_share = 0.5;
+  /// Candidates kept per flat tet, the farthest from the boundary first: each is tried.
+  std::size_t alternatives = 4;
 };
 
 /// A relief point and the tet it relieves.
@@ -96,14 +102,16 @@ struct ReliefPoint {
   std::array<double, 3> at;
   std::size_t tet;         ///< the sliver
   std::size_t inside_tet;  ///< the tet that holds the point
+  double clearance;        ///< the distance it keeps from the boundary and from other points
 };
 
-/// The points that relieve the flat boundary tets of a mesh: per tet below `options.below_deg`
-/// with four boundary corners, in tet order, the candidate (its centre plus or minus a height
-/// along the normal of its largest face) inside the mesh and farthest from the boundary
-/// triangles, if at least the clearance from them, from the corners of the tet around it and
-/// from the points chosen before. `points`: 3 per vertex, the first `boundary_vertex_count` on
-/// the boundary; `boundary_triangles`: 3 vertex indices each; `tets`: 4 per tet.
+/// The points that may relieve the flat boundary tets of a mesh: per tet below
+/// `options.below_deg` with four boundary corners, in tet order, up to `options.alternatives`
+/// candidates (its centre plus a height along the inward normal of its boundary faces, or plus
+/// or minus one along the normal of its largest face) inside the mesh and at least the
+/// clearance from the boundary triangles and the corners of the tet around them, the farthest
+/// from the boundary first. `points`: 3 per vertex, the first `boundary_vertex_count` on the
+/// boundary; `boundary_triangles`: 3 vertex indices each; `tets`: 4 per tet.
 std::vector<ReliefPoint> relief_points(const std::vector<double>& points,
                                        std::size_t boundary_vertex_count,
                                        const std::vector<std::uint32_t>& boundary_triangles,
@@ -185,14 +193,17 @@ SubdomainMesh mesh_subdomain(const SubdomainInput& input, const SizeLookup& size
                              const VolumeOptions& options);
 
 /// Relieves the slivers of `mesh` (whose first vertices are `boundary_points`, bounded by
-/// `boundary_triangles`): each point of relief_points goes in by Bowyer and Watson (the
-/// connected tets whose circumsphere holds it, from the tet around it, never across the
-/// boundary, are replaced by the point joined to their hull) when the sliver is among those
-/// tets, every new tet has the mesh's orientation, no vertex is lost, the new tets have a
-/// larger smallest dihedral angle and a smaller largest tet_stiffness (`velocity` at the
-/// centroids) than the old, and no vertex's K_ii / m_i grows past the bound of
-/// ReliefOptions::free_stiffness_share. The cavities are disjoint (a sliver whose cavity would meet
-/// an earlier one stays). Returns the points inserted. Deterministic.
+/// `boundary_triangles`): per sliver, of the points relief_points offers for it (each clear of
+/// the points already in) and the points on the line from its centre through them at 0.5 to
+/// 1.5 times the distance, the one whose insertion makes the best tets goes in by Bowyer and
+/// Watson (the connected tets whose circumsphere holds it, from the tet around it, never
+/// across the boundary, made star-shaped from it, are replaced by the point joined to their
+/// hull) when the sliver is among those tets, every new tet has the mesh's orientation, no
+/// vertex is lost, the new tets have a larger smallest dihedral angle than the old, and both
+/// (below ReliefOptions::thin_below_deg: either) a smaller largest tet_stiffness (`velocity` at
+/// the centroids) and no vertex's K_ii / m_i grown past the bound of
+/// ReliefOptions::free_stiffness_share. The cavities are disjoint (a sliver whose cavity would
+/// meet an earlier one stays). Returns the points inserted. Deterministic.
 std::size_t relieve_slivers(const std::vector<double>& boundary_points,
                             const std::vector<std::uint32_t>& boundary_triangles,
                             SubdomainMesh& mesh, const SizeLookup& velocity,

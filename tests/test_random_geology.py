@@ -39,6 +39,10 @@ FLOORED_REGRESSIONS = (
     # The tip of a three-triangle cone (1022, 0.76 deg) and the sized tip of a layer one node
     # thick closed to a fold (1053 and 1280, 1.42 and 2.23 deg).
     (((1022, 4), (1053, 4), (1280, 4)), 5.0),
+    # A flat tet on a surface bent by 8 deg (1123, 4.33 deg) that its one relief point (along
+    # its largest face's normal) could not replace by better tets no stiffer: several are tried,
+    # also along its boundary face's normal, each cavity made star-shaped from its point.
+    (((1123, 4),), 5.0),
 )
 
 

@@ -323,20 +323,24 @@ struct Pyramid {
   }
 };
 
-TEST(SliverRelief, OffersOnePointAboveAFlatBoundaryTetInsideTheRegion) {
+TEST(SliverRelief, OffersPointsAboveAFlatBoundaryTetInsideTheRegion) {
   const Pyramid pyramid(0.2);  // abcd: smallest dihedral angle about 1.6 degrees
   const std::vector<ReliefPoint> points =
       relief_points(pyramid.points, 5, pyramid.hull, pyramid.tets, ReliefOptions{});
-  ASSERT_EQ(points.size(), 1u);
-  EXPECT_EQ(points[0].tet, 0u);
-  const std::array<double, 3>& relief = points[0].at;
-  // Above the middle of the base (the side below it is outside) along the normal of abcd's
-  // largest face (tilted by under 2 degrees), at one of the tried heights (0.3 or 0.5 of abcd's
-  // mean edge, 11.4 m), the one farther from the hull.
-  EXPECT_NEAR(relief[0], 5, 0.25);
-  EXPECT_NEAR(relief[1], 5, 0.25);
-  EXPECT_GT(relief[2], 0.25 * 11.4);
-  EXPECT_LT(relief[2], 0.55 * 11.4);
+  ASSERT_FALSE(points.empty());
+  ASSERT_LE(points.size(), ReliefOptions{}.alternatives);
+  // Above the middle of the base, in front of its hull face abc (the side below it is
+  // outside), along abc's normal or that of abcd's largest face (tilted by under 2 degrees),
+  // at the tried heights (0.3 or 0.5 of abcd's mean edge, 11.4 m, and 0.15 below 5 degrees);
+  // the first is the one farthest from the hull.
+  for (const ReliefPoint& point : points) {
+    EXPECT_EQ(point.tet, 0u);
+    EXPECT_NEAR(point.at[0], 5, 0.25);
+    EXPECT_NEAR(point.at[1], 5, 0.25);
+    EXPECT_GT(point.at[2], 0.1 * 11.4);
+    EXPECT_LT(point.at[2], 0.55 * 11.4);
+  }
+  EXPECT_GT(points[0].at[2], 0.45 * 11.4);
 }
 
 TEST(SliverRelief, AThinRegionGetsItsPointLowerDown) {
