@@ -580,7 +580,7 @@ class PatchRemesher {
                         std::initializer_list<FaceIndex> gone = {}) const {
     const double cos_after = tightest_fold_cos(after, moved, at, gone);
     if (!(cos_after > kMinFoldCos)) return true;
-    return !(cos_after > tightest_fold_cos(before, Mesh::null_vertex(), Point()));
+    return !(cos_after > tightest_fold_cos(before, Mesh::null_vertex(), Point(0, 0, 0)));
   }
 
   double face_min_angle_cos(FaceIndex f, VertexIndex moved, const Point& at) const {
@@ -673,7 +673,7 @@ class PatchRemesher {
       before.push_back(f);
       after.push_back(f);
     }
-    return keeps_folds_open(before, after, Mesh::null_vertex(), Point(),
+    return keeps_folds_open(before, after, Mesh::null_vertex(), Point(0, 0, 0),
                             {mesh_.face(h), mesh_.face(mesh_.opposite(h))});
   }
 
@@ -910,7 +910,7 @@ class PatchRemesher {
   // --- isotropic remeshing with springs ---------------------------------------------------
   bool is_flat(FaceIndex f, double len) const {
     if (f == Mesh::null_face()) return false;
-    const Vector n = face_normal(f, Mesh::null_vertex(), Point());
+    const Vector n = face_normal(f, Mesh::null_vertex(), Point(0, 0, 0));
     return n.squared_length() < 1e-6 * len * len * len * len;  // apex within len / 1000
   }
 
@@ -1072,7 +1072,7 @@ class PatchRemesher {
     const VertexIndex a = mesh_.target(h), b = mesh_.target(o);
     const VertexIndex c = mesh_.target(mesh_.next(h)), d = mesh_.target(mesh_.next(o));
     return keeps_folds_open({{b, a, c}, {a, b, d}}, {{a, c, d}, {c, b, d}}, Mesh::null_vertex(),
-                            Point(), {mesh_.face(h), mesh_.face(o)});
+                            Point(0, 0, 0), {mesh_.face(h), mesh_.face(o)});
   }
 
   Vector vertex_normal(VertexIndex v) const {
