@@ -186,7 +186,8 @@ std::vector<ReliefPoint> relief_points(const std::vector<double>& points,
         sorted_face(boundary_triangles[f], boundary_triangles[f + 1], boundary_triangles[f + 2]));
   }
   std::sort(boundary_faces.begin(), boundary_faces.end());
-  // Candidates: in front of each flat boundary tet's boundary faces, at each height.
+  // Candidates: from each flat boundary tet's centre along each of its directions, at each
+  // height.
   std::vector<Vec3> candidate;
   std::vector<double> clearance;    // the distance a candidate must keep from the boundary
   std::vector<std::size_t> source;  // the bad tet of each candidate
