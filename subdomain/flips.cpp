@@ -20,12 +20,6 @@ using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
 using Tet = std::array<std::uint32_t, 4>;
 constexpr std::int64_t kNoTet = -1;
 
-std::array<std::uint32_t, 3> sorted_face(std::uint32_t a, std::uint32_t b, std::uint32_t c) {
-  std::array<std::uint32_t, 3> f{a, b, c};
-  std::sort(f.begin(), f.end());
-  return f;
-}
-
 // The face of a tet opposite corner k, as its three corners.
 std::array<std::uint32_t, 3> face_opposite(const Tet& t, int k) {
   return sorted_face(t[(k + 1) % 4], t[(k + 2) % 4], t[(k + 3) % 4]);

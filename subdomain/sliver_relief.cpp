@@ -38,12 +38,6 @@ int face_beyond(const double* p, const std::array<const double*, 4>& corner) {
   return -1;
 }
 
-std::array<std::uint32_t, 3> sorted_face(std::uint32_t a, std::uint32_t b, std::uint32_t c) {
-  std::array<std::uint32_t, 3> f{a, b, c};
-  std::sort(f.begin(), f.end());
-  return f;
-}
-
 /// A direction in which to look for a relief point from a flat tet's centre, and on how many
 /// sides of the centre (1 or 2).
 struct ReliefDirection {

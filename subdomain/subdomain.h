@@ -2,6 +2,7 @@
 #pragma once
 // Subdomains: each region's closed boundary, and its tetrahedralization as an independent task.
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <functional>
@@ -13,6 +14,15 @@
 #include "interfaces/size_field.h"
 
 namespace seistet::subdomain {
+
+/// A triangle's three vertex ids in ascending order: the key of a face whichever tet or
+/// triangle it is read from.
+inline std::array<std::uint32_t, 3> sorted_face(std::uint32_t a, std::uint32_t b,
+                                                std::uint32_t c) {
+  std::array<std::uint32_t, 3> f{a, b, c};
+  std::sort(f.begin(), f.end());
+  return f;
+}
 
 /// Input of one independent volume-meshing task.
 struct SubdomainInput {

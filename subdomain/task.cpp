@@ -35,11 +35,6 @@ std::array<double, 3> centroid(const SubdomainInput& input, const SubdomainResul
 }
 
 using Face = std::array<std::uint32_t, 3>;
-Face sorted_face(std::uint32_t a, std::uint32_t b, std::uint32_t c) {
-  Face f{a, b, c};
-  std::sort(f.begin(), f.end());
-  return f;
-}
 
 void put_input(ByteWriter& w, const SubdomainInput& in) {
   w.put(in.region);

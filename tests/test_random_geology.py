@@ -36,13 +36,12 @@ FLOORED_REGRESSIONS = (
     # A cap (a triangle of 0.02-0.03 deg, its apex on a ridge of the fine surface): a flat tet
     # on each side.
     (((1293, 4), (1076, 4)), 1.0),
-    # The tip of a three-triangle cone (1022, 0.76 deg) and the sized tip of a layer one node
-    # thick closed to a fold (1053 and 1280, 1.42 and 2.23 deg).
-    (((1022, 4), (1053, 4), (1280, 4)), 5.0),
-    # A flat tet on a surface bent by 8 deg (1123, 4.33 deg) that its one relief point (along
-    # its largest face's normal) could not replace by better tets no stiffer: several are tried,
-    # also along its boundary face's normal, each cavity made star-shaped from its point.
-    (((1123, 4),), 5.0),
+    # The tip of a three-triangle cone (1022, 0.76 deg), the sized tip of a layer one node
+    # thick closed to a fold (1053 and 1280, 1.42 and 2.23 deg), and a flat tet on a surface
+    # bent by 8 deg (1123, 4.33 deg) that its one relief point (along its largest face's
+    # normal) could not replace by better tets no stiffer: several are tried, also along its
+    # boundary face's normal, each cavity made star-shaped from its point.
+    (((1022, 4), (1053, 4), (1280, 4), (1123, 4)), 5.0),
 )
 
 
