@@ -579,13 +579,19 @@ std::vector<std::vector<SharedFaces>> shared_faces(const Grid& grid,
 /// Merges regions below `min_volume` into the neighbour they share most grid faces with
 /// (ties: lowest id), smallest (then lowest id) first, until none is left that has a
 /// neighbour. Region ids stay canonical: a merged region takes the lower of the two ids, which
-/// is the one holding its smallest node index.
-void merge_small_regions(const Grid& grid, std::int32_t region_count, double min_volume,
-                         std::vector<std::int32_t>& label) {
+/// is the one holding its smallest node index. Returns the regions merged away, each with its
+/// smallest node index (`first_node`, to find its final region once the ids are renumbered).
+struct MergedRegion {
+  SmallRegionMerge merge;
+  std::size_t first_node = 0;
+};
+std::vector<MergedRegion> merge_small_regions(const Grid& grid, std::int32_t region_count,
+                                              double min_volume, std::vector<std::int32_t>& label) {
   std::vector<double> volume(static_cast<std::size_t>(region_count), 0.0);
   for_each_node_volume(grid, [&](std::size_t i, double node_volume) {
     if (label[i] != kAir) volume[label[i]] += node_volume;
   });
+  const std::vector<double> own_volume = volume;
   std::vector<char> small(volume.size());
   using Entry = std::pair<double, std::int32_t>;
   std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue;
@@ -593,7 +599,7 @@ void merge_small_regions(const Grid& grid, std::int32_t region_count, double min
     small[r] = volume[r] < min_volume;
     if (small[r]) queue.push({volume[r], r});
   }
-  if (queue.empty()) return;
+  if (queue.empty()) return {};
 
   std::vector<std::vector<SharedFaces>> adjacency = shared_faces(grid, label, small);
   std::vector<std::int32_t> merged_into(volume.size());
@@ -636,9 +642,44 @@ void merge_small_regions(const Grid& grid, std::int32_t region_count, double min
     if (volume[keep] < min_volume) queue.push({volume[keep], keep});
   }
 
+  // A region small at the start is merged away when it now lies with one that was not, or
+  // with a larger small one (the ids say nothing: a merge keeps the lower).
+  std::vector<char> with_large(volume.size(), 0);
+  std::vector<std::int32_t> largest_small(volume.size(), -1);  // per root
+  for (std::int32_t r = 0; r < region_count; ++r) {
+    const std::int32_t root = find_root(merged_into, r);
+    if (!small[r]) {
+      with_large[root] = 1;
+    } else if (largest_small[root] < 0 || own_volume[r] > own_volume[largest_small[root]]) {
+      largest_small[root] = r;
+    }
+  }
+  const auto merged_away = [&](std::int32_t r) {
+    const std::int32_t root = find_root(merged_into, r);
+    return small[r] && (with_large[root] || largest_small[root] != r);
+  };
+  // Each such region as it was.
+  std::vector<MergedRegion> merged;
+  std::vector<std::int32_t> entry(volume.size(), -1);  // region -> index in merged
+  for (std::size_t i = 0; i < label.size(); ++i) {
+    const std::int32_t l = label[i];
+    if (l == kAir || !merged_away(l)) continue;
+    if (entry[l] < 0) {
+      entry[l] = static_cast<std::int32_t>(merged.size());
+      merged.push_back({{0, own_volume[l], 0, 0, 0}, i});
+    }
+    SmallRegionMerge& m = merged[entry[l]].merge;
+    ++m.nodes;
+    if (grid.velocity[i] > 0) {  // air nodes of a region carry none (see Region)
+      if (!(m.v_min > 0)) m.v_min = m.v_max = grid.velocity[i];
+      m.v_min = std::min(m.v_min, grid.velocity[i]);
+      m.v_max = std::max(m.v_max, grid.velocity[i]);
+    }
+  }
   for (std::int32_t& l : label) {
     if (l != kAir) l = find_root(merged_into, l);
   }
+  return merged;
 }
 
 // ---- Manifold cleaning -------------------------------------------------------------------
@@ -1065,15 +1106,19 @@ Segmentation segment(const Grid& grid, const SegmentationOptions& options) {
                               options.threads, result.label);
     if (!moved.empty()) after_thin = result.label;
   }
-  if (options.min_region_volume > 0) {
-    merge_small_regions(grid, region_count, options.min_region_volume, result.label);
-  }
+  std::vector<MergedRegion> merged;
+  if (options.min_region_volume > 0)
+    merged = merge_small_regions(grid, region_count, options.min_region_volume, result.label);
   // Until none is left; a few passes in practice, bounded in case moves ever cycle.
   for (int pass = 0; pass < 8; ++pass) {
     if (remove_point_contacts(grid, result.label) == 0) break;
   }
   make_manifold(grid, result.label);
   result.regions = recompute_regions(grid, result.label);
+  for (MergedRegion& m : merged) {
+    m.merge.into = result.label[m.first_node];
+    if (m.merge.into != kAir) result.small_merges.push_back(m.merge);
+  }
   if (!moved.empty()) result.thin_transfers = thin_transfers(grid, moved, after_thin, result.label);
   return result;
 }

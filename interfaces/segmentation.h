@@ -55,6 +55,15 @@ struct ThinTransfer {
   double volume = 0;  ///< m^3
 };
 
+/// A region below SegmentationOptions::min_region_volume merged into a neighbour, as it was
+/// before the merge; `into` is the final region id that holds it.
+struct SmallRegionMerge {
+  std::int64_t nodes = 0;
+  double volume = 0;           ///< m^3, node cells clipped to the node box
+  float v_min = 0, v_max = 0;  ///< over its nodes that carry a velocity
+  std::int32_t into = 0;
+};
+
 struct Region {
   std::int32_t id = 0;
   std::int64_t node_count = 0;
@@ -78,6 +87,8 @@ struct Segmentation {
   std::vector<Region> regions;
   /// What the thin-part removal moved, by (from, to); empty when nothing was thin.
   std::vector<ThinTransfer> thin_transfers;
+  /// The regions merged for their size, in the order of their smallest node index.
+  std::vector<SmallRegionMerge> small_merges;
 };
 
 /// Connected components of jump-free 6-neighbour links (union-find; of equal-material links when

@@ -199,6 +199,35 @@ void SizeField::limit(const std::vector<float>& upper) {
   grade();
 }
 
+void SizeField::shrink(const std::vector<SizeSpot>& spots) {
+  if (spots.empty()) return;
+  const double spacing[3] = {dx_, dy_, dz_};
+  const Index count[3] = {nx_, ny_, nz_};
+  for (const SizeSpot& spot : spots) {
+    // The nodes of the ball's bounding box, clamped to the grid.
+    Index lo[3], hi[3];
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::clamp<Index>(
+          static_cast<Index>(std::ceil((spot.centre[k] - spot.radius) / spacing[k])), 0, count[k]);
+      hi[k] = std::clamp<Index>(
+          static_cast<Index>(std::floor((spot.centre[k] + spot.radius) / spacing[k])), -1,
+          count[k] - 1);
+    }
+    for (Index iy = lo[1]; iy <= hi[1]; ++iy) {
+      for (Index ix = lo[0]; ix <= hi[0]; ++ix) {
+        for (Index iz = lo[2]; iz <= hi[2]; ++iz) {
+          const double d[3] = {ix * dx_ - spot.centre[0], iy * dy_ - spot.centre[1],
+                               iz * dz_ - spot.centre[2]};
+          if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > spot.radius * spot.radius) continue;
+          float& h = node_h_[static_cast<std::size_t>(iz + nz_ * (ix + nx_ * iy))];
+          h = static_cast<float>(h * spot.factor);
+        }
+      }
+    }
+  }
+  grade();
+}
+
 void SizeField::grade() {
   const Steps steps(dx_, dy_, dz_, grading_);
   for (bool dropped = true; dropped;) {

@@ -38,6 +38,13 @@ struct SizeOptions {
 /// until h(x) <= h(y) + g |x - y| between nodes (26-neighbour chamfer sweeps, Persson 2006). Air
 /// nodes take the graded value of their neighbours. The slower side of an interface governs to
 /// within g * spacing, since the faster node next to it is graded down to h_slow + g * spacing.
+/// A ball (local coordinates, m) in which the sizes are scaled by `factor`.
+struct SizeSpot {
+  std::array<double, 3> centre{0, 0, 0};
+  double radius = 0;
+  double factor = 1;
+};
+
 class SizeField {
  public:
   SizeField(const Grid& grid, const SizeOptions& options);
@@ -50,6 +57,10 @@ class SizeField {
   /// Lowers the node sizes to `upper` (one value per node, Grid::index order) where that is
   /// smaller, then grades again. Throws std::invalid_argument on a size mismatch.
   void limit(const std::vector<float>& upper);
+
+  /// Scales the node sizes within each spot by its factor (the factors of spots that overlap
+  /// multiply), then grades again.
+  void shrink(const std::vector<SizeSpot>& spots);
 
   const std::vector<float>& node_sizes() const { return node_h_; }
   std::array<std::int64_t, 3> node_count() const { return {nx_, ny_, nz_}; }

@@ -109,157 +109,178 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
                     material = job.prefix + ".material.yaml";
   const std::string suffix = ".tmp-" + std::to_string(::getpid());
 
-  // ---- rank 0: model and surfaces (the others remesh patches), then the outcome for all.
+  // ---- rank 0: model and surfaces (the others remesh patches), then the outcome for all;
+  // again with lowered sizes where the volume left a tet below the floor (RetryOptions).
   Grid grid;
   PreparedModel model;
   std::string message;
   int code = 0;
-  if (root) {
-    warn_if_bound_below(job.options.threads);
-    // The other ranks take patches of the surface remeshing meanwhile.
-    const interfaces::PatchRunner patch_rounds =
-        ranks > 1 ? patch_runner(comm, kRoot, job.options.threads) : interfaces::PatchRunner{};
-    code = attempt(
-        [&] {
-          log.begin("model");
-          grid = load();
-          log.end(fmt::format("{} x {} x {} nodes at {} x {} x {} m", grid.nx, grid.ny, grid.nz,
-                              grid.dx, grid.dy, grid.dz));
-          model = prepare_subdomains(grid, job.options, log, patch_rounds);
-          // For the tests: rank 0 failing after the patch rounds, while the others wait.
-          inject_failure_if_asked("SEISTET_INJECT_SURFACE_FAILURE", 0, kRoot);
-        },
-        message);
-    end_patch_rounds(comm, kRoot);
-  } else {
-    serve_patch_rounds(comm, kRoot);
-  }
-  ByteWriter outcome;
-  outcome.put(code);
-  outcome.put_string(message);
-  outcome.put_string(suffix);
-  outcome.put(std::array<double, 3>{grid.ox, grid.oy, grid.oz});
-  outcome.put<std::uint8_t>(!grid.vs.empty());  // the per-tet properties the files hold
-  outcome.put<std::uint8_t>(!grid.rho.empty());
-  const std::vector<std::uint8_t> outcome_bytes = broadcast(comm, kRoot, outcome.take());
-  ByteReader shared(outcome_bytes);
-  code = shared.get<int>();
-  if (code != 0) {
-    if (root) std::fprintf(stderr, "%s\n", message.c_str());
-    return code;
-  }
-  shared.get_string();
-  const std::string tmp = shared.get_string();  // rank 0's temporary suffix, used by all
-  const auto origin = shared.get<std::array<double, 3>>();
-  ElasticData elastic;
-  elastic.vs = shared.get<std::uint8_t>() != 0;
-  elastic.rho = shared.get<std::uint8_t>() != 0;
-  // SeisSol's material file goes with its mesh, where the model gives the density it needs.
-  const bool write_material = job.write_h5 && elastic.rho;
-
-  // ---- volume: every rank, largest subdomains first.
-  log.begin("volume");
+  std::vector<interfaces::SizeSpot> spots;
   std::vector<subdomain::SubdomainResult> results;
-  subdomain::IsolatedMeshers meshers(job.options.volume);
-  std::mutex results_mutex;
-  const auto store_result = [&](subdomain::SubdomainResult result) {
-    std::lock_guard<std::mutex> lock(results_mutex);
-    results.push_back(std::move(result));
-  };
-  TaskHandlers tasks;
-  tasks.encode = [&](std::size_t s) { return subdomain::encode(make_task(grid, model, s)); };
-  tasks.run_local = [&](std::size_t s) {
-    inject_failure_if_asked("SEISTET_INJECT_FAILURE", s, me);
-    store_result(meshers.run(make_task(grid, model, s)));
-  };
-  tasks.run_encoded = [&](const std::vector<std::uint8_t>& task) {
-    inject_failure_if_asked("SEISTET_INJECT_FAILURE", subdomain::encoded_task_header(task).first,
-                            me);
-    store_result(meshers.run_encoded(task));
-  };
-  tasks.name = [](std::size_t s) { return "subdomain " + std::to_string(s); };
-  tasks.name_encoded = [](const std::vector<std::uint8_t>& task) {
-    try {
-      return "subdomain " + std::to_string(subdomain::encoded_task_header(task).first);
-    } catch (const std::exception&) {
-      return std::string("a damaged subdomain task");
-    }
-  };
-  code = attempt(
-      [&] {
-        schedule(comm, kRoot, model.order, tasks,
-                 // Alone, rank 0 meshes on every thread it has; with other ranks it keeps one
-                 // core for them.
-                 ranks == 1 ? job.options.threads : 1);
-      },
-      message);
-  std::sort(results.begin(), results.end(),
-            [](const auto& a, const auto& b) { return a.id < b.id; });
-  if (code != 0) {  // alone; with other ranks a task failure has aborted the job already
-    if (ranks > 1) abort_all(comm, message, code);  // anything else: do not leave them waiting
-    std::fprintf(stderr, "%s\n", message.c_str());
-    return code;
-  }
-  // Per subdomain, for the numbering and the report: counts, seconds and the quality summary.
-  ByteWriter summaries;
-  for (const auto& r : results) {
-    summaries.put(r.id);
-    summaries.put<std::uint64_t>(r.interior_count());
-    summaries.put<std::uint64_t>(r.tet_count());
-    summaries.put(r.seconds);
-    summaries.put_vector(subdomain::encode(r.quality));
-  }
-  const auto all_summaries = gather(comm, kRoot, summaries.take(), "subdomain summaries");
-
-  // ---- merge: global numbering by exclusive scan in canonical order, placed on rank 0.
   MeshResult result;
   std::vector<SubdomainSummary> subdomains;
   std::vector<quality::QualityReport> reports;
   std::vector<std::uint8_t> placement_bytes;
-  if (root) {
-    const std::size_t n = model.inputs.size();
-    std::vector<std::uint64_t> interior(n), tets(n);
-    subdomains.resize(n);
-    reports.resize(n);
-    result.ranks.resize(ranks);
-    for (int r = 0; r < ranks; ++r) {
-      ByteReader reader(all_summaries[r]);
-      result.ranks[r].rank = r;
-      while (!reader.at_end()) {
-        const auto id = reader.get<std::uint32_t>();
-        SubdomainSummary& s = subdomains.at(id);
-        s.id = id;
-        s.region = model.blocks.region[id];
-        s.rank = r;
-        s.expected_tets = model.expected_tets[id];
-        s.interior_vertices = interior[id] = reader.get<std::uint64_t>();
-        s.tets = tets[id] = reader.get<std::uint64_t>();
-        s.seconds = reader.get<double>();
-        reports[id] = subdomain::decode_quality(reader.get_vector<std::uint8_t>());
-        s.volume = reports[id].volume;
-        ++result.ranks[r].subdomains;
-        result.ranks[r].tets += s.tets;
-        result.ranks[r].seconds += s.seconds;
+  std::string tmp;
+  std::array<double, 3> origin{};
+  ElasticData elastic;
+  for (int round = 0;; ++round) {
+    if (root) {
+      if (round == 0) warn_if_bound_below(job.options.threads);
+      // The other ranks take patches of the surface remeshing meanwhile.
+      const interfaces::PatchRunner patch_rounds =
+          ranks > 1 ? patch_runner(comm, kRoot, job.options.threads) : interfaces::PatchRunner{};
+      code = attempt(
+          [&] {
+            if (round == 0) {
+              log.begin("model");
+              grid = load();
+              log.end(fmt::format("{} x {} x {} nodes at {} x {} x {} m", grid.nx, grid.ny, grid.nz,
+                                  grid.dx, grid.dy, grid.dz));
+            }
+            model = prepare_subdomains(grid, job.options, log, patch_rounds, spots);
+            // For the tests: rank 0 failing after the patch rounds, while the others wait.
+            inject_failure_if_asked("SEISTET_INJECT_SURFACE_FAILURE", 0, kRoot);
+          },
+          message);
+      end_patch_rounds(comm, kRoot);
+    } else {
+      serve_patch_rounds(comm, kRoot);
+    }
+    ByteWriter outcome;
+    outcome.put(code);
+    outcome.put_string(message);
+    outcome.put_string(suffix);
+    outcome.put(std::array<double, 3>{grid.ox, grid.oy, grid.oz});
+    outcome.put<std::uint8_t>(!grid.vs.empty());  // the per-tet properties the files hold
+    outcome.put<std::uint8_t>(!grid.rho.empty());
+    const std::vector<std::uint8_t> outcome_bytes = broadcast(comm, kRoot, outcome.take());
+    ByteReader shared(outcome_bytes);
+    code = shared.get<int>();
+    if (code != 0) {
+      if (root) std::fprintf(stderr, "%s\n", message.c_str());
+      return code;
+    }
+    shared.get_string();
+    tmp = shared.get_string();  // rank 0's temporary suffix, used by all
+    origin = shared.get<std::array<double, 3>>();
+    elastic.vs = shared.get<std::uint8_t>() != 0;
+    elastic.rho = shared.get<std::uint8_t>() != 0;
+
+    // ---- volume: every rank, largest subdomains first.
+    log.begin("volume");
+    results.clear();
+    subdomain::IsolatedMeshers meshers(job.options.volume);
+    std::mutex results_mutex;
+    const auto store_result = [&](subdomain::SubdomainResult result) {
+      std::lock_guard<std::mutex> lock(results_mutex);
+      results.push_back(std::move(result));
+    };
+    TaskHandlers tasks;
+    tasks.encode = [&](std::size_t s) { return subdomain::encode(make_task(grid, model, s)); };
+    tasks.run_local = [&](std::size_t s) {
+      inject_failure_if_asked("SEISTET_INJECT_FAILURE", s, me);
+      store_result(meshers.run(make_task(grid, model, s)));
+    };
+    tasks.run_encoded = [&](const std::vector<std::uint8_t>& task) {
+      inject_failure_if_asked("SEISTET_INJECT_FAILURE", subdomain::encoded_task_header(task).first,
+                              me);
+      store_result(meshers.run_encoded(task));
+    };
+    tasks.name = [](std::size_t s) { return "subdomain " + std::to_string(s); };
+    tasks.name_encoded = [](const std::vector<std::uint8_t>& task) {
+      try {
+        return "subdomain " + std::to_string(subdomain::encoded_task_header(task).first);
+      } catch (const std::exception&) {
+        return std::string("a damaged subdomain task");
+      }
+    };
+    code = attempt(
+        [&] {
+          schedule(comm, kRoot, model.order, tasks,
+                   // Alone, rank 0 meshes on every thread it has; with other ranks it keeps one
+                   // core for them.
+                   ranks == 1 ? job.options.threads : 1);
+        },
+        message);
+    std::sort(results.begin(), results.end(),
+              [](const auto& a, const auto& b) { return a.id < b.id; });
+    if (code != 0) {  // alone; with other ranks a task failure has aborted the job already
+      if (ranks > 1) abort_all(comm, message, code);  // anything else: do not leave them waiting
+      std::fprintf(stderr, "%s\n", message.c_str());
+      return code;
+    }
+    // Per subdomain, for the numbering and the report: counts, seconds and the quality summary.
+    ByteWriter summaries;
+    for (const auto& r : results) {
+      summaries.put(r.id);
+      summaries.put<std::uint64_t>(r.interior_count());
+      summaries.put<std::uint64_t>(r.tet_count());
+      summaries.put(r.seconds);
+      summaries.put_vector(subdomain::encode(r.quality));
+    }
+    const auto all_summaries = gather(comm, kRoot, summaries.take(), "subdomain summaries");
+
+    // ---- merge: global numbering by exclusive scan in canonical order, placed on rank 0.
+    result = MeshResult{};
+    subdomains.clear();
+    reports.clear();
+    std::vector<interfaces::SizeSpot> more;
+    if (root) {
+      const std::size_t n = model.inputs.size();
+      std::vector<std::uint64_t> interior(n), tets(n);
+      subdomains.resize(n);
+      reports.resize(n);
+      result.ranks.resize(ranks);
+      for (int r = 0; r < ranks; ++r) {
+        ByteReader reader(all_summaries[r]);
+        result.ranks[r].rank = r;
+        while (!reader.at_end()) {
+          const auto id = reader.get<std::uint32_t>();
+          SubdomainSummary& s = subdomains.at(id);
+          s.id = id;
+          s.region = model.blocks.region[id];
+          s.rank = r;
+          s.expected_tets = model.expected_tets[id];
+          s.interior_vertices = interior[id] = reader.get<std::uint64_t>();
+          s.tets = tets[id] = reader.get<std::uint64_t>();
+          s.seconds = reader.get<double>();
+          reports[id] = subdomain::decode_quality(reader.get_vector<std::uint8_t>());
+          s.volume = reports[id].volume;
+          ++result.ranks[r].subdomains;
+          result.ranks[r].tets += s.tets;
+          result.ranks[r].seconds += s.seconds;
+        }
+      }
+      ByteWriter w;
+      w.put_vector(merge::interior_offsets(model.sized.vertex_count(), interior));
+      w.put_vector(merge::interior_offsets(0, tets));
+      std::uint64_t total_interior = 0, total_tets = 0;
+      for (std::size_t s = 0; s < n; ++s) total_interior += interior[s], total_tets += tets[s];
+      w.put(model.sized.vertex_count() + total_interior);
+      w.put(total_tets);
+      placement_bytes = w.take();
+      if (round < job.options.retry.rounds) more = retry_spots(model, reports, job.options.retry);
+      log.end(fmt::format("{} tets in {} subdomains on {} ranks{}", total_tets, n, ranks,
+                          describe_retry(more)));
+      for (const auto& r : result.ranks) {
+        std::string ids;
+        for (const auto& s : subdomains) {
+          if (s.rank == r.rank) ids += (ids.empty() ? "" : " ") + std::to_string(s.id);
+        }
+        std::fprintf(stderr, "  rank %d: %d subdomains (%s), %llu tets, %.1f s meshing\n", r.rank,
+                     r.subdomains, ids.c_str(), static_cast<unsigned long long>(r.tets), r.seconds);
       }
     }
-    ByteWriter w;
-    w.put_vector(merge::interior_offsets(model.sized.vertex_count(), interior));
-    w.put_vector(merge::interior_offsets(0, tets));
-    std::uint64_t total_interior = 0, total_tets = 0;
-    for (std::size_t s = 0; s < n; ++s) total_interior += interior[s], total_tets += tets[s];
-    w.put(model.sized.vertex_count() + total_interior);
-    w.put(total_tets);
-    placement_bytes = w.take();
-    log.end(fmt::format("{} tets in {} subdomains on {} ranks", total_tets, n, ranks));
-    for (const auto& r : result.ranks) {
-      std::string ids;
-      for (const auto& s : subdomains) {
-        if (s.rank == r.rank) ids += (ids.empty() ? "" : " ") + std::to_string(s.id);
-      }
-      std::fprintf(stderr, "  rank %d: %d subdomains (%s), %llu tets, %.1f s meshing\n", r.rank,
-                   r.subdomains, ids.c_str(), static_cast<unsigned long long>(r.tets), r.seconds);
-    }
+    // Every rank learns whether the stages run again; only rank 0 makes surfaces.
+    ByteWriter retry;
+    retry.put<std::uint64_t>(more.size());
+    const std::vector<std::uint8_t> retry_bytes = broadcast(comm, kRoot, retry.take());
+    if (ByteReader(retry_bytes).get<std::uint64_t>() == 0) break;
+    spots.insert(spots.end(), more.begin(), more.end());
   }
+  // SeisSol's material file goes with its mesh, where the model gives the density it needs.
+  const bool write_material = job.write_h5 && elastic.rho;
   placement_bytes = broadcast(comm, kRoot, std::move(placement_bytes));
   ByteReader placed(placement_bytes);
   Placement place;

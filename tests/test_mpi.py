@@ -65,6 +65,19 @@ def main():
         check(abs(ours["dt_stable_s"] - alone["dt_stable_s"]) <= 1e-9 * alone["dt_stable_s"]
               and ours["fastest_mode"] == alone["fastest_mode"] and 0 < ours["dt_ratio"] < 1,
               f"{n} ranks: time step {ours} differs from the serial {alone}")
+    # A retry (every subdomain below a floor of 89 deg, once): rank 0 decides, every rank runs
+    # the stages again, and the mesh is the serial one.
+    retry = mesh + ["--retry-below", "89", "--retry-rounds", "1"]
+    alone, _ = run([seistet] + retry + ["-o", os.path.join(work, "retry1")])
+    three, _ = run(mpi(3) + [seistet] + retry + ["-o", os.path.join(work, "retry3")])
+    if check(alone.returncode == 0 and three.returncode == 0,
+             f"retry runs failed: {alone.stderr}\n{three.stderr}"):
+        spots = json.load(open(os.path.join(work, "retry3.report.json")))["retries"]["spots"]
+        check(len(spots) == 12, f"retry: {len(spots)} spots, not one per subdomain (12)")
+        check(filecmp.cmp(os.path.join(work, "retry1.h5"), os.path.join(work, "retry3.h5"),
+                          shallow=False), "retry: 3 ranks' .h5 differs from the serial run's")
+        check(not filecmp.cmp(os.path.join(work, "serial.h5"), os.path.join(work, "retry1.h5"),
+                              shallow=False), "retry: the mesh did not change")
     puml = subprocess.run(["/usr/bin/python3", CHECK_PUML, os.path.join(work, "l2"), "--box",
                            "--groups", "3"], capture_output=True, text=True)
     check(puml.returncode == 0, "layers PUML check:\n" + puml.stdout)

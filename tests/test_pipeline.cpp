@@ -294,6 +294,40 @@ TEST(Determinism, SameMeshOnRepeatedRunsAndAnyThreadCount) {
   }
 }
 
+// A floor above every tet: each subdomain is retried once, with the sizes halved in a ball of
+// three local h around its worst tet; the mesh stays conforming (checked) and gains tets.
+TEST(Retry, LowersTheSizesAroundTheWorstTetOfEverySubdomainBelowTheFloor) {
+  const MeshResult& plain = result("layers");
+  EXPECT_TRUE(plain.retry_spots.empty());
+  MeshOptions options;
+  options.check = true;
+  options.retry.below_deg = 89;
+  options.retry.rounds = 1;
+  StageLog log(true);
+  const Grid grid = models::make_builtin_model("layers");
+  const MeshResult retried = mesh_model(grid, options, log);
+  ASSERT_EQ(retried.retry_spots.size(), plain.subdomains.size());
+  for (const auto& spot : retried.retry_spots) {
+    EXPECT_EQ(spot.factor, 0.5);
+    EXPECT_GT(spot.radius, 0);
+    for (int k = 0; k < 3; ++k) {  // model coordinates, inside the grid
+      const double lo = (k == 0 ? grid.ox : k == 1 ? grid.oy : grid.oz);
+      const double extent = (k == 0   ? grid.nx - 1
+                             : k == 1 ? grid.ny - 1
+                                      : grid.nz - 1) *
+                            (k == 0   ? grid.dx
+                             : k == 1 ? grid.dy
+                                      : grid.dz);
+      EXPECT_GE(spot.centre[k], lo);
+      EXPECT_LE(spot.centre[k], lo + extent);
+    }
+  }
+  EXPECT_GT(retried.mesh.tet_count(), plain.mesh.tet_count());
+  EXPECT_EQ(retried.conformity.ok(), true);
+  // Once is the most it was allowed: the floor still holds every subdomain below it.
+  EXPECT_LT(retried.quality.dihedral.min, 89);
+}
+
 /// 20 x 20 x 20 nodes at 10 m: 2000 m/s above z = 95 m, a bed one node thick at 2600 m/s, and
 /// 3200 m/s below; at 15 Hz and 4 elements per wavelength h is 33-53 m.
 Grid one_node_bed() {

@@ -42,6 +42,14 @@ FLOORED_REGRESSIONS = (
     # normal) could not replace by better tets no stiffer: several are tried, also along its
     # boundary face's normal, each cavity made star-shaped from its point.
     (((1022, 4), (1053, 4), (1280, 4), (1123, 4)), 5.0),
+    # Flat tets of four surface vertices where two surfaces come within a small fraction of h
+    # (a layer one node thick that the surface nets' smoothing thinned, 1131 3.69 deg and 1079
+    # 3.56 deg) or a split folded an interface (1010, 0.18 deg): the sizes are halved around
+    # them and the surfaces and volume made again (RetryOptions).
+    (((1010, 4), (1131, 4), (1079, 4)), 5.0),
+    # At 6 cells a 4.6 km/s lens of 2.96e6 m^3 lies below --min-region auto (3.22e6 m^3): it is
+    # merged, and the report's small_regions must say so for the check to accept the loss.
+    (((2103, 6),), 5.0),
 )
 
 

@@ -346,10 +346,20 @@ TEST(Segmentation, SmallBlobMergesIntoHost) {
   // "Below" is strict: a blob of exactly the minimum volume stays.
   EXPECT_EQ(segment(grid, {0.1, 2.0, 0}).regions.size(), 2u);
 
+  EXPECT_TRUE(kept.small_merges.empty());
+
   const Segmentation merged = segment(grid, {0.1, 2.5, 0});
   ASSERT_EQ(merged.regions.size(), 1u);
   EXPECT_EQ(merged.regions[0].volume, box_volume(grid));
   for (const std::int32_t l : merged.label) EXPECT_EQ(l, 0);
+  // Reported as it was: two nodes, 2 m^3, 3000 m/s, now in region 0.
+  ASSERT_EQ(merged.small_merges.size(), 1u);
+  const SmallRegionMerge& m = merged.small_merges[0];
+  EXPECT_EQ(m.nodes, 2);
+  EXPECT_EQ(m.volume, 2.0);
+  EXPECT_EQ(m.v_min, 3000.0f);
+  EXPECT_EQ(m.v_max, 3000.0f);
+  EXPECT_EQ(m.into, 0);
 }
 
 TEST(Segmentation, SmallBlobMergesIntoNeighbourSharingMostFaces) {
@@ -372,6 +382,11 @@ TEST(Segmentation, SmallBlobMergesIntoNeighbourSharingMostFaces) {
   ASSERT_EQ(s2.regions.size(), 2u);
   EXPECT_EQ(s2.label[two.index(4, 4, 5)], 0);
   EXPECT_EQ(s2.regions[0].node_count, 9 * 9 * 5 + 1);  // the layer lost one node, won two
+  // The blob is what was merged (the layer it went into kept its id), in the final ids.
+  ASSERT_EQ(s2.small_merges.size(), 1u);
+  EXPECT_EQ(s2.small_merges[0].nodes, 2);
+  EXPECT_EQ(s2.small_merges[0].v_min, 3000.0f);
+  EXPECT_EQ(s2.small_merges[0].into, s2.label[two.index(4, 4, 5)]);
 }
 
 // Layers 2000 (iz < 4) and 4000 (iz >= 5 + extra), with a bed at iz = 4 .. 4 + extra of

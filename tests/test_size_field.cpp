@@ -95,6 +95,40 @@ TEST(SizeField, ConstantVelocityGivesConstantSize) {
   EXPECT_DOUBLE_EQ(field.size_at(12.5, 33.0, 7.0), 150.0);
 }
 
+TEST(SizeField, ShrinkScalesTheBallAndGradesAround) {
+  // h = 150 everywhere; a spot halves it within 25 m of (50, 40, 30), node spacing 10 m.
+  const Grid grid = make_grid(11, 9, 7, 10, 10, 10, [](Index, Index, Index) { return 3000.0f; });
+  const double grading = 0.3;
+  SizeField field(grid, options_with(5, 4, 0, std::numeric_limits<double>::infinity(), grading));
+  field.shrink({});
+  for (const float h : field.node_sizes()) EXPECT_EQ(h, 150.0f);
+  field.shrink({{{50, 40, 30}, 25, 0.5}});
+  const std::vector<float>& h = field.node_sizes();
+  EXPECT_EQ(count_grading_violations(grid, h, grading), 0);
+  for (Index iy = 0; iy < grid.ny; ++iy) {
+    for (Index ix = 0; ix < grid.nx; ++ix) {
+      for (Index iz = 0; iz < grid.nz; ++iz) {
+        const double d = std::sqrt(std::pow(ix * 10.0 - 50, 2) + std::pow(iy * 10.0 - 40, 2) +
+                                   std::pow(iz * 10.0 - 30, 2));
+        const float node = h[grid.index(ix, iy, iz)];
+        if (d <= 25) {
+          EXPECT_EQ(node, 75.0f) << ix << " " << iy << " " << iz;
+        } else {
+          // Graded up from the ball: never above the old size, never below 75 + g * distance.
+          EXPECT_LE(node, 150.0f);
+          EXPECT_GE(node, 75.0f + grading * (d - 25) - 1e-3) << ix << " " << iy << " " << iz;
+        }
+      }
+    }
+  }
+  EXPECT_EQ(field.min_size(), 75.0);
+  // A second spot on the same place halves again (the factors multiply); one outside the
+  // grid changes nothing.
+  field.shrink({{{50, 40, 30}, 5, 0.5}, {{500, 40, 30}, 50, 0.1}});
+  EXPECT_EQ(h[grid.index(5, 4, 3)], 37.5f);
+  EXPECT_EQ(field.min_size(), 37.5);
+}
+
 TEST(SizeField, ClampsToHminAndHmax) {
   // v / 20 runs from 50 to 250 with the depth; the gradient 0.5 per metre is within grading 1.
   const Grid grid = make_grid(3, 3, 41, 10, 10, 10, [](Index, Index, Index iz) {

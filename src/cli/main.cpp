@@ -475,6 +475,18 @@ int main(int argc, char** argv) {
                    "them")
       ->capture_default_str();
   mesh_cmd
+      ->add_option("--retry-rounds", job.options.retry.rounds,
+                   "Where a subdomain's smallest dihedral angle is below --retry-below, halve the "
+                   "sizes around its worst tet and make the surfaces and volume again, at most "
+                   "this many times (0: never); the report lists the places")
+      ->check(CLI::Range(0, 16))
+      ->capture_default_str();
+  mesh_cmd
+      ->add_option("--retry-below", job.options.retry.below_deg,
+                   "The angle floor (deg) of --retry-rounds; 0: no retry")
+      ->check(CLI::Range(0.0, 90.0))
+      ->capture_default_str();
+  mesh_cmd
       ->add_option("--blocks", mesh.blocks,
                    "Cut regions into blocks: auto (no block above 1/16 of the expected tets) "
                    "or NX,NY,NZ")

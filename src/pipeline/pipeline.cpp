@@ -108,7 +108,8 @@ Straddling count_straddling(const TetMesh& mesh, const Grid& grid,
 }
 
 PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, StageLog& log,
-                                 const interfaces::PatchRunner& patch_runner) {
+                                 const interfaces::PatchRunner& patch_runner,
+                                 const std::vector<interfaces::SizeSpot>& spots) {
   PreparedModel model;
   if (options.threads < 1) throw InputError("--threads must be >= 1");
 
@@ -125,13 +126,20 @@ PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, S
     seg_options.min_region_volume = grid.material.empty() ? std::pow(size.min_size(), 3.0) : 0;
   }
   model.seg = interfaces::segment(grid, seg_options);
+  model.min_region_volume = seg_options.min_region_volume;
   const interfaces::Segmentation& seg = model.seg;
   double thin_volume = 0, domain_volume = 0;
   for (const auto& t : seg.thin_transfers) thin_volume += t.volume;
   for (const auto& region : seg.regions) domain_volume += region.volume;
-  log.end(fmt::format("{} regions (jump {:.2f}), {:.3g} m^3 ({:.2f} %) of thin parts moved",
+  // A merged region is a body the mesh no longer follows: say so where the user looks.
+  const std::string merged =
+      seg.small_merges.empty()
+          ? std::string()
+          : fmt::format(", {} region(s) under {:.3g} m^3 merged into neighbours (--min-region)",
+                        seg.small_merges.size(), seg_options.min_region_volume);
+  log.end(fmt::format("{} regions (jump {:.2f}), {:.3g} m^3 ({:.2f} %) of thin parts moved{}",
                       seg.regions.size(), seg_options.jump, thin_volume,
-                      domain_volume > 0 ? 100 * thin_volume / domain_volume : 0.0));
+                      domain_volume > 0 ? 100 * thin_volume / domain_volume : 0.0, merged));
 
   log.begin("thickness");
   if (options.size.thickness_factor > 0) {
@@ -145,6 +153,8 @@ PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, S
         std::max(options.size.hmin, options.size.thickness_floor_spacings * spacing),
         options.threads));
   }
+  size.shrink(spots);
+  model.spots = spots;
   log.end(fmt::format("h from {:.1f} to {:.1f} m with the thickness bound", size.min_size(),
                       size.max_size()));
 
@@ -267,6 +277,8 @@ void summarise(const Grid& grid, const PreparedModel& model,
   result.frame = grid.frame;
   result.block_cuts = model.blocks.cuts;
   result.thin_transfers = model.seg.thin_transfers;
+  result.small_merges = model.seg.small_merges;
+  result.min_region_volume = model.min_region_volume;
   const double origin_of_axis[3] = {grid.ox, grid.oy, grid.oz};
   for (auto& cut : result.block_cuts)
     cut.position += origin_of_axis[cut.axis];  // model coordinates
@@ -276,6 +288,9 @@ void summarise(const Grid& grid, const PreparedModel& model,
   result.quality = quality::combine(parts);
   result.quality.vertices = vertex_count;
   for (int k = 0; k < 3; ++k) result.quality.worst_dihedral_at[k] += origin_of_axis[k];
+  result.retry_spots = model.spots;
+  for (auto& spot : result.retry_spots)
+    for (int k = 0; k < 3; ++k) spot.centre[k] += origin_of_axis[k];
   const auto region_count = static_cast<std::int32_t>(model.seg.regions.size());
   result.regions.assign(region_count, RegionSummary{});
   for (std::int32_t r = 0; r < region_count; ++r) {
@@ -339,17 +354,50 @@ void check_mesh(const Grid& grid, const PreparedModel& model, MeshResult& result
   }
 }
 
-MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& log) {
-  const PreparedModel model = prepare_subdomains(grid, options, log);
+std::string describe_retry(const std::vector<interfaces::SizeSpot>& spots) {
+  if (spots.empty()) return {};
+  return fmt::format(
+      "; {} below the angle floor: sizes lowered around {}, surfaces and volume "
+      "again",
+      spots.size() == 1 ? "one subdomain" : fmt::format("{} subdomains", spots.size()),
+      spots.size() == 1 ? "its worst tet" : "their worst tets");
+}
 
-  log.begin("volume");
-  std::vector<subdomain::SubdomainResult> results(model.inputs.size());
+std::vector<interfaces::SizeSpot> retry_spots(const PreparedModel& model,
+                                              const std::vector<quality::QualityReport>& parts,
+                                              const RetryOptions& options) {
+  std::vector<interfaces::SizeSpot> spots;
+  for (const quality::QualityReport& part : parts) {
+    if (!(part.tets > 0 && part.dihedral.min < options.below_deg)) continue;
+    const auto& at = part.worst_dihedral_at;
+    const double h = model.size->size_at(at[0], at[1], at[2]);
+    spots.push_back({at, options.radius_sizes * h, options.size_factor});
+  }
+  return spots;
+}
+
+MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& log) {
+  PreparedModel model;
+  std::vector<subdomain::SubdomainResult> results;
   subdomain::IsolatedMeshers meshers(options.volume);
-  run_parallel(model.order, options.threads,
-               [&](std::size_t s) { results[s] = meshers.run(make_task(grid, model, s)); });
-  std::size_t tet_count = 0;
-  for (const auto& r : results) tet_count += r.tet_count();
-  log.end(fmt::format("{} tets in {} subdomains", tet_count, results.size()));
+  std::vector<interfaces::SizeSpot> spots;
+  for (int round = 0;; ++round) {
+    model = prepare_subdomains(grid, options, log, {}, spots);
+    log.begin("volume");
+    results.assign(model.inputs.size(), {});
+    run_parallel(model.order, options.threads,
+                 [&](std::size_t s) { results[s] = meshers.run(make_task(grid, model, s)); });
+    std::size_t tet_count = 0;
+    std::vector<quality::QualityReport> parts;
+    for (const auto& r : results) tet_count += r.tet_count(), parts.push_back(r.quality);
+    const std::vector<interfaces::SizeSpot> more = round < options.retry.rounds
+                                                       ? retry_spots(model, parts, options.retry)
+                                                       : std::vector<interfaces::SizeSpot>{};
+    log.end(
+        fmt::format("{} tets in {} subdomains{}", tet_count, results.size(), describe_retry(more)));
+    if (more.empty()) break;
+    spots.insert(spots.end(), more.begin(), more.end());
+  }
 
   log.begin("merge");
   MeshResult result;
@@ -414,6 +462,8 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
       {"sharpness", o.segmentation.sharpness},
       {"min_thickness", length_or_auto(o.segmentation.min_thickness)},
       {"min_face_thickness", length_or_auto(o.segmentation.min_face_thickness)},
+      {"min_region", o.segmentation.min_region_volume < 0 ? json("auto")
+                                                          : json(o.segmentation.min_region_volume)},
       {"threads", o.threads},
       {"blocks",
        o.blocks.counts == std::array<int, 3>{0, 0, 0} ? json("auto") : json(o.blocks.counts)}};
@@ -442,6 +492,25 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
   j["thin_parts"] = {{"moved", moved},
                      {"moved_volume_m3", moved_volume},
                      {"moved_fraction", domain_volume > 0 ? moved_volume / domain_volume : 0.0}};
+  json merges = json::array();
+  double merged_volume = 0;
+  for (const auto& m : r.small_merges) {
+    merges.push_back({{"into_region", m.into},
+                      {"nodes", m.nodes},
+                      {"volume_m3", m.volume},
+                      {"v_min_max", {m.v_min, m.v_max}}});
+    merged_volume += m.volume;
+  }
+  j["small_regions"] = {
+      {"min_volume_m3", r.min_region_volume},
+      {"merged", merges},
+      {"merged_volume_m3", merged_volume},
+      {"merged_fraction", domain_volume > 0 ? merged_volume / domain_volume : 0.0}};
+  json retries = json::array();
+  for (const auto& spot : r.retry_spots)
+    retries.push_back(
+        {{"centre", spot.centre}, {"radius_m", spot.radius}, {"size_factor", spot.factor}});
+  j["retries"] = {{"below_deg", o.retry.below_deg}, {"rounds", o.retry.rounds}, {"spots", retries}};
   j["surfaces"] = {{"fine_triangles", r.fine_triangles},
                    {"sized_triangles", r.sized_triangles},
                    {"patches", r.surface.patches},

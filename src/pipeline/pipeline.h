@@ -27,6 +27,16 @@ namespace seistet {
 
 /// One options struct per stage; defaults give a good mesh for a 5 Hz survey at 4 elements per
 /// wavelength.
+/// Where the volume leaves a tet below the angle floor (a place too thin or too tight for the
+/// target size: two surfaces a fraction of h apart, a crease, a short curve edge), the sizes
+/// are lowered around that subdomain's worst tet and the surfaces and volume made again.
+struct RetryOptions {
+  double below_deg = 5;      ///< a subdomain whose smallest dihedral is below this; 0: never
+  int rounds = 3;            ///< at most this many times
+  double size_factor = 0.5;  ///< h times this (again each round a place stays bad) ...
+  double radius_sizes = 3;   ///< ... within this many local h of its worst tet
+};
+
 struct MeshOptions {
   interfaces::SegmentationOptions segmentation;  ///< min_region_volume < 0: h_min^3
   interfaces::SizeOptions size;
@@ -34,6 +44,7 @@ struct MeshOptions {
   interfaces::RemeshOptions remesh;
   interfaces::BlockOptions blocks;
   subdomain::VolumeOptions volume;
+  RetryOptions retry;
   /// Threads for the grid passes and the patches, and subdomain processes at once (the mesh does
   /// not depend on it).
   int threads = 2;
@@ -86,6 +97,10 @@ struct MeshResult {
   std::vector<RankSummary> ranks;            ///< filled by the MPI driver
   std::vector<interfaces::BlockCut> block_cuts;  ///< positions in model coordinates
   std::vector<interfaces::ThinTransfer> thin_transfers;  ///< by --min-thickness
+  /// The sizes lowered by retries (RetryOptions), model coordinates, in the order applied.
+  std::vector<interfaces::SizeSpot> retry_spots;
+  std::vector<interfaces::SmallRegionMerge> small_merges;  ///< by --min-region
+  double min_region_volume = 0;                            ///< m^3, as used
   std::size_t fine_triangles = 0, sized_triangles = 0;
   /// Tets holding, strictly inside, grid nodes of another region farther than one grid spacing
   /// from the discontinuity, and such nodes (checked only with `check`; -1 otherwise).
@@ -103,6 +118,8 @@ struct MeshResult {
 /// with their closed boundaries, and what is needed to cut each one's window out of the model.
 struct PreparedModel {
   interfaces::Segmentation seg;  ///< regions
+  double min_region_volume = 0;  ///< m^3: the --min-region the segmentation used
+  std::vector<interfaces::SizeSpot> spots;  ///< the retries' (RetryOptions), local coordinates
   interfaces::Blocks blocks;     ///< subdomain labels
   std::unique_ptr<interfaces::SizeField> size;
   interfaces::SurfaceComplex sized;
@@ -117,7 +134,18 @@ struct PreparedModel {
 /// remeshing runs on `patch_runner` (default: options.threads threads), which does not change
 /// the result. Throws InputError for bad options, MeshingError when a stage fails.
 PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, StageLog& log,
-                                 const interfaces::PatchRunner& patch_runner = {});
+                                 const interfaces::PatchRunner& patch_runner = {},
+                                 const std::vector<interfaces::SizeSpot>& spots = {});
+
+/// The spots of a retry (RetryOptions): one around the worst tet of each subdomain whose
+/// quality (`parts`, canonical order, local coordinates) is below the floor, in subdomain order;
+/// empty when none is.
+std::vector<interfaces::SizeSpot> retry_spots(const PreparedModel& model,
+                                              const std::vector<quality::QualityReport>& parts,
+                                              const RetryOptions& options);
+
+/// For the volume stage's log line: what a retry with `spots` does ("" when there are none).
+std::string describe_retry(const std::vector<interfaces::SizeSpot>& spots);
 
 /// The self-contained task of subdomain s: its boundary and its window of the model.
 subdomain::SubdomainTask make_task(const Grid& grid, const PreparedModel& model, std::size_t s);

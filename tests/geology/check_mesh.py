@@ -13,6 +13,8 @@ The result dict:
   straddling     tets whose centroid lies more than 1.5 grid spacings (per axis) from every node
                  of another label, yet whose region (/group) maps to a different label (a region
                  maps to the label most of its tets' centroids are nearest to) -- must be 0
+  labels_merged_for_size  materials without a region whose volume is below the report's
+                 small_regions.min_volume_m3 (merged by --min-region, as the report lists): accepted
   size_ratio_p99 edge/target p99 from report.json
   min_dihedral   report.json's minimum dihedral angle, and recomputed from the mesh
 """
@@ -85,6 +87,14 @@ def deep_labels(labels, u):
     return result
 
 
+def node_volumes(shape, d):
+    """Per node of a (n3, n2, n1) grid: its cell clipped to the node box (half at the ends)."""
+    w = [np.full(n, dd) for n, dd in zip(shape, (d[2], d[1], d[0]))]
+    for a in w:
+        a[0] = a[-1] = a[0] / 2
+    return w[0][:, None, None] * w[1][None, :, None] * w[2][None, None, :]
+
+
 def check_validity(geom, conn, bnd, labels, d, o):
     problems, info = [], {}
     nt, nv = len(conn), len(geom)
@@ -123,11 +133,7 @@ def check_validity(geom, conn, bnd, labels, d, o):
     total = float(vol.sum())
     info["volume_m3"] = total
     if (labels < 0).any():
-        w = [np.full(n, dd) for n, dd in zip((n3, n2, n1), (d[2], d[1], d[0]))]
-        for a in w:
-            a[0] = a[-1] = a[0] / 2
-        cell = w[0][:, None, None] * w[1][None, :, None] * w[2][None, None, :]
-        expected = float(cell[labels >= 0].sum())
+        expected = float(node_volumes(labels.shape, d)[labels >= 0].sum())
         tolerance = extent[1] * extent[2] * d[0]
     else:
         expected, tolerance = box, 1e-9 * box
@@ -185,12 +191,22 @@ def check_mesh(prefix, model):
     mapped = np.vectorize(region_label.get)(group) if len(group) else group
     lost = set(range(int(labels.max()) + 1)) - set(region_label.values())
     result["labels_without_region"] = sorted(lost)
+    # A material smaller than the --min-region volume that the report says it merged is the
+    # documented outcome (a body under one element), not a lost one.
+    small = report.get("small_regions", {})
+    if small.get("merged"):
+        cells = node_volumes(labels.shape, d)
+        merged = {k for k in lost if cells[labels == k].sum() < small["min_volume_m3"]}
+    else:
+        merged = set()
+    result["labels_merged_for_size"] = sorted(merged)
     bad = (deep >= 0) & (deep != mapped)
     # A deep centroid in air (label -1) is a tet outside the domain.
     bad |= deep == -1
     # Tets deep in a label that no region represents: the material was lost (merged into a
     # neighbour, e.g. by --min-region), counted apart from tets across a kept interface.
     in_lost = bad & np.isin(deep, sorted(lost))
+    in_merged = bad & np.isin(deep, sorted(merged))
     result["straddling"] = int(bad.sum())
     result["straddling_in_lost_labels"] = int(in_lost.sum())
     across = bad & ~in_lost
@@ -199,10 +215,11 @@ def check_mesh(prefix, model):
         result["region_problems"].append(
             f"{int(across.sum())} tets deep inside one label in a region of another, e.g. "
             + ", ".join("(%.0f, %.0f, %.0f)" % tuple(c) for c in worst))
-    if in_lost.any():
-        sizes = {int(k): int((labels == k).sum()) for k in sorted(lost)}
+    if (in_lost & ~in_merged).any():
+        sizes = {int(k): int((labels == k).sum()) for k in sorted(lost - merged)}
         result["region_problems"].append(
-            f"labels {sorted(lost)} (nodes {sizes}) have no region: {int(in_lost.sum())} tets "
+            f"labels {sorted(lost - merged)} (nodes {sizes}) have no region: "
+            f"{int((in_lost & ~in_merged).sum())} tets "
             "deep inside them belong to a neighbour's region")
     result["ok"] = not result["problems"] and not result["region_problems"]
     return result
