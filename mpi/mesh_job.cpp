@@ -115,7 +115,7 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   PreparedModel model;
   std::string message;
   int code = 0;
-  std::vector<interfaces::SizeSpot> spots;
+  RetryPlan retry(job.options.retry);
   std::vector<subdomain::SubdomainResult> results;
   MeshResult result;
   std::vector<SubdomainSummary> subdomains;
@@ -124,21 +124,21 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   std::string tmp;
   std::array<double, 3> origin{};
   ElasticData elastic;
-  for (int round = 0;; ++round) {
+  for (bool first = true;; first = false) {
     if (root) {
-      if (round == 0) warn_if_bound_below(job.options.threads);
+      if (first) warn_if_bound_below(job.options.threads);
       // The other ranks take patches of the surface remeshing meanwhile.
       const interfaces::PatchRunner patch_rounds =
           ranks > 1 ? patch_runner(comm, kRoot, job.options.threads) : interfaces::PatchRunner{};
       code = attempt(
           [&] {
-            if (round == 0) {
+            if (first) {
               log.begin("model");
               grid = load();
               log.end(fmt::format("{} x {} x {} nodes at {} x {} x {} m", grid.nx, grid.ny, grid.nz,
                                   grid.dx, grid.dy, grid.dz));
             }
-            model = prepare_subdomains(grid, job.options, log, patch_rounds, spots);
+            model = prepare_subdomains(grid, job.options, log, patch_rounds, retry.spots());
             // For the tests: rank 0 failing after the patch rounds, while the others wait.
             inject_failure_if_asked("SEISTET_INJECT_SURFACE_FAILURE", 0, kRoot);
           },
@@ -225,7 +225,7 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
     result = MeshResult{};
     subdomains.clear();
     reports.clear();
-    std::vector<interfaces::SizeSpot> more;
+    bool again = false;
     if (root) {
       const std::size_t n = model.inputs.size();
       std::vector<std::uint64_t> interior(n), tets(n);
@@ -260,9 +260,9 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
       w.put(model.sized.vertex_count() + total_interior);
       w.put(total_tets);
       placement_bytes = w.take();
-      if (round < job.options.retry.rounds) more = retry_spots(model, reports, job.options.retry);
+      again = retry.next(model, reports);
       log.end(fmt::format("{} tets in {} subdomains on {} ranks{}", total_tets, n, ranks,
-                          describe_retry(more)));
+                          retry.note()));
       for (const auto& r : result.ranks) {
         std::string ids;
         for (const auto& s : subdomains) {
@@ -273,11 +273,10 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
       }
     }
     // Every rank learns whether the stages run again; only rank 0 makes surfaces.
-    ByteWriter retry;
-    retry.put<std::uint64_t>(more.size());
-    const std::vector<std::uint8_t> retry_bytes = broadcast(comm, kRoot, retry.take());
-    if (ByteReader(retry_bytes).get<std::uint64_t>() == 0) break;
-    spots.insert(spots.end(), more.begin(), more.end());
+    ByteWriter decision;
+    decision.put<std::uint8_t>(again);
+    const std::vector<std::uint8_t> decision_bytes = broadcast(comm, kRoot, decision.take());
+    if (ByteReader(decision_bytes).get<std::uint8_t>() == 0) break;
   }
   // SeisSol's material file goes with its mesh, where the model gives the density it needs.
   const bool write_material = job.write_h5 && elastic.rho;

@@ -72,12 +72,11 @@ def main():
     three, _ = run(mpi(3) + [seistet] + retry + ["-o", os.path.join(work, "retry3")])
     if check(alone.returncode == 0 and three.returncode == 0,
              f"retry runs failed: {alone.stderr}\n{three.stderr}"):
-        spots = json.load(open(os.path.join(work, "retry3.report.json")))["retries"]["spots"]
-        check(len(spots) == 12, f"retry: {len(spots)} spots, not one per subdomain (12)")
+        check("surfaces and volume again" in three.stderr, "retry: the stages did not run again")
+        spots = lambda p: json.load(open(os.path.join(work, p + ".report.json")))["retries"]
+        check(spots("retry1") == spots("retry3"), "retry: 3 ranks chose other places")
         check(filecmp.cmp(os.path.join(work, "retry1.h5"), os.path.join(work, "retry3.h5"),
                           shallow=False), "retry: 3 ranks' .h5 differs from the serial run's")
-        check(not filecmp.cmp(os.path.join(work, "serial.h5"), os.path.join(work, "retry1.h5"),
-                              shallow=False), "retry: the mesh did not change")
     puml = subprocess.run(["/usr/bin/python3", CHECK_PUML, os.path.join(work, "l2"), "--box",
                            "--groups", "3"], capture_output=True, text=True)
     check(puml.returncode == 0, "layers PUML check:\n" + puml.stdout)

@@ -294,9 +294,56 @@ TEST(Determinism, SameMeshOnRepeatedRunsAndAnyThreadCount) {
   }
 }
 
-// A floor above every tet: each subdomain is retried once, with the sizes halved in a ball of
-// three local h around its worst tet; the mesh stays conforming (checked) and gains tets.
-TEST(Retry, LowersTheSizesAroundTheWorstTetOfEverySubdomainBelowTheFloor) {
+// The retry decisions on made-up rounds: a ball of three local h (150 m) around the worst tet
+// of each subdomain below the floor, added each round; once the rounds are used up, the best
+// round again if the last was worse; then stop.
+TEST(Retry, AddsBallsWhileBelowTheFloorAndEndsOnTheBestRound) {
+  Grid grid;
+  grid.nx = grid.ny = grid.nz = 5;
+  grid.dx = grid.dy = grid.dz = 100;
+  grid.velocity.assign(grid.node_count(), 3000.0f);
+  PreparedModel model;
+  model.size = std::make_unique<interfaces::SizeField>(grid, interfaces::SizeOptions{});
+  const double h = model.size->size_at(0.0, 0.0, 0.0);
+  const auto part = [](double min_dihedral, std::array<double, 3> at) {
+    quality::QualityReport q;
+    q.tets = 10;
+    q.dihedral.min = min_dihedral;
+    q.worst_dihedral_at = at;
+    return q;
+  };
+  RetryOptions options;
+  options.rounds = 2;
+  RetryPlan plan(options);
+  EXPECT_TRUE(plan.spots().empty());
+  ASSERT_TRUE(plan.next(model, {part(3, {10, 20, 30}), part(20, {0, 0, 0})}));
+  ASSERT_EQ(plan.spots().size(), 1u);
+  EXPECT_EQ(plan.spots()[0].centre, (std::array<double, 3>{10, 20, 30}));
+  EXPECT_DOUBLE_EQ(plan.spots()[0].radius, 3 * h);
+  EXPECT_EQ(plan.spots()[0].factor, 0.5);
+  EXPECT_FALSE(plan.note().empty());
+  ASSERT_TRUE(plan.next(model, {part(4, {50, 20, 30}), part(20, {0, 0, 0})}));  // best: 4
+  ASSERT_EQ(plan.spots().size(), 2u);
+  EXPECT_EQ(plan.spots()[1].centre, (std::array<double, 3>{50, 20, 30}));
+  // Rounds used up, and this one (1 deg) is worse than the second (4 deg): that again.
+  ASSERT_TRUE(plan.next(model, {part(1, {50, 20, 30}), part(20, {0, 0, 0})}));
+  EXPECT_EQ(plan.spots().size(), 1u);
+  EXPECT_NE(plan.note().find("4.00"), std::string::npos) << plan.note();
+  EXPECT_FALSE(plan.next(model, {part(4, {50, 20, 30}), part(2, {90, 0, 0})}));
+
+  // Nothing below the floor: no retry; rounds 0: none either.
+  RetryPlan good(options);
+  EXPECT_FALSE(good.next(model, {part(6, {0, 0, 0})}));
+  EXPECT_TRUE(good.note().empty());
+  options.rounds = 0;
+  RetryPlan none(options);
+  EXPECT_FALSE(none.next(model, {part(1, {0, 0, 0})}));
+  EXPECT_TRUE(none.spots().empty());
+}
+
+// Through the pipeline, with a floor above every tet: the mesh stays conforming (checked) and
+// is never worse than without retries.
+TEST(Retry, NeverEndsWorseThanTheFirstRound) {
   const MeshResult& plain = result("layers");
   EXPECT_TRUE(plain.retry_spots.empty());
   MeshOptions options;
@@ -304,28 +351,11 @@ TEST(Retry, LowersTheSizesAroundTheWorstTetOfEverySubdomainBelowTheFloor) {
   options.retry.below_deg = 89;
   options.retry.rounds = 1;
   StageLog log(true);
-  const Grid grid = models::make_builtin_model("layers");
-  const MeshResult retried = mesh_model(grid, options, log);
-  ASSERT_EQ(retried.retry_spots.size(), plain.subdomains.size());
-  for (const auto& spot : retried.retry_spots) {
-    EXPECT_EQ(spot.factor, 0.5);
-    EXPECT_GT(spot.radius, 0);
-    for (int k = 0; k < 3; ++k) {  // model coordinates, inside the grid
-      const double lo = (k == 0 ? grid.ox : k == 1 ? grid.oy : grid.oz);
-      const double extent = (k == 0   ? grid.nx - 1
-                             : k == 1 ? grid.ny - 1
-                                      : grid.nz - 1) *
-                            (k == 0   ? grid.dx
-                             : k == 1 ? grid.dy
-                                      : grid.dz);
-      EXPECT_GE(spot.centre[k], lo);
-      EXPECT_LE(spot.centre[k], lo + extent);
-    }
-  }
-  EXPECT_GT(retried.mesh.tet_count(), plain.mesh.tet_count());
-  EXPECT_EQ(retried.conformity.ok(), true);
-  // Once is the most it was allowed: the floor still holds every subdomain below it.
-  EXPECT_LT(retried.quality.dihedral.min, 89);
+  const MeshResult retried = mesh_model(models::make_builtin_model("layers"), options, log);
+  EXPECT_TRUE(retried.conformity.ok());
+  EXPECT_GE(retried.quality.dihedral.min, plain.quality.dihedral.min);
+  // The first round's spots (none) or the second's (one per subdomain).
+  EXPECT_TRUE(retried.retry_spots.empty() || retried.retry_spots.size() == plain.subdomains.size());
 }
 
 /// 20 x 20 x 20 nodes at 10 m: 2000 m/s above z = 95 m, a bed one node thick at 2600 m/s, and

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <numeric>
 
@@ -354,35 +355,48 @@ void check_mesh(const Grid& grid, const PreparedModel& model, MeshResult& result
   }
 }
 
-std::string describe_retry(const std::vector<interfaces::SizeSpot>& spots) {
-  if (spots.empty()) return {};
-  return fmt::format(
-      "; {} below the angle floor: sizes lowered around {}, surfaces and volume "
-      "again",
-      spots.size() == 1 ? "one subdomain" : fmt::format("{} subdomains", spots.size()),
-      spots.size() == 1 ? "its worst tet" : "their worst tets");
-}
-
-std::vector<interfaces::SizeSpot> retry_spots(const PreparedModel& model,
-                                              const std::vector<quality::QualityReport>& parts,
-                                              const RetryOptions& options) {
-  std::vector<interfaces::SizeSpot> spots;
+bool RetryPlan::next(const PreparedModel& model, const std::vector<quality::QualityReport>& parts) {
+  note_.clear();
+  if (final_) return false;
+  double smallest = std::numeric_limits<double>::infinity();
+  std::vector<interfaces::SizeSpot> more;
   for (const quality::QualityReport& part : parts) {
-    if (!(part.tets > 0 && part.dihedral.min < options.below_deg)) continue;
+    if (part.tets == 0) continue;
+    smallest = std::min(smallest, part.dihedral.min);
+    if (!(part.dihedral.min < options_.below_deg)) continue;
     const auto& at = part.worst_dihedral_at;
     const double h = model.size->size_at(at[0], at[1], at[2]);
-    spots.push_back({at, options.radius_sizes * h, options.size_factor});
+    more.push_back({at, options_.radius_sizes * h, options_.size_factor});
   }
-  return spots;
+  if (smallest > best_dihedral_) best_dihedral_ = smallest, best_spots_ = spots_;
+  if (more.empty()) return false;
+  if (rounds_ < options_.rounds) {
+    ++rounds_;
+    spots_.insert(spots_.end(), more.begin(), more.end());
+    note_ = fmt::format(
+        "; {} below the angle floor: sizes lowered around {}, surfaces and "
+        "volume again",
+        more.size() == 1 ? "one subdomain" : fmt::format("{} subdomains", more.size()),
+        more.size() == 1 ? "its worst tet" : "their worst tets");
+    return true;
+  }
+  if (smallest >= best_dihedral_) return false;  // the last round is the best
+  final_ = true;
+  spots_ = best_spots_;
+  note_ = fmt::format(
+      "; still below the angle floor after {} retries: the best of them ({:.2f} "
+      "deg) again",
+      rounds_, best_dihedral_);
+  return true;
 }
 
 MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& log) {
   PreparedModel model;
   std::vector<subdomain::SubdomainResult> results;
   subdomain::IsolatedMeshers meshers(options.volume);
-  std::vector<interfaces::SizeSpot> spots;
-  for (int round = 0;; ++round) {
-    model = prepare_subdomains(grid, options, log, {}, spots);
+  RetryPlan retry(options.retry);
+  for (;;) {
+    model = prepare_subdomains(grid, options, log, {}, retry.spots());
     log.begin("volume");
     results.assign(model.inputs.size(), {});
     run_parallel(model.order, options.threads,
@@ -390,13 +404,9 @@ MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& lo
     std::size_t tet_count = 0;
     std::vector<quality::QualityReport> parts;
     for (const auto& r : results) tet_count += r.tet_count(), parts.push_back(r.quality);
-    const std::vector<interfaces::SizeSpot> more = round < options.retry.rounds
-                                                       ? retry_spots(model, parts, options.retry)
-                                                       : std::vector<interfaces::SizeSpot>{};
-    log.end(
-        fmt::format("{} tets in {} subdomains{}", tet_count, results.size(), describe_retry(more)));
-    if (more.empty()) break;
-    spots.insert(spots.end(), more.begin(), more.end());
+    const bool again = retry.next(model, parts);
+    log.end(fmt::format("{} tets in {} subdomains{}", tet_count, results.size(), retry.note()));
+    if (!again) break;
   }
 
   log.begin("merge");

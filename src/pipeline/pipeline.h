@@ -137,15 +137,33 @@ PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, S
                                  const interfaces::PatchRunner& patch_runner = {},
                                  const std::vector<interfaces::SizeSpot>& spots = {});
 
-/// The spots of a retry (RetryOptions): one around the worst tet of each subdomain whose
-/// quality (`parts`, canonical order, local coordinates) is below the floor, in subdomain order;
-/// empty when none is.
-std::vector<interfaces::SizeSpot> retry_spots(const PreparedModel& model,
-                                              const std::vector<quality::QualityReport>& parts,
-                                              const RetryOptions& options);
+/// The retries of one run (RetryOptions): after each round of surfaces and volume, `next` says
+/// whether the stages run again and with which spots. A round below the floor adds one ball
+/// around the worst tet of each subdomain below it (subdomain order); when the rounds are used
+/// up and the last was not the best (by smallest dihedral, the earliest on a tie), the best
+/// round's spots run once more, so the result is never worse than without retries.
+class RetryPlan {
+ public:
+  explicit RetryPlan(const RetryOptions& options) : options_(options) {}
 
-/// For the volume stage's log line: what a retry with `spots` does ("" when there are none).
-std::string describe_retry(const std::vector<interfaces::SizeSpot>& spots);
+  /// The spots of the round to run now (local coordinates).
+  const std::vector<interfaces::SizeSpot>& spots() const { return spots_; }
+
+  /// After a round made with spots(): `parts` are its subdomains' qualities (canonical order,
+  /// local coordinates), sizes looked up in `model`. True when the stages run again.
+  bool next(const PreparedModel& model, const std::vector<quality::QualityReport>& parts);
+
+  /// For the volume stage's log line: what the last `next` decided ("" when nothing).
+  const std::string& note() const { return note_; }
+
+ private:
+  RetryOptions options_;
+  std::vector<interfaces::SizeSpot> spots_, best_spots_;
+  double best_dihedral_ = -1;
+  int rounds_ = 0;
+  bool final_ = false;  ///< the best round's spots run again; then stop
+  std::string note_;
+};
 
 /// The self-contained task of subdomain s: its boundary and its window of the model.
 subdomain::SubdomainTask make_task(const Grid& grid, const PreparedModel& model, std::size_t s);
