@@ -12,4 +12,7 @@ export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 # Leak detection off: OpenMPI keeps its allocations to the end by design.
 export ASAN_OPTIONS=detect_leaks=0:abort_on_error=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+# gempy2's retries multiply a sanitized real-model run past its timeout; the random-geology and
+# MPI tests run the retries under the sanitizers.
+export SEISTET_REAL_MODELS_ARGS="--retry-rounds 0"
 ctest --test-dir build-sanitize --output-on-failure -j 2

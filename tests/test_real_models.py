@@ -8,6 +8,10 @@ at: each meshes with --check (valid, conforming), without and with --labels, in 
 are printed: gempy2 with its labels at 0.3 Hz still has one (issue 9).
 
   test_real_models.py SEISTET SHARED_DATA_DIR WORKDIR [--strict]
+
+SEISTET_REAL_MODELS_ARGS (whitespace-separated) are added to every run: the sanitized suite
+passes --retry-rounds 0, since gempy2's retries (0.40 deg -> 5.05 deg in three, 16 s -> 66 s)
+take a sanitized run past its timeout; the random-geology and MPI tests cover the retries there.
 """
 import json
 import os
@@ -20,6 +24,7 @@ MPI_ENV = {"OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1"}
 CASES = (("gempy/gempy1", 1.0), ("gempy/gempy2", 0.3), ("repro/rg2001", 6.32),
          ("repro/rg2005", 3.1), ("repro/rg2008", 1.59), ("repro/rg2010", 2.0))
 SKIPPED = 77  # ctest's SKIP_RETURN_CODE
+EXTRA_ARGS = os.environ.get("SEISTET_REAL_MODELS_ARGS", "").split()
 
 
 def lithologies(labels_path):
@@ -69,7 +74,7 @@ def main():
         for extra in ([], ["--labels", labels]):
             prefix = os.path.join(work, tag + ("-labels" if extra else ""))
             cmd = [seistet, "mesh", model, "-o", prefix, "--fmax", str(fmax), "--epw", "4",
-                   "--threads", "2", "--check"] + extra
+                   "--threads", "2", "--check"] + extra + EXTRA_ARGS
             p = subprocess.run(cmd, capture_output=True, text=True, timeout=600,
                                env=dict(os.environ, **MPI_ENV))
             what = " ".join(cmd[1:])
