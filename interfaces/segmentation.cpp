@@ -576,15 +576,17 @@ std::vector<std::vector<SharedFaces>> shared_faces(const Grid& grid,
   return adjacency;
 }
 
-/// Merges regions below `min_volume` into the neighbour they share most grid faces with
-/// (ties: lowest id), smallest (then lowest id) first, until none is left that has a
-/// neighbour. Region ids stay canonical: a merged region takes the lower of the two ids, which
-/// is the one holding its smallest node index. Returns the regions merged away, each with its
-/// smallest node index (`first_node`, to find its final region once the ids are renumbered).
+/// A region merged for its size, with its smallest node index, which finds its final region
+/// once the ids are renumbered.
 struct MergedRegion {
   SmallRegionMerge merge;
   std::size_t first_node = 0;
 };
+
+/// Merges regions below `min_volume` into the neighbour they share most grid faces with
+/// (ties: lowest id), smallest (then lowest id) first, until none is left that has a
+/// neighbour. Region ids stay canonical: a merged region takes the lower of the two ids, which
+/// is the one holding its smallest node index. Returns the regions merged away.
 std::vector<MergedRegion> merge_small_regions(const Grid& grid, std::int32_t region_count,
                                               double min_volume, std::vector<std::int32_t>& label) {
   std::vector<double> volume(static_cast<std::size_t>(region_count), 0.0);
