@@ -116,6 +116,7 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   std::string message;
   int code = 0;
   RetryPlan retry(job.options.retry);
+  subdomain::IsolatedMeshers meshers(job.options.volume);  // kept for every round
   std::vector<subdomain::SubdomainResult> results;
   MeshResult result;
   std::vector<SubdomainSummary> subdomains;
@@ -170,7 +171,6 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
     // ---- volume: every rank, largest subdomains first.
     log.begin("volume");
     results.clear();
-    subdomain::IsolatedMeshers meshers(job.options.volume);
     std::mutex results_mutex;
     const auto store_result = [&](subdomain::SubdomainResult result) {
       std::lock_guard<std::mutex> lock(results_mutex);
