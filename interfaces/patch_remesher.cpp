@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <initializer_list>
 #include <iterator>
+#include <limits>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -343,18 +344,54 @@ class PatchRemesher {
     const auto [q, primitive] =
         tree_.closest_point_and_primitive(p, {hint.point, surface_.begin() + hint.triangle});
     const auto t = static_cast<std::uint32_t>(primitive - surface_.begin());
-    if (boundary_edges_[t] == 0) return Anchor{q, t};
+    if (!inside_patch(q, t)) return std::nullopt;
+    return Anchor{q, t};
+  }
+
+  /// Where the line through `p` along `direction` first meets the fine patch on either side of
+  /// `p` (the nearer hit), as project_inside none on the patch boundary.
+  std::optional<Anchor> cast_inside(const Point& p, const Vector& direction) const {
+    std::optional<Anchor> nearest;
+    double nearest_d2 = std::numeric_limits<double>::infinity();
+    for (const double sign : {1.0, -1.0}) {
+      const auto hit = tree_.first_intersection(Kernel::Ray_3(p, sign * direction));
+      if (!hit) continue;
+      const Point* q = boost::get<Point>(&hit->first);
+      if (q == nullptr) continue;  // the ray runs in the triangle's plane
+      const auto t = static_cast<std::uint32_t>(hit->second - surface_.begin());
+      const double d2 = CGAL::squared_distance(p, *q);
+      if (d2 < nearest_d2 && inside_patch(*q, t)) nearest = Anchor{*q, t}, nearest_d2 = d2;
+    }
+    return nearest;
+  }
+
+  /// Whether point q of fine triangle t lies inside the patch: not on its boundary edges.
+  bool inside_patch(const Point& q, std::uint32_t t) const {
+    if (boundary_edges_[t] == 0) return true;
     const Triangle& tri = surface_[t];
     const Vector n = CGAL::cross_product(tri[1] - tri[0], tri[2] - tri[0]);
     const double area2 = n * n;
-    if (!(area2 > 0)) return std::nullopt;
+    if (!(area2 > 0)) return false;
     for (int k = 0; k < 3; ++k) {
       if (!(boundary_edges_[t] & (1 << k))) continue;
       // Barycentric weight of the vertex opposite edge (k, k+1).
       const Vector sub = CGAL::cross_product(tri[(k + 1) % 3] - tri[k], q - tri[k]);
-      if ((sub * n) / area2 < 1e-6) return std::nullopt;
+      if ((sub * n) / area2 < 1e-6) return false;
     }
-    return Anchor{q, t};
+    return true;
+  }
+
+  /// The sized surface's normal at edge h: the sum of its two faces' unit normals.
+  Vector edge_normal(HalfedgeIndex h) const {
+    Vector sum(0, 0, 0);
+    for (const HalfedgeIndex side : {h, mesh_.opposite(h)}) {
+      const Point &a = mesh_.point(mesh_.source(side)), &b = mesh_.point(mesh_.target(side)),
+                  &c = mesh_.point(mesh_.target(mesh_.next(side)));
+      const Vector n = CGAL::cross_product(b - a, c - a);
+      const double length = std::sqrt(n * n);
+      if (length > 0) sum = sum + n / length;
+    }
+    return sum;
   }
 
   // --- predicates -------------------------------------------------------------------------
@@ -969,19 +1006,23 @@ class PatchRemesher {
       if (deviates(mesh_.source(h), mesh_.target(h))) {
         // Split onto the fine surface, or the new edges would deviate as much again; where the
         // surface point is on the patch boundary only a long edge is split.
-        auto on_surface = project_inside(mid, mesh_.source(h));
         // A surface point next to an end would leave the other half as long, and deviating, as
         // the edge was: splitting there again and again would never end.
-        if (on_surface) {
-          const double shorter = 0.75 * len;
-          if (CGAL::squared_distance(on_surface->point, mesh_.point(mesh_.source(h))) >
-                  shorter * shorter ||
-              CGAL::squared_distance(on_surface->point, mesh_.point(mesh_.target(h))) >
-                  shorter * shorter ||
-              split_makes_sliver(h, on_surface->point)) {
-            on_surface.reset();
-          }
-        }
+        const double shorter = 0.75 * len;
+        const auto splits_well = [&](const std::optional<Anchor>& at) {
+          return at &&
+                 CGAL::squared_distance(at->point, mesh_.point(mesh_.source(h))) <=
+                     shorter * shorter &&
+                 CGAL::squared_distance(at->point, mesh_.point(mesh_.target(h))) <=
+                     shorter * shorter &&
+                 !split_makes_sliver(h, at->point);
+        };
+        auto on_surface = project_inside(mid, mesh_.source(h));
+        // A chord across a body about as thick as the chord is long (a salt stem one h wide):
+        // the surface nearest its middle lies by one end, so split where the surface faces the
+        // middle across the chord, along the sized surface's normal.
+        if (!splits_well(on_surface)) on_surface = cast_inside(mid, edge_normal(h));
+        if (!splits_well(on_surface)) on_surface.reset();
         if (!on_surface && !too_long) continue;
         if (on_surface) {
           mid = on_surface->point;

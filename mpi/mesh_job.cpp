@@ -117,11 +117,22 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   int code = 0;
   RetryPlan retry(job.options.retry);
   subdomain::IsolatedMeshers meshers(job.options.volume);  // kept for every round
+  interfaces::PatchMemo memo;                              // rank 0's, for the retries
   std::vector<subdomain::SubdomainResult> results;
   MeshResult result;
   std::vector<SubdomainSummary> subdomains;
   std::vector<quality::QualityReport> reports;
   std::vector<std::uint8_t> placement_bytes;
+  // The best round so far (RetryPlan::last_is_best), on every rank its own results: the run
+  // ends on it.
+  struct Round {
+    PreparedModel model;
+    std::vector<subdomain::SubdomainResult> results;
+    MeshResult result;
+    std::vector<SubdomainSummary> subdomains;
+    std::vector<quality::QualityReport> reports;
+    std::vector<std::uint8_t> placement_bytes;
+  } kept;
   std::string tmp;
   std::array<double, 3> origin{};
   ElasticData elastic;
@@ -139,7 +150,7 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
               log.end(fmt::format("{} x {} x {} nodes at {} x {} x {} m", grid.nx, grid.ny, grid.nz,
                                   grid.dx, grid.dy, grid.dz));
             }
-            model = prepare_subdomains(grid, job.options, log, patch_rounds, retry.spots());
+            model = prepare_subdomains(grid, job.options, log, patch_rounds, retry.spots(), &memo);
             // For the tests: rank 0 failing after the patch rounds, while the others wait.
             inject_failure_if_asked("SEISTET_INJECT_SURFACE_FAILURE", 0, kRoot);
           },
@@ -272,12 +283,25 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
                      r.subdomains, ids.c_str(), static_cast<unsigned long long>(r.tets), r.seconds);
       }
     }
-    // Every rank learns whether the stages run again; only rank 0 makes surfaces.
+    // Every rank learns whether this round is kept and whether the stages run again; only
+    // rank 0 makes surfaces.
     ByteWriter decision;
+    decision.put<std::uint8_t>(root && retry.last_is_best());
     decision.put<std::uint8_t>(again);
     const std::vector<std::uint8_t> decision_bytes = broadcast(comm, kRoot, decision.take());
-    if (ByteReader(decision_bytes).get<std::uint8_t>() == 0) break;
+    ByteReader decided(decision_bytes);
+    if (decided.get<std::uint8_t>() != 0) {
+      kept = {std::move(model),      std::move(results), std::move(result),
+              std::move(subdomains), std::move(reports), std::move(placement_bytes)};
+    }
+    if (decided.get<std::uint8_t>() == 0) break;
   }
+  model = std::move(kept.model);
+  results = std::move(kept.results);
+  result = std::move(kept.result);
+  subdomains = std::move(kept.subdomains);
+  reports = std::move(kept.reports);
+  placement_bytes = std::move(kept.placement_bytes);
   // SeisSol's material file goes with its mesh, where the model gives the density it needs.
   const bool write_material = job.write_h5 && elastic.rho;
   placement_bytes = broadcast(comm, kRoot, std::move(placement_bytes));

@@ -317,19 +317,26 @@ TEST(Retry, AddsBallsWhileBelowTheFloorAndEndsOnTheBestRound) {
   RetryPlan plan(options);
   EXPECT_TRUE(plan.spots().empty());
   ASSERT_TRUE(plan.next(model, {part(3, {10, 20, 30}), part(20, {0, 0, 0})}));
+  EXPECT_TRUE(plan.last_is_best());  // the first round is the best so far
   ASSERT_EQ(plan.spots().size(), 1u);
   EXPECT_EQ(plan.spots()[0].centre, (std::array<double, 3>{10, 20, 30}));
   EXPECT_DOUBLE_EQ(plan.spots()[0].radius, 3 * h);
   EXPECT_EQ(plan.spots()[0].factor, 0.5);
   EXPECT_FALSE(plan.note().empty());
-  ASSERT_TRUE(plan.next(model, {part(4, {50, 20, 30}), part(20, {0, 0, 0})}));  // best: 4
+  ASSERT_TRUE(plan.next(model, {part(4, {50, 20, 30}), part(20, {0, 0, 0})}));
+  EXPECT_TRUE(plan.last_is_best());  // 4 deg
   ASSERT_EQ(plan.spots().size(), 2u);
   EXPECT_EQ(plan.spots()[1].centre, (std::array<double, 3>{50, 20, 30}));
-  // Rounds used up, and this one (1 deg) is worse than the second (4 deg): that again.
-  ASSERT_TRUE(plan.next(model, {part(1, {50, 20, 30}), part(20, {0, 0, 0})}));
-  EXPECT_EQ(plan.spots().size(), 1u);
+  // Rounds used up, and this one (1 deg) is worse than the second (4 deg): the second is kept.
+  EXPECT_FALSE(plan.next(model, {part(1, {50, 20, 30}), part(20, {0, 0, 0})}));
+  EXPECT_FALSE(plan.last_is_best());
   EXPECT_NE(plan.note().find("4.00"), std::string::npos) << plan.note();
-  EXPECT_FALSE(plan.next(model, {part(4, {50, 20, 30}), part(2, {90, 0, 0})}));
+
+  // A tie is not better: the earlier round is kept.
+  RetryPlan tie(options);
+  ASSERT_TRUE(tie.next(model, {part(3, {10, 20, 30})}));
+  ASSERT_TRUE(tie.next(model, {part(3, {10, 20, 30})}));
+  EXPECT_FALSE(tie.last_is_best());
 
   // Nothing below the floor: no retry; rounds 0: none either.
   RetryPlan good(options);

@@ -29,7 +29,9 @@ import random_geology  # noqa: E402
 
 CELLS = (2, 3, 4, 5, 6, 8)
 # Models of the bench/ sweep that once failed, at the size they failed at: (seed, cells).
-REGRESSIONS = ((1119, 4), (1128, 2))
+# 3008 at 8 cells: a salt stem one h across, where a split across it was refused and a chord
+# stayed 2.4 grid spacings inside the salt (3 straddling tets).
+REGRESSIONS = ((1119, 4), (1128, 2), (3008, 8))
 # Sweep models whose sized surfaces once forced a flat tet, and the angle floor (deg) their
 # meshes must reach since: ((seed, cells), ...), floor.
 FLOORED_REGRESSIONS = (

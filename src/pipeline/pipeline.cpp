@@ -110,7 +110,8 @@ Straddling count_straddling(const TetMesh& mesh, const Grid& grid,
 
 PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, StageLog& log,
                                  const interfaces::PatchRunner& patch_runner,
-                                 const std::vector<interfaces::SizeSpot>& spots) {
+                                 const std::vector<interfaces::SizeSpot>& spots,
+                                 interfaces::PatchMemo* memo) {
   PreparedModel model;
   if (options.threads < 1) throw InputError("--threads must be >= 1");
 
@@ -154,14 +155,19 @@ PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, S
         std::max(options.size.hmin, options.size.thickness_floor_spacings * spacing),
         options.threads));
   }
-  size.shrink(spots);
-  model.spots = spots;
   log.end(fmt::format("h from {:.1f} to {:.1f} m with the thickness bound", size.min_size(),
                       size.max_size()));
 
   log.begin("blocks");
-  const std::vector<double> node_cost = expected_tets_per_node(grid, size);
+  // Cut before the retries' spots lower the sizes, so that a retry keeps the blocks, their
+  // interfaces and every patch away from the spots (PatchMemo).
+  std::vector<double> node_cost = expected_tets_per_node(grid, size);
   model.blocks = interfaces::split_into_blocks(grid, seg, node_cost, options.blocks);
+  if (!spots.empty()) {
+    size.shrink(spots);
+    node_cost = expected_tets_per_node(grid, size);  // the expected tets, as meshed
+  }
+  model.spots = spots;
   const auto block_count = static_cast<std::int32_t>(model.blocks.blocks.size());
   model.expected_tets.assign(block_count, 0);
   double total_cost = 0;
@@ -204,7 +210,7 @@ PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, S
                                            grid.dz / smallest};
   }
   model.sized = interfaces::remesh_complex(fine, curves, size, remesh_options, &model.surface,
-                                          patch_runner);
+                                           patch_runner, memo);
   const interfaces::SurfaceComplex& sized = model.sized;
   if (options.check) {
     const std::string problem = interfaces::check_region_shells(sized, block_count);
@@ -241,13 +247,16 @@ PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, S
   log.end(fmt::format(
       "{} triangles in {} patches, min angle {:.1f} deg ({}|{} at {:.0f},{:.0f},{:.0f}), "
       "{} below 20 deg, edge/h p50 {:.2f}, {} curve vertices after {} rounds, {} fine "
-      "vertices kept in {} repair rounds",
+      "vertices kept in {} repair rounds{}",
       sized.triangle_count(), model.surface.patches, model.surface.min_angle_deg,
       model.surface.worst_triangle_sides.below, model.surface.worst_triangle_sides.above,
       worst[0] + grid.ox, worst[1] + grid.oy, worst[2] + grid.oz,
       model.surface.triangles_below_20_deg, model.surface.edge_ratio_p50,
       model.surface.curve_vertices_kept, model.surface.curve_rounds, model.surface.frozen_vertices,
-      model.surface.repair_rounds));
+      model.surface.repair_rounds,
+      model.surface.patches_reused > 0
+          ? fmt::format(", {} patch results reused", model.surface.patches_reused)
+          : std::string()));
   return model;
 }
 
@@ -357,7 +366,6 @@ void check_mesh(const Grid& grid, const PreparedModel& model, MeshResult& result
 
 bool RetryPlan::next(const PreparedModel& model, const std::vector<quality::QualityReport>& parts) {
   note_.clear();
-  if (final_) return false;
   double smallest = std::numeric_limits<double>::infinity();
   std::vector<interfaces::SizeSpot> more;
   for (const quality::QualityReport& part : parts) {
@@ -368,7 +376,8 @@ bool RetryPlan::next(const PreparedModel& model, const std::vector<quality::Qual
     const double h = model.size->size_at(at[0], at[1], at[2]);
     more.push_back({at, options_.radius_sizes * h, options_.size_factor});
   }
-  if (smallest > best_dihedral_) best_dihedral_ = smallest, best_spots_ = spots_;
+  last_is_best_ = smallest > best_dihedral_;
+  if (last_is_best_) best_dihedral_ = smallest;
   if (more.empty()) return false;
   if (rounds_ < options_.rounds) {
     ++rounds_;
@@ -380,14 +389,12 @@ bool RetryPlan::next(const PreparedModel& model, const std::vector<quality::Qual
         more.size() == 1 ? "its worst tet" : "their worst tets");
     return true;
   }
-  if (smallest >= best_dihedral_) return false;  // the last round is the best
-  final_ = true;
-  spots_ = best_spots_;
-  note_ = fmt::format(
-      "; still below the angle floor after {} retries: the best of them ({:.2f} "
-      "deg) again",
-      rounds_, best_dihedral_);
-  return true;
+  if (rounds_ > 0 && !last_is_best_) {
+    note_ = fmt::format(
+        "; still below the angle floor after {} retries: the best of them ({:.2f} deg) kept",
+        rounds_, best_dihedral_);
+  }
+  return false;
 }
 
 MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& log) {
@@ -395,17 +402,20 @@ MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& lo
   std::vector<subdomain::SubdomainResult> results;
   subdomain::IsolatedMeshers meshers(options.volume);
   RetryPlan retry(options.retry);
+  interfaces::PatchMemo memo;
   for (;;) {
-    model = prepare_subdomains(grid, options, log, {}, retry.spots());
+    PreparedModel round = prepare_subdomains(grid, options, log, {}, retry.spots(), &memo);
     log.begin("volume");
-    results.assign(model.inputs.size(), {});
-    run_parallel(model.order, options.threads,
-                 [&](std::size_t s) { results[s] = meshers.run(make_task(grid, model, s)); });
+    std::vector<subdomain::SubdomainResult> round_results(round.inputs.size());
+    run_parallel(round.order, options.threads,
+                 [&](std::size_t s) { round_results[s] = meshers.run(make_task(grid, round, s)); });
     std::size_t tet_count = 0;
     std::vector<quality::QualityReport> parts;
-    for (const auto& r : results) tet_count += r.tet_count(), parts.push_back(r.quality);
-    const bool again = retry.next(model, parts);
-    log.end(fmt::format("{} tets in {} subdomains{}", tet_count, results.size(), retry.note()));
+    for (const auto& r : round_results) tet_count += r.tet_count(), parts.push_back(r.quality);
+    const bool again = retry.next(round, parts);
+    log.end(
+        fmt::format("{} tets in {} subdomains{}", tet_count, round_results.size(), retry.note()));
+    if (retry.last_is_best()) model = std::move(round), results = std::move(round_results);
     if (!again) break;
   }
 
@@ -539,6 +549,7 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
                    {"repair_rounds", r.surface.repair_rounds},
                    {"frozen_vertices", r.surface.frozen_vertices},
                    {"patch_seconds", r.surface.patch_seconds},
+                   {"patches_reused", r.surface.patches_reused},
                    {"patch_critical_seconds", r.surface.patch_critical_seconds},
                    {"triangles_below_20_deg", r.surface.triangles_below_20_deg},
                    {"min_angle_deg", r.surface.min_angle_deg},

@@ -132,16 +132,19 @@ struct PreparedModel {
 
 /// Size field, segmentation, thickness bound, blocks, interfaces and sized surfaces; the patch
 /// remeshing runs on `patch_runner` (default: options.threads threads), which does not change
-/// the result. Throws InputError for bad options, MeshingError when a stage fails.
+/// the result. `spots` lower the sizes after the blocks are cut (a retry: the same blocks);
+/// `memo`, kept from the round before, gives back the patches that did not change. Throws
+/// InputError for bad options, MeshingError when a stage fails.
 PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, StageLog& log,
                                  const interfaces::PatchRunner& patch_runner = {},
-                                 const std::vector<interfaces::SizeSpot>& spots = {});
+                                 const std::vector<interfaces::SizeSpot>& spots = {},
+                                 interfaces::PatchMemo* memo = nullptr);
 
 /// The retries of one run (RetryOptions): after each round of surfaces and volume, `next` says
 /// whether the stages run again and with which spots. A round below the floor adds one ball
-/// around the worst tet of each subdomain below it (subdomain order); when the rounds are used
-/// up and the last was not the best (by smallest dihedral, the earliest on a tie), the best
-/// round's spots run once more, so the result is never worse than without retries.
+/// around the worst tet of each subdomain below it (subdomain order). The driver keeps the
+/// round for which `last_is_best` holds (by smallest dihedral, the earliest on a tie) and ends
+/// on it, so the result is never worse than without retries and no round runs twice.
 class RetryPlan {
  public:
   explicit RetryPlan(const RetryOptions& options) : options_(options) {}
@@ -153,15 +156,18 @@ class RetryPlan {
   /// local coordinates), sizes looked up in `model`. True when the stages run again.
   bool next(const PreparedModel& model, const std::vector<quality::QualityReport>& parts);
 
+  /// Whether the round `next` just judged is the best so far: the one to keep.
+  bool last_is_best() const { return last_is_best_; }
+
   /// For the volume stage's log line: what the last `next` decided ("" when nothing).
   const std::string& note() const { return note_; }
 
  private:
   RetryOptions options_;
-  std::vector<interfaces::SizeSpot> spots_, best_spots_;
+  std::vector<interfaces::SizeSpot> spots_;
   double best_dihedral_ = -1;
   int rounds_ = 0;
-  bool final_ = false;  ///< the best round's spots run again; then stop
+  bool last_is_best_ = false;
   std::string note_;
 };
 
