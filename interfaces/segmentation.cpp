@@ -666,12 +666,17 @@ std::vector<MergedRegion> merge_small_regions(const Grid& grid, std::int32_t reg
   for (std::size_t i = 0; i < label.size(); ++i) {
     const std::int32_t l = label[i];
     if (l == kAir || !merged_away(l)) continue;
+    const std::array<std::int64_t, 3> node = grid.node_of(i);
     if (entry[l] < 0) {
       entry[l] = static_cast<std::int32_t>(merged.size());
-      merged.push_back({{0, own_volume[l], 0, 0, 0}, i});
+      merged.push_back({{0, own_volume[l], 0, 0, 0, node, node}, i});
     }
     SmallRegionMerge& m = merged[entry[l]].merge;
     ++m.nodes;
+    for (int k = 0; k < 3; ++k) {
+      m.first_node[k] = std::min(m.first_node[k], node[k]);
+      m.last_node[k] = std::max(m.last_node[k], node[k]);
+    }
     if (grid.velocity[i] > 0) {  // air nodes of a region carry none (see Region)
       if (!(m.v_min > 0)) m.v_min = m.v_max = grid.velocity[i];
       m.v_min = std::min(m.v_min, grid.velocity[i]);

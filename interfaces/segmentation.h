@@ -2,6 +2,7 @@
 #pragma once
 // Splits a velocity grid into regions bounded by velocity discontinuities.
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -62,6 +63,8 @@ struct SmallRegionMerge {
   double volume = 0;           ///< m^3, node cells clipped to the node box
   float v_min = 0, v_max = 0;  ///< over its nodes that carry a velocity
   std::int32_t into = 0;
+  /// Where it was: the smallest and largest node index along x, y, z over its nodes.
+  std::array<std::int64_t, 3> first_node{0, 0, 0}, last_node{0, 0, 0};
 };
 
 struct Region {

@@ -60,52 +60,6 @@ std::vector<PatchResult> run_threaded(const PatchRound& round, int threads) {
   return results;
 }
 
-/// The round's results: from `memo` where it holds a task's bytes, the others from `runner`
-/// (default: this process's threads) and then stored there.
-std::vector<PatchResult> run_round(const PatchRound& round, const PatchRunner& runner, int threads,
-                                   PatchMemo* memo) {
-  const auto run = [&](const PatchRound& r) {
-    std::vector<PatchResult> results = runner ? runner(r) : run_threaded(r, threads);
-    if (results.size() != r.count) {
-      throw MeshingError("surface remeshing: a round returned " + std::to_string(results.size()) +
-                         " results for " + std::to_string(r.count) + " patches");
-    }
-    return results;
-  };
-  if (memo == nullptr) return run(round);
-  std::vector<std::vector<std::uint8_t>> keys(round.count);
-  std::vector<std::size_t> all(round.count);
-  std::iota(all.begin(), all.end(), 0);
-  run_parallel(all, threads, [&](std::size_t k) {
-    ByteWriter out;
-    encode(round.make_task(k), out);
-    keys[k] = out.take();
-  });
-  std::vector<PatchResult> results(round.count);
-  std::vector<std::size_t> missing;
-  for (std::size_t k = 0; k < round.count; ++k) {
-    if (const PatchResult* known = memo->find(keys[k])) {
-      results[k] = *known;
-      results[k].seconds = 0;  // no work done now
-    } else {
-      missing.push_back(k);
-    }
-  }
-  if (missing.empty()) return results;
-  PatchRound rest;
-  rest.count = missing.size();
-  for (std::size_t k : missing) rest.patches.push_back(round.patches[k]);
-  rest.make_task = [&](std::size_t k) { return round.make_task(missing[k]); };
-  rest.name = [&](std::size_t k) { return round.name(missing[k]); };
-  rest.snapshots = round.snapshots;
-  std::vector<PatchResult> computed = run(rest);
-  for (std::size_t i = 0; i < missing.size(); ++i) {
-    memo->add(keys[missing[i]], computed[i]);
-    results[missing[i]] = std::move(computed[i]);
-  }
-  return results;
-}
-
 /// A runner's result must fit the complex before it is used: ids index arrays.
 void check_result(const PatchResult& r, const SurfaceComplex& fine, const CurveNetwork& network,
                   const std::string& name) {
@@ -594,8 +548,7 @@ bool freeze_around(const std::vector<RepairZone>& zones, std::size_t first_zone,
 
 SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& network,
                               const SizeField& size, const RemeshOptions& options,
-                              RemeshStats* stats, const PatchRunner& runner, PatchMemo* memo) {
-  if (memo != nullptr) memo->begin_call();
+                              RemeshStats* stats, const PatchRunner& runner) {
   // Patches: triangle lists per SidePair, in SidePair order.
   std::map<SidePair, std::vector<std::uint32_t>> patch_map;
   for (std::uint32_t t = 0; t < fine.triangle_count(); ++t) patch_map[fine.sides[t]].push_back(t);
@@ -687,7 +640,13 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
       return "interface patch " + std::to_string(pending[k]) + " (between " +
              std::to_string(sides.below) + " and " + std::to_string(sides.above) + ")";
     };
-    std::vector<PatchResult> round_results = run_round(patch_round, runner, options.threads, memo);
+    std::vector<PatchResult> round_results =
+        runner ? runner(patch_round) : run_threaded(patch_round, options.threads);
+    if (round_results.size() != pending.size()) {
+      throw MeshingError("surface remeshing: a round returned " +
+                         std::to_string(round_results.size()) + " results for " +
+                         std::to_string(pending.size()) + " patches");
+    }
     double slowest = 0;
     for (std::size_t k = 0; k < pending.size(); ++k) {
       check_result(round_results[k], fine, network, patch_round.name(k));
@@ -783,7 +742,6 @@ SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& ne
     for (const RegionWedge& w : sized_wedges)
       stats->min_sized_opening_deg = std::min(stats->min_sized_opening_deg, w.degrees);
     stats->patch_seconds = patch_seconds;
-    stats->patches_reused = memo != nullptr ? memo->hits() : 0;
     stats->patch_critical_seconds = critical_seconds;
     double min_angle = 180, sum = 0;
     std::vector<double> ratios;
@@ -875,25 +833,5 @@ void add_repair_zones(const SurfaceComplex& sized,
 }
 
 }  // namespace detail
-
-void PatchMemo::begin_call() {
-  for (auto it = entries_.begin(); it != entries_.end();) {
-    it = it->second.call < call_ ? entries_.erase(it) : std::next(it);
-  }
-  ++call_;
-  hits_ = 0;
-}
-
-const PatchResult* PatchMemo::find(const std::vector<std::uint8_t>& task) {
-  const auto it = entries_.find(std::string(task.begin(), task.end()));
-  if (it == entries_.end()) return nullptr;
-  it->second.call = call_;
-  ++hits_;
-  return &it->second.result;
-}
-
-void PatchMemo::add(const std::vector<std::uint8_t>& task, const PatchResult& result) {
-  entries_[std::string(task.begin(), task.end())] = {result, call_};
-}
 
 }  // namespace seistet::interfaces

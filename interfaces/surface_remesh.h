@@ -7,7 +7,6 @@
 #include <functional>
 #include <memory>
 #include <string>
-#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -98,7 +97,6 @@ struct RemeshStats {
   /// Wall time of the patch remeshing, summed over all patches and rounds, and its critical
   /// path: the sum over the rounds of the slowest patch, below which no number of ranks gets.
   double patch_seconds = 0, patch_critical_seconds = 0;
-  std::size_t patches_reused = 0;  ///< patch results taken from a PatchMemo (as tasks)
   double min_angle_deg = 0, mean_min_angle_deg = 0;  ///< of the sized triangles
   std::size_t triangles_below_20_deg = 0;
   /// Repair rounds: after the curves were settled, the places where sized triangles of
@@ -205,29 +203,6 @@ struct PatchRound {
 /// Runs a round: the result of remesh_patch(round.make_task(k)) for every k, in order.
 using PatchRunner = std::function<std::vector<PatchResult>(const PatchRound& round)>;
 
-/// Patch results by their task's bytes (encode), from one remesh_complex call to the next: a
-/// retry (pipeline RetryPlan) remeshes the same fine complex with sizes lowered in a few balls,
-/// and every patch whose task is the same byte for byte gets its earlier result, which depends
-/// on the task alone. An entry that a call did not use is dropped when the call after it
-/// begins. Used by remesh_complex between its rounds, on one thread.
-class PatchMemo {
- public:
-  void begin_call();  ///< at the start of a remesh_complex call
-  /// The result stored for these task bytes, or null.
-  const PatchResult* find(const std::vector<std::uint8_t>& task);
-  void add(const std::vector<std::uint8_t>& task, const PatchResult& result);
-  std::size_t hits() const { return hits_; }  ///< in the current call
-
- private:
-  struct Entry {
-    PatchResult result;
-    std::uint64_t call = 0;  ///< the last call that used it
-  };
-  std::unordered_map<std::string, Entry> entries_;
-  std::uint64_t call_ = 0;
-  std::size_t hits_ = 0;
-};
-
 /// Remeshes every patch (the triangles of one SidePair) of the fine complex to the size field.
 /// Patches are remeshed independently, so their sized triangles may cross where two fine
 /// surfaces run closer than a chord's sag: once the curves are settled the sized complex is
@@ -249,7 +224,6 @@ class PatchMemo {
 /// cannot be built (non-manifold input).
 SurfaceComplex remesh_complex(const SurfaceComplex& fine, const CurveNetwork& network,
                               const SizeField& size, const RemeshOptions& options,
-                              RemeshStats* stats = nullptr, const PatchRunner& runner = {},
-                              PatchMemo* memo = nullptr);
+                              RemeshStats* stats = nullptr, const PatchRunner& runner = {});
 
 }  // namespace seistet::interfaces

@@ -117,7 +117,6 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
   int code = 0;
   RetryPlan retry(job.options.retry);
   subdomain::IsolatedMeshers meshers(job.options.volume);  // kept for every round
-  interfaces::PatchMemo memo;                              // rank 0's, for the retries
   std::vector<subdomain::SubdomainResult> results;
   MeshResult result;
   std::vector<SubdomainSummary> subdomains;
@@ -150,7 +149,7 @@ int run_mesh_job(MPI_Comm comm, const MeshJob& job, const std::function<Grid()>&
               log.end(fmt::format("{} x {} x {} nodes at {} x {} x {} m", grid.nx, grid.ny, grid.nz,
                                   grid.dx, grid.dy, grid.dz));
             }
-            model = prepare_subdomains(grid, job.options, log, patch_rounds, retry.spots(), &memo);
+            model = prepare_subdomains(grid, job.options, log, patch_rounds, retry.spots());
             // For the tests: rank 0 failing after the patch rounds, while the others wait.
             inject_failure_if_asked("SEISTET_INJECT_SURFACE_FAILURE", 0, kRoot);
           },

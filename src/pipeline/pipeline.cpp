@@ -110,8 +110,7 @@ Straddling count_straddling(const TetMesh& mesh, const Grid& grid,
 
 PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, StageLog& log,
                                  const interfaces::PatchRunner& patch_runner,
-                                 const std::vector<interfaces::SizeSpot>& spots,
-                                 interfaces::PatchMemo* memo) {
+                                 const std::vector<interfaces::SizeSpot>& spots) {
   PreparedModel model;
   if (options.threads < 1) throw InputError("--threads must be >= 1");
 
@@ -159,8 +158,8 @@ PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, S
                       size.max_size()));
 
   log.begin("blocks");
-  // Cut before the retries' spots lower the sizes, so that a retry keeps the blocks, their
-  // interfaces and every patch away from the spots (PatchMemo).
+  // Cut before the retries' spots lower the sizes: a ball moves no cut, so a retry changes
+  // the surfaces and subdomains near its balls only.
   std::vector<double> node_cost = expected_tets_per_node(grid, size);
   model.blocks = interfaces::split_into_blocks(grid, seg, node_cost, options.blocks);
   if (!spots.empty()) {
@@ -209,8 +208,8 @@ PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, S
     remesh_options.deviation_axis_scale = {grid.dx / smallest, grid.dy / smallest,
                                            grid.dz / smallest};
   }
-  model.sized = interfaces::remesh_complex(fine, curves, size, remesh_options, &model.surface,
-                                           patch_runner, memo);
+  model.sized =
+      interfaces::remesh_complex(fine, curves, size, remesh_options, &model.surface, patch_runner);
   const interfaces::SurfaceComplex& sized = model.sized;
   if (options.check) {
     const std::string problem = interfaces::check_region_shells(sized, block_count);
@@ -247,16 +246,13 @@ PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, S
   log.end(fmt::format(
       "{} triangles in {} patches, min angle {:.1f} deg ({}|{} at {:.0f},{:.0f},{:.0f}), "
       "{} below 20 deg, edge/h p50 {:.2f}, {} curve vertices after {} rounds, {} fine "
-      "vertices kept in {} repair rounds{}",
+      "vertices kept in {} repair rounds",
       sized.triangle_count(), model.surface.patches, model.surface.min_angle_deg,
       model.surface.worst_triangle_sides.below, model.surface.worst_triangle_sides.above,
       worst[0] + grid.ox, worst[1] + grid.oy, worst[2] + grid.oz,
       model.surface.triangles_below_20_deg, model.surface.edge_ratio_p50,
       model.surface.curve_vertices_kept, model.surface.curve_rounds, model.surface.frozen_vertices,
-      model.surface.repair_rounds,
-      model.surface.patches_reused > 0
-          ? fmt::format(", {} patch results reused", model.surface.patches_reused)
-          : std::string()));
+      model.surface.repair_rounds));
   return model;
 }
 
@@ -383,16 +379,17 @@ bool RetryPlan::next(const PreparedModel& model, const std::vector<quality::Qual
     ++rounds_;
     spots_.insert(spots_.end(), more.begin(), more.end());
     note_ = fmt::format(
-        "; {} below the angle floor: sizes lowered around {}, surfaces and "
-        "volume again",
-        more.size() == 1 ? "one subdomain" : fmt::format("{} subdomains", more.size()),
+        "; {} below the angle floor (smallest {:.2f} deg): sizes lowered around {}, surfaces "
+        "and volume again",
+        more.size() == 1 ? "one subdomain" : fmt::format("{} subdomains", more.size()), smallest,
         more.size() == 1 ? "its worst tet" : "their worst tets");
     return true;
   }
-  if (rounds_ > 0 && !last_is_best_) {
+  if (rounds_ > 0) {
     note_ = fmt::format(
-        "; still below the angle floor after {} retries: the best of them ({:.2f} deg) kept",
-        rounds_, best_dihedral_);
+        "; still below the angle floor after {} retries ({:.2f} deg){}", rounds_, smallest,
+        last_is_best_ ? std::string()
+                      : fmt::format(": the best of them ({:.2f} deg) kept", best_dihedral_));
   }
   return false;
 }
@@ -402,9 +399,8 @@ MeshResult mesh_model(const Grid& grid, const MeshOptions& options, StageLog& lo
   std::vector<subdomain::SubdomainResult> results;
   subdomain::IsolatedMeshers meshers(options.volume);
   RetryPlan retry(options.retry);
-  interfaces::PatchMemo memo;
   for (;;) {
-    PreparedModel round = prepare_subdomains(grid, options, log, {}, retry.spots(), &memo);
+    PreparedModel round = prepare_subdomains(grid, options, log, {}, retry.spots());
     log.begin("volume");
     std::vector<subdomain::SubdomainResult> round_results(round.inputs.size());
     run_parallel(round.order, options.threads,
@@ -518,7 +514,9 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
     merges.push_back({{"into_region", m.into},
                       {"nodes", m.nodes},
                       {"volume_m3", m.volume},
-                      {"v_min_max", {m.v_min, m.v_max}}});
+                      {"v_min_max", {m.v_min, m.v_max}},
+                      {"first_node_xyz", m.first_node},
+                      {"last_node_xyz", m.last_node}});
     merged_volume += m.volume;
   }
   j["small_regions"] = {
@@ -549,7 +547,6 @@ std::string report_json(const MeshResult& r, const MeshOptions& o, const std::st
                    {"repair_rounds", r.surface.repair_rounds},
                    {"frozen_vertices", r.surface.frozen_vertices},
                    {"patch_seconds", r.surface.patch_seconds},
-                   {"patches_reused", r.surface.patches_reused},
                    {"patch_critical_seconds", r.surface.patch_critical_seconds},
                    {"triangles_below_20_deg", r.surface.triangles_below_20_deg},
                    {"min_angle_deg", r.surface.min_angle_deg},

@@ -132,13 +132,11 @@ struct PreparedModel {
 
 /// Size field, segmentation, thickness bound, blocks, interfaces and sized surfaces; the patch
 /// remeshing runs on `patch_runner` (default: options.threads threads), which does not change
-/// the result. `spots` lower the sizes after the blocks are cut (a retry: the same blocks);
-/// `memo`, kept from the round before, gives back the patches that did not change. Throws
-/// InputError for bad options, MeshingError when a stage fails.
+/// the result. `spots` lower the sizes after the blocks are cut (a retry keeps the blocks).
+/// Throws InputError for bad options, MeshingError when a stage fails.
 PreparedModel prepare_subdomains(const Grid& grid, const MeshOptions& options, StageLog& log,
                                  const interfaces::PatchRunner& patch_runner = {},
-                                 const std::vector<interfaces::SizeSpot>& spots = {},
-                                 interfaces::PatchMemo* memo = nullptr);
+                                 const std::vector<interfaces::SizeSpot>& spots = {});
 
 /// The retries of one run (RetryOptions): after each round of surfaces and volume, `next` says
 /// whether the stages run again and with which spots. A round below the floor adds one ball

@@ -15,6 +15,8 @@ The result dict:
                  maps to the label most of its tets' centroids are nearest to) -- must be 0
   labels_merged_for_size  materials without a region whose volume is below the report's
                  small_regions.min_volume_m3 (merged by --min-region, as the report lists): accepted
+  straddling_in_merged_parts  straddling tets inside the node box of a part the report's
+                 small_regions lists as merged into the tet's region: accepted
   size_ratio_p99 edge/target p99 from report.json
   min_dihedral   report.json's minimum dihedral angle, and recomputed from the mesh
 """
@@ -207,9 +209,22 @@ def check_mesh(prefix, model):
     # neighbour, e.g. by --min-region), counted apart from tets across a kept interface.
     in_lost = bad & np.isin(deep, sorted(lost))
     in_merged = bad & np.isin(deep, sorted(merged))
+    # Tets in a part of a material that the report says was merged into their region (a part
+    # under --min-region, cut off by a fault or a pinch-out): within that part's node box.
+    in_merged_part = np.zeros(len(bad), bool)
+    for m in small.get("merged", []):
+        first, last = m.get("first_node_xyz"), m.get("last_node_xyz")
+        if first is None:
+            continue
+        lo = np.array([first[1], first[0], first[2]]) - 0.5  # (i3, i2, i1) as u
+        hi = np.array([last[1], last[0], last[2]]) + 0.5
+        inside = np.all((u >= lo) & (u <= hi), axis=1)
+        in_merged_part |= bad & inside & (group.ravel() == m["into_region"])
     result["straddling"] = int(bad.sum())
     result["straddling_in_lost_labels"] = int(in_lost.sum())
-    across = bad & ~in_lost
+    result["straddling_in_merged_parts"] = int(in_merged_part.sum())
+    in_lost &= ~in_merged_part
+    across = bad & ~in_lost & ~in_merged_part
     if across.any():
         worst = centroids[np.flatnonzero(across)[:3]]
         result["region_problems"].append(
