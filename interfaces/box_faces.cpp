@@ -19,6 +19,9 @@ namespace {
 constexpr double kLeastGain = 1e-6;
 /// No triangle may become thinner than this (twice its area over its longest edge squared).
 constexpr double kLeastShape = 1e-6;
+/// Below this smallest angle around a vertex, a move part of the way to its ring's centroid is
+/// tried too (see smooth_pass); above it such moves changed every mesh and gained nothing.
+const double kPartialMoveBelowCos = std::cos(10.0 * M_PI / 180.0);
 
 class BoxFaceImprover {
  public:
@@ -171,7 +174,11 @@ class BoxFaceImprover {
   }
 
   /// Each vertex inside one patch of one box face moves to its neighbours' centroid (in the
-  /// plane) when that raises the smallest angle around it and turns no triangle over.
+  /// plane) when that raises the smallest angle around it and turns no triangle over; where
+  /// that angle is below 10 degrees, else a half or a quarter of the way there. (A vertex a
+  /// metre from a box edge, with its ring's centroid beyond a neighbour's edge, could not move
+  /// at all: random seed 4108 at 2 cells, a 0.78 degree triangle on the edge and a 1.85 degree
+  /// tet on it.)
   bool smooth_pass() {
     bool any = false;
     for (std::uint32_t v = 0; v < sized_.vertex_count(); ++v) {
@@ -193,26 +200,40 @@ class BoxFaceImprover {
         centroid[1] += p[1] / static_cast<double>(ring.size());
       }
       const auto here = in_plane(v, plane);
-      double before = -1, after = -1;
-      bool valid = true;
-      for (const std::uint32_t t : around_[v]) {
-        const Shape now = shape_of(t, v, here), then = shape_of(t, v, centroid);
-        const double sign = now.thickness > 0 ? 1 : -1;
-        if (!(sign * then.thickness > kLeastShape)) {
-          valid = false;
-          break;
-        }
-        before = std::max(before, now.worst_cos);
-        after = std::max(after, then.worst_cos);
+      double worst_cos = -1;
+      for (const std::uint32_t t : around_[v])
+        worst_cos = std::max(worst_cos, shape_of(t, v, here).worst_cos);
+      const std::vector<double> fractions = worst_cos > kPartialMoveBelowCos
+                                                ? std::vector<double>{1.0, 0.5, 0.25}
+                                                : std::vector<double>{1.0};
+      for (const double fraction : fractions) {
+        const std::array<double, 2> to{here[0] + fraction * (centroid[0] - here[0]),
+                                       here[1] + fraction * (centroid[1] - here[1])};
+        if (!raises_smallest_angle(v, here, to)) continue;
+        const int axis = plane / 2;
+        sized_.points[3 * v + (axis + 1) % 3] = to[0];
+        sized_.points[3 * v + (axis + 2) % 3] = to[1];
+        for (const std::uint32_t t : around_[v]) changed_mark(t);
+        any = true;
+        break;
       }
-      if (!valid || !(after < before - kLeastGain)) continue;
-      const int axis = plane / 2;
-      sized_.points[3 * v + (axis + 1) % 3] = centroid[0];
-      sized_.points[3 * v + (axis + 2) % 3] = centroid[1];
-      for (const std::uint32_t t : around_[v]) changed_mark(t);
-      any = true;
     }
     return any;
+  }
+
+  /// Whether moving v from `here` to `to` (in-plane) raises the smallest angle of its triangles
+  /// and turns none over or flattens it.
+  bool raises_smallest_angle(std::uint32_t v, const std::array<double, 2>& here,
+                             const std::array<double, 2>& to) const {
+    double before = -1, after = -1;
+    for (const std::uint32_t t : around_[v]) {
+      const Shape now = shape_of(t, v, here), then = shape_of(t, v, to);
+      const double sign = now.thickness > 0 ? 1 : -1;
+      if (!(sign * then.thickness > kLeastShape)) return false;
+      before = std::max(before, now.worst_cos);
+      after = std::max(after, then.worst_cos);
+    }
+    return after < before - kLeastGain;
   }
 
   /// Every triangle around v in one box face on one side pair, and every edge from v inside it.

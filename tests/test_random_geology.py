@@ -31,7 +31,9 @@ CELLS = (2, 3, 4, 5, 6, 8)
 # Models of the bench/ sweep that once failed, at the size they failed at: (seed, cells).
 # 3008 at 8 cells: a salt stem one h across, where a split across it was refused and a chord
 # stayed 2.4 grid spacings inside the salt (3 straddling tets).
-REGRESSIONS = ((1119, 4), (1128, 2), (3008, 8))
+# 4108 at 2 cells (a 4:1 grid): a box-face vertex 1.6 m from a box edge whose full smoothing
+# move would turn a triangle over, a 0.78 deg triangle and a 1.85 deg tet on it.
+REGRESSIONS = ((1119, 4), (1128, 2), (3008, 8), (4108, 2))
 # Sweep models whose sized surfaces once forced a flat tet, and the angle floor (deg) their
 # meshes must reach since: ((seed, cells), ...), floor.
 FLOORED_REGRESSIONS = (
