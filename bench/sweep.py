@@ -58,6 +58,13 @@ def summarize(records, seconds):
         print(f"worst min dihedral {w['min_dihedral']:.3f} deg (seed {w['seed']}, cells "
               f"{w['cells']:g}); worst size ratio p99 {s['size_ratio_p99']:.3f} (seed {s['seed']}, "
               f"cells {s['cells']:g})")
+        # The thin-part rule (by default --min-face-thickness auto: one-node layers against
+        # the top and bottom of the grid) should move at most 0.5 % of the volume.
+        m = max(meshed, key=lambda r: r.get("moved_fraction", 0))
+        over = [r for r in meshed if r.get("moved_fraction", 0) > 0.005]
+        print(f"most volume moved by the thin-part rule {100 * m.get('moved_fraction', 0):.3f} % "
+              f"(seed {m['seed']}, cells {m['cells']:g}); {len(over)} runs above 0.5 %"
+              + (": " + " ".join(f"{r['seed']}@{r['cells']:g}" for r in over[:12]) if over else ""))
     # Runs whose record lacks either ratio are left out.
     stepped = sorted((r for r in records
                       if r.get("dt_ratio") is not None and r.get("work_ratio") is not None),

@@ -111,6 +111,11 @@ def run_given_model(binary, model, name, cells, workdir, ranks=1, mpiexec="mpiex
     rec["size_ratio_p99"] = round(result["size_ratio_p99"], 4)
     rec["h5_md5"] = md5(prefix + ".h5")
     step_problems = []
+    try:  # the volume the thin-part rule (--min-thickness, --min-face-thickness) moved
+        thin = json.load(open(prefix + ".report.json"))["thin_parts"]
+        rec["moved_fraction"] = thin["moved_fraction"]
+    except (OSError, KeyError, ValueError) as error:
+        step_problems.append(f"no thin_parts in the report: {error!r}")
     try:  # what the solver gets: the stable step and the work against the ideal lattice
         step = json.load(open(prefix + ".report.json"))["time_step"]
         rec["dt_ratio"] = step["dt_ratio"]
