@@ -54,13 +54,12 @@ add_test(NAME mpi_runs
           ${MPIEXEC_EXECUTABLE} ${CMAKE_CURRENT_BINARY_DIR}/tmp/mpi)
 set_tests_properties(mpi_runs PROPERTIES TIMEOUT ${script_timeout})
 
-# Seeded random geology (tests/geology/): 30 small models, checked with h5py. The floor of
-# 5 degrees and every-material-followed are not reached yet on all of them (issue 9): the
-# test prints how many miss them and asserts exit 0, validity, conformity and size ratio p99.
+# Seeded random geology (tests/geology/): 30 small models and the regressions, checked with
+# h5py: exit 0, validity, conformity, size ratio p99, the floor of 5 degrees and every material
+# followed.
 add_test(NAME random_geology
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_random_geology.py $<TARGET_FILE:seistet>
-          ${CMAKE_CURRENT_BINARY_DIR}/tmp/random_geology --min-dihedral 0 --regions-report-only
-          --timeout ${model_timeout})
+          ${CMAKE_CURRENT_BINARY_DIR}/tmp/random_geology --timeout ${model_timeout})
 set_tests_properties(random_geology PROPERTIES TIMEOUT ${script_timeout})
 
 # The real GemPy models (coarse) and the repro models, with and without their material volumes.
