@@ -20,8 +20,11 @@ constexpr double kLeastGain = 1e-6;
 /// No triangle may become thinner than this (twice its area over its longest edge squared).
 constexpr double kLeastShape = 1e-6;
 /// Below this smallest angle around a vertex, a move part of the way to its ring's centroid is
-/// tried too (see smooth_pass); above it such moves changed every mesh and gained nothing.
+/// tried too (see smooth_pass); allowed everywhere, such moves changed every mesh and lowered
+/// the smallest dihedral of four of the seven built-in models.
 const double kPartialMoveBelowCos = std::cos(10.0 * M_PI / 180.0);
+/// The full move, then the part moves, farthest first.
+constexpr std::array<double, 3> kMoveFractions{1.0, 0.5, 0.25};
 
 class BoxFaceImprover {
  public:
@@ -203,10 +206,9 @@ class BoxFaceImprover {
       double worst_cos = -1;
       for (const std::uint32_t t : around_[v])
         worst_cos = std::max(worst_cos, shape_of(t, v, here).worst_cos);
-      const std::vector<double> fractions = worst_cos > kPartialMoveBelowCos
-                                                ? std::vector<double>{1.0, 0.5, 0.25}
-                                                : std::vector<double>{1.0};
-      for (const double fraction : fractions) {
+      const std::size_t tries = worst_cos > kPartialMoveBelowCos ? kMoveFractions.size() : 1;
+      for (std::size_t k = 0; k < tries; ++k) {
+        const double fraction = kMoveFractions[k];
         const std::array<double, 2> to{here[0] + fraction * (centroid[0] - here[0]),
                                        here[1] + fraction * (centroid[1] - here[1])};
         if (!raises_smallest_angle(v, here, to)) continue;
